@@ -1,0 +1,348 @@
+"""Labels P, I, U of pushing motions (Section V), their margin, stable translations.
+
+Two methods give the same labels (tests/test_classify.py cross-checks them):
+
+* ``"facets"`` (default): with the facets of the generatable wrench cone K (cone.py), every
+  corner combination lies in K iff for every facet a, ``sum_i max_k a . s^{i,k} <= 0``
+  (Section V-B without 8^n LPs); a facet with ``sum_i min_k a . s^{i,k} > 0`` proves I.
+  Twists that are neither get the slack LP of Section V-A.
+* ``"lp"``: the paper's reference: 8^n feasibility LPs for P, one LP for I.
+
+Tolerances (normalized wrench units, see cone.py; support wrenches there are of size ~1):
+
+* The margin of a twist is the largest t such that the support polyhedra, grown by an
+  L1 ball of radius t inside lin(K), stay in K: ``min_a (-sum_i max_k a.z^{ik}) / |a|_inf``
+  (``+inf`` under force closure). It is negative when some support wrench is outside K.
+* P needs ``margin > TOL``; I needs the L-infinity distance from the support polyhedra to K
+  (the slack LP, or a facet certificate that bounds it) to exceed ``TOL``. A rotation on a
+  boundary within TOL therefore comes out U, a translation on the edge of its arc comes
+  out I. Equality constraints of K (frictionless contacts) hold to ``EQ_TOL``.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+from enum import Enum
+
+import numpy as np
+
+from .cone import WrenchCone, wrench_cone
+from .errors import StableTransportError
+from .lp import ConeMembership, support_gap, translation_extreme
+from .model import Assembly
+from .support import support_corners
+from .twist import as_twists, is_translation
+
+TOL = 1e-6
+EQ_TOL = 1e-9
+MAX_LP_COMBINATIONS = 200_000
+_CHUNK = 2_000_000  # floats per facet-evaluation chunk
+
+
+class Label(str, Enum):
+    """P: a stable push is possible; I: impossible; U: undecided (Section II)."""
+
+    P = "P"
+    I = "I"  # noqa: E741
+    U = "U"
+
+    def __str__(self) -> str:
+        return self.value
+
+
+@dataclass(frozen=True)
+class Classification:
+    """Labels ('P', 'I', 'U'), margins and the method used, for N twists."""
+
+    twists: np.ndarray
+    labels: np.ndarray
+    margin: np.ndarray
+    method: str
+    lp_solves: int = 0
+
+
+@dataclass(frozen=True)
+class FacetValues:
+    """Per twist: P margin, I certificate (L-inf distance lower bound) and span residual."""
+
+    margin: np.ndarray
+    certificate: np.ndarray
+
+
+def _normalized(cone: WrenchCone, corners: np.ndarray) -> np.ndarray:
+    """(N, n, 3, 8) assembly-frame corners -> normalized per-part corners (N, n, 3, 8)."""
+    n = cone.n_parts
+    blocks = np.stack([cone.T[3 * i:3 * i + 3, 3 * i:3 * i + 3] for i in range(n)])
+    return np.einsum("nij,Nnjk->Nnik", blocks, corners)
+
+
+def _sum_max_min(W: np.ndarray, Xn: np.ndarray, n: int):
+    """For rows w of W (R, 3n): sum_i max_k and sum_i min_k of w_i . x^{ik}, each (N, R)."""
+    N = Xn.shape[0]
+    R = W.shape[0]
+    smax = np.empty((N, R))
+    smin = np.empty((N, R))
+    Wb = W.reshape(R, n, 3)
+    step = max(1, _CHUNK // max(1, n * 8 * R))
+    for s in range(0, N, step):
+        x = Xn[s:s + step]  # (c, n, 3, 8)
+        v = np.einsum("rnj,cnjk->cnrk", Wb, x)  # (c, n, R, 8)
+        smax[s:s + step] = v.max(axis=3).sum(axis=1)
+        smin[s:s + step] = v.min(axis=3).sum(axis=1)
+    return smax, smin
+
+
+def facet_values(cone: WrenchCone, corners: np.ndarray) -> FacetValues:
+    """Margin and I certificate of every twist from the cone's facets, batched."""
+    n = cone.n_parts
+    Xn = _normalized(cone, corners)
+    N = Xn.shape[0]
+    margin = np.full(N, np.inf)
+    cert = np.full(N, -np.inf)
+    if cone.N.shape[1]:  # equality constraints N^T x = 0
+        vmax, vmin = _sum_max_min(cone.N.T, Xn, n)
+        resid = np.maximum(vmax, -vmin).max(axis=1)
+        l1 = np.abs(cone.N).sum(axis=0)
+        cert = np.maximum(cert, (np.maximum(vmin, -vmax) / l1).max(axis=1))
+        margin = np.where(resid > EQ_TOL, -resid, margin)
+    if cone.A is not None and len(cone.A):
+        W = cone.A @ cone.U.T  # facet normals in the full space (F, 3n)
+        hmax, hmin = _sum_max_min(W, Xn, n)
+        linf = np.abs(cone.A).max(axis=1)
+        l1 = np.abs(W).sum(axis=1)
+        margin = np.minimum(margin, (-hmax / linf).min(axis=1))
+        cert = np.maximum(cert, (hmin / l1).max(axis=1))
+    return FacetValues(margin=margin, certificate=cert)
+
+
+def _block_corners(cone: WrenchCone, Xn_one: np.ndarray) -> np.ndarray:
+    """Block-diagonal (3n, 8n) matrix of one twist's normalized corners (for the I LP)."""
+    n = cone.n_parts
+    X = np.zeros((3 * n, 8 * n))
+    for i in range(n):
+        X[3 * i:3 * i + 3, 8 * i:8 * i + 8] = Xn_one[i]
+    return X
+
+
+def _robust_directions(cone: WrenchCone) -> np.ndarray:
+    """The L1-ball vertices +-TOL U_j inside lin(K), (3n, 2k)."""
+    return TOL * np.hstack([cone.U, -cone.U])
+
+
+def _lp_p_test(cone: WrenchCone, member: ConeMembership, Xn_one: np.ndarray,
+               translation: bool) -> tuple[bool, int]:
+    """Every corner combination (8^n; one for a translation), grown by the L1 ball of
+    radius TOL inside lin(K), is generatable. Returns (P, LPs solved)."""
+    n = cone.n_parts
+    E = _robust_directions(cone)
+    choices = [range(1)] * n if translation else [range(8)] * n
+    solves = 0
+    for combo in itertools.product(*choices):
+        x = np.concatenate([Xn_one[i][:, k] for i, k in enumerate(combo)])
+        for e in E.T:
+            solves += 1
+            if not member.contains(x + e):
+                return False, solves
+    return True, solves
+
+
+def analyze(assembly: Assembly, twists, *, method: str = "facets") -> Classification:
+    """Label N twists (N, 3) P, I or U, with their margins (see the module docstring)."""
+    if method not in ("facets", "lp"):
+        raise ValueError(f"method must be 'facets' or 'lp', got {method!r}")
+    t = as_twists(twists)
+    trans = is_translation(t)
+    cone = wrench_cone(assembly, facets=(method == "facets"))
+    corners = support_corners(assembly, t)
+    Xn = _normalized(cone, corners)
+    labels = np.full(len(t), "U", dtype="<U1")
+    margin = np.full(len(t), np.nan)
+    solves = 0
+    use_facets = method == "facets" and cone.A is not None
+    if use_facets:
+        fv = facet_values(cone, corners)
+        margin = fv.margin
+        p = margin > TOL
+        labels[p] = "P"
+        labels[trans & ~p] = "I"
+        certain_i = ~p & ~trans & (fv.certificate > TOL)
+        labels[certain_i] = "I"
+        todo = np.flatnonzero(~p & ~trans & ~certain_i)
+    else:
+        n = assembly.n_parts
+        n_lp = (8 ** n) * 2 * max(cone.dim, 1) * int(np.sum(~trans)) + int(np.sum(trans))
+        if n_lp > MAX_LP_COMBINATIONS * max(1, len(t)) or 8 ** n > MAX_LP_COMBINATIONS:
+            raise StableTransportError(
+                f"method='lp' enumerates 8^{n} = {8 ** n} corner combinations per twist; "
+                "use method='facets'")
+        member = ConeMembership(cone.G)
+        todo = []
+        for j in range(len(t)):
+            ok, k = _lp_p_test(cone, member, Xn[j], bool(trans[j]))
+            solves += k
+            if ok:
+                labels[j] = "P"
+            elif trans[j]:
+                labels[j] = "I"
+            else:
+                todo.append(j)
+        todo = np.asarray(todo, dtype=int)
+        if cone.A is not None:
+            margin = facet_values(cone, corners).margin
+    for j in todo:
+        gap = support_gap(_block_corners(cone, Xn[j]), cone.G, cone.n_parts)
+        solves += 1
+        labels[j] = "I" if gap > TOL else "U"
+    return Classification(twists=t, labels=labels, margin=margin, method=method,
+                          lp_solves=solves)
+
+
+def classify(assembly: Assembly, twists, *, method: str = "facets") -> np.ndarray:
+    """Labels 'P', 'I' or 'U' of N twists (N, 3) ``(vx, vy, w)``.
+
+    >>> from stable_transport.model import Assembly, Part, Pusher, Contact
+    >>> block = Part("block", [[0, 0], [4, 0], [4, 1], [0, 1]], mass=1, mu_support=0.5)
+    >>> fence = Pusher([[-1, -1], [5, -1], [5, 0], [-1, 0]])
+    >>> a = Assembly([block], fence, [Contact(0, -1, [0, 0], [0, 1], 0.5),
+    ...                               Contact(0, -1, [4, 0], [0, 1], 0.5)])
+    >>> classify(a, [[0, 1, 0], [0, -1, 0]]).tolist()
+    ['P', 'I']
+    """
+    return analyze(assembly, twists, method=method).labels
+
+
+def margin(assembly: Assembly, twists) -> np.ndarray:
+    """Signed, scale-free robustness margin of N twists (Section VIII), from the facets."""
+    t = as_twists(twists)
+    cone = wrench_cone(assembly)
+    if cone.A is None:
+        raise StableTransportError("the wrench cone has too many facets to compute margins")
+    return facet_values(cone, support_corners(assembly, t)).margin
+
+
+# --------------------------------------------------------------------------- translations
+
+
+@dataclass(frozen=True)
+class TranslationSet:
+    """P translation directions (Section V-C): 'empty', 'antipodal' (two opposite
+    directions), 'arc' (one connected arc, possibly a single direction) or 'full'.
+
+    ``intervals``: (start, end) angles in radians, counter-clockwise, ``start`` in [0, 2pi),
+    ``start <= end``; degenerate ``(a, a)`` for single directions.
+    """
+
+    kind: str
+    intervals: tuple[tuple[float, float], ...]
+
+    def contains(self, angles, *, atol: float = 0.0) -> np.ndarray:
+        a = np.mod(np.atleast_1d(np.asarray(angles, dtype=float)), 2 * np.pi)
+        if self.kind == "full":
+            return np.ones(a.shape, dtype=bool)
+        out = np.zeros(a.shape, dtype=bool)
+        for lo, hi in self.intervals:
+            rel = np.mod(a - lo + atol, 2 * np.pi) - atol
+            out |= rel <= (hi - lo) + atol
+        return out
+
+    @property
+    def width(self) -> float:
+        if self.kind == "full":
+            return 2 * np.pi
+        return float(sum(hi - lo for lo, hi in self.intervals))
+
+
+def _translation_matrix(n: int) -> np.ndarray:
+    """Normalized support of a translation d: (d_x, d_y, 0) per part, so F (3n, 2)."""
+    return np.tile(np.array([[1.0, 0.0], [0.0, 1.0], [0.0, 0.0]]), (n, 1))
+
+
+def _arc_from_constraints(C: np.ndarray, tau: np.ndarray) -> TranslationSet:
+    """Unit d with C_f . d >= tau_f for all f: intersection of arcs, each narrower than pi."""
+    lo, width = 0.0, 2 * np.pi
+    first = True
+    for c, t in zip(C, tau, strict=True):
+        r = float(np.hypot(*c))
+        if r <= t:
+            return TranslationSet("empty", ())
+        half = float(np.arccos(np.clip(t / r, -1.0, 1.0)))
+        l2, w2 = float(np.arctan2(c[1], c[0])) - half, 2 * half
+        if first:
+            lo, width, first = l2, w2, False
+            continue
+        s = np.mod(l2 - lo, 2 * np.pi)
+        cand = [(max(0.0, s), min(width, s + w2)), (max(0.0, s - 2 * np.pi),
+                                                     min(width, s - 2 * np.pi + w2))]
+        cand = [(a, b) for a, b in cand if b >= a]
+        if not cand:
+            return TranslationSet("empty", ())
+        a, b = max(cand, key=lambda ab: ab[1] - ab[0])
+        lo, width = lo + a, b - a
+    if first:
+        return TranslationSet("full", ((0.0, 2 * np.pi),))
+    lo = float(np.mod(lo, 2 * np.pi))
+    return TranslationSet("arc", ((float(lo), float(lo + width)),))
+
+
+def stable_translations(assembly: Assembly, *, method: str = "facets") -> TranslationSet:
+    """The P translation directions (Section V-C), with the margin of ``TOL`` applied."""
+    if method == "lp":
+        return _stable_translations_lp(assembly)
+    cone = wrench_cone(assembly)
+    if cone.A is None:
+        return _stable_translations_lp(assembly)
+    F = _translation_matrix(assembly.n_parts)
+    Cn = cone.N.T @ F  # must vanish: (3n-k, 2)
+    s = np.linalg.svd(Cn, compute_uv=False) if Cn.size else np.zeros(0)
+    rank = int(np.sum(s > EQ_TOL))
+    B = -(cone.A @ cone.U.T @ F) if len(cone.A) else np.zeros((0, 2))
+    tau = TOL * np.abs(cone.A).max(axis=1) if len(cone.A) else np.zeros(0)
+    if rank >= 2:
+        return TranslationSet("empty", ())
+    if rank == 1:
+        _, _, vt = np.linalg.svd(Cn)
+        d0 = vt[-1]
+        ok = [bool(np.all(B @ (sg * d0) >= tau)) for sg in (1.0, -1.0)]
+        angles = [float(np.mod(np.arctan2(sg * d0[1], sg * d0[0]), 2 * np.pi))
+                  for sg in (1.0, -1.0)]
+        found = [a for a, o in zip(angles, ok, strict=True) if o]
+        if len(found) == 2:
+            return TranslationSet("antipodal", tuple(sorted((a, a) for a in found)))
+        if len(found) == 1:
+            return TranslationSet("arc", ((found[0], found[0]),))
+        return TranslationSet("empty", ())
+    return _arc_from_constraints(B, tau)
+
+
+def _stable_translations_lp(assembly: Assembly) -> TranslationSet:
+    """The paper's eight LPs on the edges of the square |d_x|, |d_y| <= 1 (Section V-C),
+    each made robust by the L1 ball of radius TOL*sqrt(2) inside lin(K)."""
+    cone = wrench_cone(assembly, facets=False)
+    F = _translation_matrix(assembly.n_parts)
+    E = np.sqrt(2.0) * _robust_directions(cone)
+    pts = []
+    for fixed in (0, 1):
+        for value in (1.0, -1.0):
+            for maximize in (False, True):
+                v = translation_extreme(F, cone.G, fixed, value, maximize, E)
+                if v is not None:
+                    d = np.empty(2)
+                    d[fixed], d[1 - fixed] = value, v
+                    pts.append(float(np.mod(np.arctan2(d[1], d[0]), 2 * np.pi)))
+    if not pts:
+        return TranslationSet("empty", ())
+    a = np.unique(np.round(np.sort(np.array(pts)), 12))
+    gaps = np.diff(np.concatenate([a, [a[0] + 2 * np.pi]]))
+    big = int(np.argmax(gaps))
+    if gaps[big] < np.pi - 1e-9:  # the P cone is the whole plane
+        return TranslationSet("full", ((0.0, 2 * np.pi),))
+    lo = float(a[(big + 1) % len(a)])
+    width = float(2 * np.pi - gaps[big])
+    if len(a) >= 2 and abs(width - np.pi) < 1e-7:
+        # endpoints alone, antipodal: a line unless some direction lies in between
+        mid_free = np.all((np.abs(np.mod(a - lo + 1e-7, 2 * np.pi) - 1e-7) < 1e-7)
+                          | (np.abs(np.mod(a - lo - np.pi + 1e-7, 2 * np.pi) - 1e-7) < 1e-7))
+        if mid_free:
+            return TranslationSet("antipodal", ((lo, lo), (lo + np.pi, lo + np.pi)))
+    return TranslationSet("arc", ((float(lo), float(lo + width)),))

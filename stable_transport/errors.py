@@ -1,0 +1,43 @@
+"""One small exception tree. Every error carries its data (the pink way)."""
+
+from __future__ import annotations
+
+
+class StableTransportError(Exception):
+    """Base class of every error this package raises on purpose."""
+
+
+class ScenarioError(StableTransportError, ValueError):
+    """Bad user input: carries the file, the key path and what to fix.
+
+    ``str(err)`` is the one line the CLI prints, e.g.
+    ``scenarios/x.yaml: parts[1].mass: must be positive, got -1``.
+    """
+
+    def __init__(self, message: str, *, file: str | None = None, key: str | None = None):
+        self.file = file
+        self.key = key
+        self.message = message
+        where = ": ".join(x for x in (file, key) if x)
+        super().__init__(f"{where}: {message}" if where else message)
+
+
+class ModelError(StableTransportError, ValueError):
+    """An inconsistent model built directly from Python (not from a scenario file)."""
+
+
+class SolverError(StableTransportError, RuntimeError):
+    """A solver failed; never read as a label. Carries the solver's status."""
+
+    def __init__(self, message: str, *, solver: str, status: object = None):
+        self.solver = solver
+        self.status = status
+        super().__init__(f"{solver}: {message} (status: {status})")
+
+
+class PlanningFailed(StableTransportError):
+    """No path was found (a normal outcome); carries the planner's status."""
+
+    def __init__(self, message: str, *, status: object = None):
+        self.status = status
+        super().__init__(message)

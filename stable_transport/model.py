@@ -1,0 +1,178 @@
+"""Model objects: parts, pusher, point contacts, assembly (Sections II and III).
+
+All coordinates are in one assembly frame fixed to the pusher. Arrays are made read-only.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import ModelError
+
+PUSHER = -1
+"""Index used for ``Contact.other`` when the other body is the pusher."""
+
+
+def _frozen(a, shape_tail=None, name="array") -> np.ndarray:
+    arr = np.array(a, dtype=float)
+    if shape_tail is not None and arr.shape[-len(shape_tail):] != shape_tail:
+        raise ModelError(f"{name} must have shape (..., {', '.join(map(str, shape_tail))}), "
+                         f"got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ModelError(f"{name} must be finite")
+    arr.setflags(write=False)
+    return arr
+
+
+def polygon_area(polygon: np.ndarray) -> float:
+    """Signed area (shoelace formula); positive for counter-clockwise vertices."""
+    x, y = polygon[:, 0], polygon[:, 1]
+    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
+
+
+def polygon_centroid(polygon: np.ndarray) -> np.ndarray:
+    """Area centroid of a simple polygon."""
+    x, y = polygon[:, 0], polygon[:, 1]
+    xn, yn = np.roll(x, -1), np.roll(y, -1)
+    cross = x * yn - xn * y
+    a = cross.sum() / 2.0
+    return np.array([((x + xn) * cross).sum() / (6 * a), ((y + yn) * cross).sum() / (6 * a)])
+
+
+def _ccw(polygon) -> np.ndarray:
+    p = np.array(polygon, dtype=float)
+    if p.ndim != 2 or p.shape[1] != 2 or len(p) < 3:
+        raise ModelError(f"a polygon needs at least 3 vertices of 2 coordinates, got {p.shape}")
+    if polygon_area(p) < 0:
+        p = p[::-1].copy()
+    return p
+
+
+@dataclass(frozen=True)
+class Part:
+    """A rigid planar part sliding on the support plane (Section II).
+
+    ``support_radius`` is r of Section IV: the distance from the CM to the farthest point of
+    the support area (default: the farthest polygon vertex from the CM).
+    """
+
+    name: str
+    polygon: np.ndarray
+    mass: float
+    mu_support: float
+    cm: np.ndarray = None  # type: ignore[assignment]
+    support_radius: float = None  # type: ignore[assignment]
+
+    def __post_init__(self):
+        poly = _frozen(_ccw(self.polygon), (2,), f"part {self.name!r} polygon")
+        object.__setattr__(self, "polygon", poly)
+        if not (self.mass > 0):
+            raise ModelError(f"part {self.name!r}: mass must be positive, got {self.mass}")
+        if not (self.mu_support > 0):
+            raise ModelError(f"part {self.name!r}: mu_support must be positive, "
+                             f"got {self.mu_support}")
+        cm = polygon_centroid(poly) if self.cm is None else self.cm
+        object.__setattr__(self, "cm", _frozen(cm, (2,), f"part {self.name!r} cm"))
+        if self.support_radius is None:
+            r = float(np.max(np.linalg.norm(poly - self.cm, axis=1)))
+            object.__setattr__(self, "support_radius", r)
+        elif not (self.support_radius > 0):
+            raise ModelError(f"part {self.name!r}: support_radius must be positive, "
+                             f"got {self.support_radius}")
+        object.__setattr__(self, "mass", float(self.mass))
+        object.__setattr__(self, "mu_support", float(self.mu_support))
+        object.__setattr__(self, "support_radius", float(self.support_radius))
+
+
+@dataclass(frozen=True)
+class Pusher:
+    """The pusher (fixture) polygon, fixed in the assembly frame; may be non-convex."""
+
+    polygon: np.ndarray
+
+    def __post_init__(self):
+        object.__setattr__(self, "polygon", _frozen(_ccw(self.polygon), (2,), "pusher polygon"))
+
+
+@dataclass(frozen=True)
+class Contact:
+    """A point contact (Section III): ``normal`` points into ``part``.
+
+    ``other`` is the index of the other part, or ``PUSHER`` (-1). A non-unit normal is
+    normalized; ``mu`` is the Coulomb coefficient of the contact (0: frictionless).
+    """
+
+    part: int
+    other: int
+    point: np.ndarray
+    normal: np.ndarray
+    mu: float = 0.0
+
+    def __post_init__(self):
+        object.__setattr__(self, "point", _frozen(self.point, (2,), "contact point"))
+        n = np.array(self.normal, dtype=float)
+        norm = float(np.linalg.norm(n)) if n.shape == (2,) else 0.0
+        if not norm > 1e-12:
+            raise ModelError(f"contact normal must be a non-zero 2-vector, got {self.normal}")
+        object.__setattr__(self, "normal", _frozen(n / norm, (2,), "contact normal"))
+        if not (self.mu >= 0):
+            raise ModelError(f"contact mu must be non-negative, got {self.mu}")
+        if self.part == self.other:
+            raise ModelError(f"a contact joins two different bodies, got part {self.part} twice")
+        object.__setattr__(self, "mu", float(self.mu))
+
+
+@dataclass(frozen=True)
+class Assembly:
+    """Parts, pusher and the pushing contacts between them (Sections II and III)."""
+
+    parts: tuple[Part, ...]
+    pusher: Pusher
+    contacts: tuple[Contact, ...]
+    gravity: float = 9.81
+    _cache: dict = field(default_factory=dict, init=False, repr=False, compare=False, hash=False)
+
+    def __post_init__(self):
+        object.__setattr__(self, "parts", tuple(self.parts))
+        object.__setattr__(self, "contacts", tuple(self.contacts))
+        n = len(self.parts)
+        if n == 0:
+            raise ModelError("an assembly needs at least one part")
+        if not (self.gravity > 0):
+            raise ModelError(f"gravity must be positive, got {self.gravity}")
+        for c in self.contacts:
+            if not (0 <= c.part < n) or not (c.other == PUSHER or 0 <= c.other < n):
+                raise ModelError(f"contact refers to a part index outside 0..{n - 1}: {c}")
+
+    @property
+    def n_parts(self) -> int:
+        return len(self.parts)
+
+    @property
+    def f_max(self) -> np.ndarray:
+        """Support friction magnitude in translation, f_max = mu_s m g, per part (n,)."""
+        return np.array([p.mu_support * p.mass * self.gravity for p in self.parts])
+
+    @property
+    def cms(self) -> np.ndarray:
+        """Centres of mass, (n, 2)."""
+        return np.array([p.cm for p in self.parts])
+
+    @property
+    def support_radii(self) -> np.ndarray:
+        """Support radii r, (n,)."""
+        return np.array([p.support_radius for p in self.parts])
+
+    def part_index(self, name: str) -> int:
+        for i, p in enumerate(self.parts):
+            if p.name == name:
+                return i
+        raise KeyError(name)
+
+    def cached(self, key, make):
+        """Memoize derived data (e.g. the wrench cone) on this immutable assembly."""
+        if key not in self._cache:
+            self._cache[key] = make()
+        return self._cache[key]
