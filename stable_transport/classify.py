@@ -10,13 +10,15 @@ Two methods give the same labels (tests/test_classify.py cross-checks them):
 
 Tolerances (normalized wrench units, see cone.py; support wrenches there are of size ~1):
 
-* The margin of a twist is the largest t such that the support polyhedra, grown by an
-  L1 ball of radius t inside lin(K), stay in K: ``min_a (-sum_i max_k a.z^{ik}) / |a|_inf``
-  (``+inf`` under force closure). It is negative when some support wrench is outside K.
-* P needs ``margin > TOL``; I needs the L-infinity distance from the support polyhedra to K
-  (the slack LP, or a facet certificate that bounds it) to exceed ``TOL``. A rotation on a
-  boundary within TOL therefore comes out U, a translation on the edge of its arc comes
-  out I. Equality constraints of K (frictionless contacts) hold to ``EQ_TOL``.
+* The margin of a twist is the largest t such that every corner combination, grown by a
+  Euclidean ball of radius t inside lin(K), stays in K: ``min_a -sum_i max_k a.z^{ik}`` over
+  the unit facet normals a (``+inf`` under force closure). It is negative when some support
+  wrench is outside K, and invariant under rigid motions of the assembly frame.
+* P needs ``margin > TOL`` (the ``lp`` method checks the L1 ball of radius ``TOL sqrt(k)``,
+  which holds that Euclidean ball); I needs the L-infinity distance from the support
+  polyhedra to K (the slack LP, or a facet certificate that bounds it) to exceed ``TOL``.
+  A rotation on a boundary within TOL therefore comes out U, a translation on the edge of
+  its arc comes out I. Equality constraints of K (frictionless contacts) hold to ``EQ_TOL``.
 """
 
 from __future__ import annotations
@@ -29,7 +31,7 @@ import numpy as np
 
 from .cone import WrenchCone, wrench_cone
 from .errors import StableTransportError
-from .lp import ConeMembership, support_gap, translation_extreme
+from .lp import ConeMembership, support_gaps, translation_extreme
 from .model import Assembly
 from .support import support_corners
 from .twist import as_twists, is_translation
@@ -109,25 +111,16 @@ def facet_values(cone: WrenchCone, corners: np.ndarray) -> FacetValues:
     if cone.A is not None and len(cone.A):
         W = cone.A @ cone.U.T  # facet normals in the full space (F, 3n)
         hmax, hmin = _sum_max_min(W, Xn, n)
-        linf = np.abs(cone.A).max(axis=1)
         l1 = np.abs(W).sum(axis=1)
-        margin = np.minimum(margin, (-hmax / linf).min(axis=1))
+        margin = np.minimum(margin, (-hmax).min(axis=1))
         cert = np.maximum(cert, (hmin / l1).max(axis=1))
     return FacetValues(margin=margin, certificate=cert)
 
 
-def _block_corners(cone: WrenchCone, Xn_one: np.ndarray) -> np.ndarray:
-    """Block-diagonal (3n, 8n) matrix of one twist's normalized corners (for the I LP)."""
-    n = cone.n_parts
-    X = np.zeros((3 * n, 8 * n))
-    for i in range(n):
-        X[3 * i:3 * i + 3, 8 * i:8 * i + 8] = Xn_one[i]
-    return X
-
-
 def _robust_directions(cone: WrenchCone) -> np.ndarray:
-    """The L1-ball vertices +-TOL U_j inside lin(K), (3n, 2k)."""
-    return TOL * np.hstack([cone.U, -cone.U])
+    """The vertices +-rho U_j of the L1 ball inside lin(K) that holds the Euclidean ball of
+    radius TOL (rho = TOL sqrt(k)), (3n, 2k)."""
+    return TOL * np.sqrt(max(cone.dim, 1)) * np.hstack([cone.U, -cone.U])
 
 
 def _lp_p_test(cone: WrenchCone, member: ConeMembership, Xn_one: np.ndarray,
@@ -190,10 +183,10 @@ def analyze(assembly: Assembly, twists, *, method: str = "facets") -> Classifica
         todo = np.asarray(todo, dtype=int)
         if cone.A is not None:
             margin = facet_values(cone, corners).margin
-    for j in todo:
-        gap = support_gap(_block_corners(cone, Xn[j]), cone.G, cone.n_parts)
-        solves += 1
-        labels[j] = "I" if gap > TOL else "U"
+    if len(todo):
+        gaps = support_gaps(Xn[todo], cone.G)
+        solves += len(todo)
+        labels[todo] = np.where(gaps > TOL, "I", "U")
     return Classification(twists=t, labels=labels, margin=margin, method=method,
                           lp_solves=solves)
 
@@ -236,7 +229,7 @@ class TranslationSet:
     kind: str
     intervals: tuple[tuple[float, float], ...]
 
-    def contains(self, angles, *, atol: float = 0.0) -> np.ndarray:
+    def contains(self, angles, *, atol: float = 1e-9) -> np.ndarray:
         a = np.mod(np.atleast_1d(np.asarray(angles, dtype=float)), 2 * np.pi)
         if self.kind == "full":
             return np.ones(a.shape, dtype=bool)
@@ -297,7 +290,7 @@ def stable_translations(assembly: Assembly, *, method: str = "facets") -> Transl
     s = np.linalg.svd(Cn, compute_uv=False) if Cn.size else np.zeros(0)
     rank = int(np.sum(s > EQ_TOL))
     B = -(cone.A @ cone.U.T @ F) if len(cone.A) else np.zeros((0, 2))
-    tau = TOL * np.abs(cone.A).max(axis=1) if len(cone.A) else np.zeros(0)
+    tau = np.full(len(cone.A), TOL)
     if rank >= 2:
         return TranslationSet("empty", ())
     if rank == 1:
@@ -317,7 +310,8 @@ def stable_translations(assembly: Assembly, *, method: str = "facets") -> Transl
 
 def _stable_translations_lp(assembly: Assembly) -> TranslationSet:
     """The paper's eight LPs on the edges of the square |d_x|, |d_y| <= 1 (Section V-C),
-    each made robust by the L1 ball of radius TOL*sqrt(2) inside lin(K)."""
+    each made robust by the L1 ball of radius TOL sqrt(2k) inside lin(K) (|d| <= sqrt 2 on
+    the square)."""
     cone = wrench_cone(assembly, facets=False)
     F = _translation_matrix(assembly.n_parts)
     E = np.sqrt(2.0) * _robust_directions(cone)
@@ -344,5 +338,6 @@ def _stable_translations_lp(assembly: Assembly) -> TranslationSet:
         mid_free = np.all((np.abs(np.mod(a - lo + 1e-7, 2 * np.pi) - 1e-7) < 1e-7)
                           | (np.abs(np.mod(a - lo - np.pi + 1e-7, 2 * np.pi) - 1e-7) < 1e-7))
         if mid_free:
-            return TranslationSet("antipodal", ((lo, lo), (lo + np.pi, lo + np.pi)))
+            b = float(np.mod(lo + np.pi, 2 * np.pi))
+            return TranslationSet("antipodal", tuple(sorted([(lo, lo), (b, b)])))
     return TranslationSet("arc", ((float(lo), float(lo + width)),))

@@ -91,45 +91,114 @@ def facet_count_bound(m: int, k: int) -> float:
     return 2.0 * math.comb(m - h - 1, h)
 
 
-def _facets(Z: np.ndarray) -> np.ndarray:
-    """Unit facet normals A (A z <= 0) of the full-dimensional cone {Z b : b >= 0}."""
+def prune_redundant(G: np.ndarray) -> np.ndarray:
+    """Drop generators that lie in the cone of the others (HiGHS membership LPs), so that
+    near-duplicate contacts (a finely split edge) do not reach the double description."""
+    from .lp import ConeMembership
+
+    keep = list(range(G.shape[1]))
+    for j in range(G.shape[1]):
+        others = [i for i in keep if i != j]
+        if others and ConeMembership(G[:, others]).contains(G[:, j]):
+            keep = others
+    return G[:, keep]
+
+
+_ROW_ORDERS = ("MAX_CUTOFF", "LEX_MIN", "MIN_INDEX", "MIX_CUTOFF")
+
+
+def _facets(G: np.ndarray, U: np.ndarray) -> np.ndarray:
+    """Facets, retrying cddlib's float arithmetic with other row orders when it reports a
+    numerical inconsistency or returns facets that miss a generator."""
+    last = None
+    for order in _ROW_ORDERS:
+        try:
+            return _facets_once(G, U, order)
+        except SolverError as exc:
+            last = exc
+    raise last
+
+
+def _facets_once(G: np.ndarray, U: np.ndarray, order: str) -> np.ndarray:
+    """Unit facet normals A (``A z <= 0``, z = U^T x) of K = {G b : b >= 0}.
+
+    pycddlib runs on the sparse generators in R^(3n) (max-cutoff row order, the fastest on
+    our assemblies); its equality rows (``lin_set``) are lin(K)'s complement and are dropped,
+    and each inequality is expressed in the coordinates of lin(K).
+    """
     import cdd
 
-    k, m = Z.shape
-    if m == 0:
-        raise SolverError("no generators", solver="cdd", status="empty")
-    rays = np.hstack([np.zeros((m, 1)), Z.T])
+    D, m = G.shape
+    rays = np.hstack([np.zeros((m, 1)), G.T])
     mat = cdd.matrix_from_array(rays.tolist(), rep_type=cdd.RepType.GENERATOR)
     try:
-        poly = cdd.polyhedron_from_matrix(mat)
+        poly = cdd.polyhedron_from_matrix(mat, row_order=getattr(cdd.RowOrderType, order))
         ineq = cdd.copy_inequalities(poly)
     except Exception as exc:  # cddlib numerical failure
         raise SolverError(str(exc), solver="cdd", status=type(exc).__name__) from exc
-    H = np.array(ineq.array, dtype=float).reshape(-1, k + 1)
-    rows = [-H[i, 1:] for i in range(len(H))]  # b + A z >= 0 with b = 0  ->  (-A) z <= 0
-    for i in ineq.lin_set:  # an equality in a full-dimensional cone only from round-off
-        rows.append(H[i, 1:])
-    A = np.array([r for r in rows if np.linalg.norm(r) > 1e-12]).reshape(-1, k)
-    A = A / np.linalg.norm(A, axis=1, keepdims=True) if len(A) else A
+    H = np.array(ineq.array, dtype=float).reshape(-1, D + 1)
+    keep = np.setdiff1d(np.arange(len(H)), np.fromiter(ineq.lin_set, int, len(ineq.lin_set)))
+    A = -H[keep, 1:] @ U  # b + W x >= 0 with b = 0  ->  (-W) x <= 0, in lin(K) coordinates
+    A = A[np.linalg.norm(A, axis=1) > 1e-12]
+    A = A / np.linalg.norm(A, axis=1, keepdims=True) if len(A) else A.reshape(0, U.shape[1])
     # Sanity: every generator satisfies every facet.
-    if len(A) and np.max(A @ (Z / np.linalg.norm(Z, axis=0))) > 1e-7:
+    if len(A) and np.max(A @ (U.T @ G)) > 1e-7:
         raise SolverError("facets do not contain the generators", solver="cdd",
                           status="inconsistent")
     return A
 
 
+FACET_TIME_LIMIT = 60.0
+"""Seconds the double description may take before we give up on facets (``A`` is None)."""
+_INPROCESS_DIM = 15
+"""Cones of at most this dimension are always fast enough to compute in-process."""
+
+
+def _facets_limited(G: np.ndarray, U: np.ndarray, time_limit: float) -> np.ndarray | None:
+    """``_facets`` in a forked child process killed after ``time_limit`` seconds (cddlib
+    cannot be interrupted in-process). None when it ran out of time."""
+    import multiprocessing as mp
+
+    ctx = mp.get_context("fork")
+    recv, send = ctx.Pipe(duplex=False)
+
+    def child():
+        try:
+            send.send(("ok", _facets(G, U)))
+        except BaseException as exc:  # noqa: BLE001 - sent to the parent and re-raised
+            send.send(("error", exc))
+
+    proc = ctx.Process(target=child, daemon=True)
+    proc.start()
+    try:
+        if not recv.poll(time_limit):
+            return None
+        kind, value = recv.recv()
+    finally:
+        if proc.is_alive():
+            proc.kill()
+        proc.join()
+    if kind == "error":
+        raise value
+    return value
+
+
 def wrench_cone(assembly: Assembly, *, facets: bool = True,
-                max_facets: float = 2e6) -> WrenchCone:
+                time_limit: float | None = None) -> WrenchCone:
     """The assembly's generatable wrench cone, cached on the assembly.
 
-    With ``facets=True`` the facets are computed unless the upper-bound estimate exceeds
-    ``max_facets``, in which case ``A`` is None (callers fall back to linear programs).
+    With ``facets=True`` the facets are computed, unless the double description takes longer
+    than ``time_limit`` seconds (default ``FACET_TIME_LIMIT``): then ``A`` is None and callers
+    fall back to linear programs.
     """
-    key = ("wrench_cone", facets, max_facets)
-    return assembly.cached(key, lambda: _build(assembly, facets, max_facets))
+    limit = FACET_TIME_LIMIT if time_limit is None else time_limit
+    if not facets:
+        return assembly.cached(("wrench_cone", False), lambda: _build(assembly, False, limit))
+    cone = assembly.cached(("wrench_cone", True), lambda: _build(assembly, True, limit))
+    return cone
 
 
-def _build(assembly: Assembly, facets: bool, max_facets: float) -> WrenchCone:
+def _build(assembly: Assembly, facets: bool, time_limit: float) -> WrenchCone:
     n = assembly.n_parts
     T = normalization(assembly)
     G = T @ pushing_generators(assembly)
@@ -144,6 +213,10 @@ def _build(assembly: Assembly, facets: bool, max_facets: float) -> WrenchCone:
     if facets:
         if k == 0:
             A = np.zeros((0, 0))
-        elif facet_count_bound(G.shape[1], k) <= max_facets:
-            A = _facets(U.T @ G)
+        else:
+            Gp = prune_redundant(G)
+            try:
+                A = _facets(Gp, U) if k <= _INPROCESS_DIM else _facets_limited(Gp, U, time_limit)
+            except SolverError:
+                A = None  # cddlib failed in every row order: the classifier uses LPs
     return WrenchCone(T=T, G=G, U=U, N=N, A=A, n_parts=n)

@@ -105,33 +105,51 @@ class ConeMembership:
         return _run(self._h) == "optimal"
 
 
-def support_gap(X: np.ndarray, G: np.ndarray, n_parts: int) -> float:
-    """L-infinity distance between the support polytope and the wrench cone (the I test).
+def support_gaps(Xn: np.ndarray, G: np.ndarray, *, chunk: int = 128) -> np.ndarray:
+    """L-infinity distance between each twist's support polyhedra and the wrench cone.
 
-    ``min t`` over ``a`` (one simplex per part, 8 corners each), ``b >= 0`` subject to
-    ``|X a - G b| <= t`` componentwise, where X (3n, 8n) is block diagonal with each
-    part's normalized corners (Section V-A with a slack; zero means feasible).
+    The I test of Section V-A with a slack: ``min t`` over ``a^i`` (one simplex per part over
+    its 8 corners) and ``b >= 0`` subject to ``|S a - G b| <= t`` componentwise; zero means
+    feasible (not I). ``Xn`` (B, n, 3, 8) normalized corners, ``G`` (3n, M) generators.
+    Twists are solved ``chunk`` at a time as one block-diagonal LP (the blocks share no
+    variable, so minimizing the sum of the t's minimizes each).
     """
-    D, na = X.shape
-    M = G.shape[1]
-    nc = na // n_parts
-    # columns: a (na), b (M), t (1)
-    ones = np.ones((D, 1))
-    top = sp.hstack([sp.csr_matrix(X), sp.csr_matrix(-G), sp.csr_matrix(-ones)])
-    bot = sp.hstack([sp.csr_matrix(-X), sp.csr_matrix(G), sp.csr_matrix(-ones)])
-    simplex = sp.hstack([sp.kron(sp.eye(n_parts), np.ones((1, nc))),
-                         sp.csr_matrix((n_parts, M + 1))])
-    A = sp.vstack([top, bot, simplex]).tocsc()
-    lo = np.concatenate([np.full(2 * D, -np.inf), np.ones(n_parts)])
-    hi = np.concatenate([np.zeros(2 * D), np.ones(n_parts)])
-    c = np.zeros(na + M + 1)
-    c[-1] = 1.0
-    h = _highs()
-    _pass(h, c, A, lo, hi, np.zeros(na + M + 1), np.full(na + M + 1, np.inf))
-    if _run(h) != "optimal":
-        raise SolverError("the slack I test cannot be infeasible", solver="HiGHS",
-                          status="infeasible")
-    return float(h.getInfo().objective_function_value)
+    Xn = np.asarray(Xn, dtype=float)
+    B, n = Xn.shape[:2]
+    D, M = G.shape
+    na = 8 * n
+    R, C = 2 * D + n, na + M + 1
+    tmpl = np.zeros((R, C))
+    tmpl[:D, na:na + M] = -G
+    tmpl[D:2 * D, na:na + M] = G
+    tmpl[:2 * D, -1] = -1.0
+    for i in range(n):
+        tmpl[2 * D + i, 8 * i:8 * i + 8] = 1.0
+    row_lo = np.concatenate([np.full(2 * D, -np.inf), np.ones(n)])
+    row_hi = np.concatenate([np.zeros(2 * D), np.ones(n)])
+    out = np.empty(B)
+    for s in range(0, B, chunk):
+        X = Xn[s:s + chunk]
+        b = len(X)
+        blocks = np.broadcast_to(tmpl, (b, R, C)).copy()
+        S = np.zeros((b, D, na))
+        for i in range(n):
+            S[:, 3 * i:3 * i + 3, 8 * i:8 * i + 8] = X[:, i]
+        blocks[:, :D, :na] = S
+        blocks[:, D:2 * D, :na] = -S
+        bj, r, c = np.nonzero(blocks)
+        A = sp.csc_matrix((blocks[bj, r, c], (bj * R + r, bj * C + c)), shape=(b * R, b * C))
+        cost = np.zeros((b, C))
+        cost[:, -1] = 1.0
+        h = _highs()
+        _pass(h, cost.ravel(), A, np.tile(row_lo, b), np.tile(row_hi, b), np.zeros(b * C),
+              np.full(b * C, np.inf))
+        if _run(h) != "optimal":
+            raise SolverError("the slack I test cannot be infeasible", solver="HiGHS",
+                              status="infeasible")
+        x = np.asarray(h.getSolution().col_value).reshape(b, C)
+        out[s:s + b] = np.maximum(x[:, -1], 0.0)
+    return out
 
 
 def translation_extreme(F: np.ndarray, G: np.ndarray, fixed: int, fixed_value: float,
