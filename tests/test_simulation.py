@@ -1,0 +1,202 @@
+"""MuJoCo physics check (issue 5): short, coarse pushes whose outcome is not in doubt."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from stable_transport import simulation as sim
+from stable_transport.classify import classify
+from stable_transport.model import PUSHER, Assembly, Contact, Part, Pusher, polygon_area
+from stable_transport.twist import translation_twist
+
+UNITS = {"length": "mm", "mass": "kg"}
+FAST = sim.QUICK  # 2 ms steps, 0.1 s settling, half an assembly size of travel
+
+
+def fence(mu: float) -> Assembly:
+    """A 40 x 40 mm, 0.1 kg block against a straight fence along x = 0 (normal +x)."""
+    block = Part("block", [(0, -20), (40, -20), (40, 20), (0, 20)], 0.1, 0.5)
+    pusher = Pusher([(-10, -50), (0, -50), (0, 50), (-10, 50)])
+    contacts = [Contact(0, PUSHER, (0, -20), (1, 0), mu), Contact(0, PUSHER, (0, 20), (1, 0), mu)]
+    return Assembly((block,), pusher, contacts)
+
+
+FENCE_YAML = """\
+name: block against a frictional fence
+units: {length: mm, mass: kg}
+gravity: 9810
+pusher:
+  polygon: [[-10, -50], [0, -50], [0, 50], [-10, 50]]
+parts:
+  - name: block
+    polygon: [[0, -20], [40, -20], [40, 20], [0, 20]]
+    mass: 0.1
+    mu_support: 0.5
+contact_mu: 0.5
+contacts: auto
+"""
+
+
+def args(scenario, **kw) -> argparse.Namespace:
+    base = dict(scenario=str(scenario), twist=None, cor=None, sense=None, translate=None,
+                trajectory=None, out=None, duration=None, json=True)
+    base.update(kw)
+    return argparse.Namespace(**base)
+
+
+# ------------------------------------------------------------------------------ the three pushes
+
+
+def test_p_translation_into_frictional_fence_stays_assembled():
+    a = fence(0.5)
+    twist = translation_twist(math.radians(10))[0]  # 10 deg off the normal, cone is 26.6 deg
+    assert classify(a, twist)[0] == "P"
+    out, res = sim.check_push(a, twist, units=UNITS, config=FAST)
+    assert out.assembled, out
+    assert out.failure is None
+    assert out.max_drift < 0.25 * out.drift_threshold
+    assert out.max_penetration < 0.1 * out.drift_threshold
+    assert res.touching_pusher.all()
+    # the pusher really moved half an assembly size along the twist
+    travelled = np.linalg.norm(res.pusher[-1, :2] - res.pusher[0, :2])
+    assert travelled == pytest.approx(0.5 * res.size, rel=0.05)
+
+
+def test_i_translation_pulled_away_separates():
+    a = fence(0.5)
+    twist = translation_twist(math.pi)[0]  # the fence moves away from the block
+    assert classify(a, twist)[0] == "I"
+    out, res = sim.check_push(a, twist, units=UNITS, config=FAST)
+    assert not out.assembled
+    assert out.failure == "separated from the pusher"
+    assert res.stopped_early
+    assert not res.touching_pusher[-1].any()
+
+
+def test_i_translation_sideways_along_frictionless_fence_slides():
+    a = fence(0.0)
+    twist = translation_twist(math.radians(45))[0]
+    assert classify(a, twist)[0] == "I"
+    out, res = sim.check_push(a, twist, units=UNITS, config=FAST)
+    assert not out.assembled
+    assert out.failure == "slid along the pusher"
+    rel = res.relative[-1, 0]
+    assert rel[1] < -out.drift_threshold  # it lags behind along the fence (-y in pusher frame)
+    assert abs(rel[0] - res.relative[0, 0, 0]) < 0.1 * out.drift_threshold  # still on the fence
+
+
+def test_trajectory_csv_of_two_p_segments_stays_assembled(tmp_path, capsys):
+    scen = tmp_path / "fence.yaml"
+    scen.write_text(FENCE_YAML)
+    # two straight segments, 0 deg then 15 deg off the fence normal, 20 mm/s, from (100, 50, 30 deg)
+    th = math.radians(30)
+    v1 = np.array([20.0, 0.0, 0.0])
+    v2 = 20.0 * np.array([math.cos(math.radians(15)), math.sin(math.radians(15)), 0.0])
+    p0 = np.array([100.0, 50.0, th])
+    p1 = sim.compose(p0, sim.se2_exp(v1, 1.0))
+    p2 = sim.compose(p1, sim.se2_exp(v2, 1.0))
+    rows = [(0.0, *p0, *v1), (1.0, *p1, *v2), (2.0, *p2, *v2)]
+    csv_path = tmp_path / "traj.csv"
+    csv_path.write_text("t,x,y,theta,vx,vy,w,label\n"
+                        + "".join(",".join(f"{v:.10g}" for v in r) + ",P\n" for r in rows))
+    out_dir = tmp_path / "out"
+    rc = sim.run_simulate_cli(args(scen, trajectory=str(csv_path), out=str(out_dir)))
+    assert rc == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["assembled"] is True and report["failure"] is None
+    assert report["max_drift"] < report["drift_threshold"]
+    assert report["max_drift_angle"] < 2.0
+    assert (out_dir / "poses.csv").stat().st_size > 0
+    assert (out_dir / "poses.png").read_bytes()[:4] == b"\x89PNG"
+    # the pusher ended where the CSV ends (poses.csv holds the pusher pose over time)
+    last = (out_dir / "poses.csv").read_text().strip().splitlines()[-1].split(",")
+    assert np.allclose([float(x) for x in last[1:4]], p2, atol=1e-6)
+
+
+# ------------------------------------------------------------------------------ building blocks
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.floats(-2, 2), st.floats(-2, 2), st.floats(-3, 3), st.floats(0, 2))
+def test_se2_exp_matches_many_small_steps(vx, vy, w, t):
+    xi = np.array([vx, vy, w])
+    exact = sim.se2_exp(xi, t)
+    pose = np.zeros(3)
+    n = 2000
+    for _ in range(n):  # first-order steps in the body frame converge to exp(t xi)
+        pose = sim.compose(pose, xi * (t / n))
+    assert np.allclose(exact, pose, atol=5e-3)
+    # exp((s + t) xi) = exp(s xi) o exp(t xi), and relative() undoes compose()
+    a, b = sim.se2_exp(xi, 0.3), sim.se2_exp(xi, t)
+    assert np.allclose(sim.compose(a, b), sim.se2_exp(xi, 0.3 + t), atol=1e-9)
+    back = sim.relative(a, sim.compose(a, b))  # angles come back wrapped to [-pi, pi)
+    assert np.allclose(back[:2], b[:2], atol=1e-9)
+    assert abs(math.remainder(back[2] - b[2], 2 * math.pi)) < 1e-9
+
+
+def test_point_at_cor_stays_fixed():
+    xi = np.array([2.0, -1.0, 0.5])  # COR (-vy/w, vx/w) = (2, 4)
+    t = np.linspace(0, 5, 7)
+    poses = sim.compose(np.zeros(3), sim.se2_exp(xi, t))
+    cor_world = sim._apply(poses, np.array([[2.0, 4.0]]))[:, 0]
+    assert np.allclose(cor_world, [2.0, 4.0])
+
+
+def test_convex_pieces_of_an_l_shape():
+    ell = np.array([(0, 0), (4, 0), (4, 1), (1, 1), (1, 3), (0, 3)], dtype=float)
+    pieces = sim.convex_pieces(ell)
+    assert len(pieces) == 2
+    assert all(sim.is_convex(p) for p in pieces)
+    assert sum(polygon_area(p) for p in pieces) == pytest.approx(polygon_area(ell))
+    square = np.array([(0, 0), (1, 0), (1, 1), (0, 1)], dtype=float)
+    assert len(sim.convex_pieces(square)) == 1
+
+
+def test_model_units_and_nonconvex_parts():
+    # an L-shaped part (mesh pieces) in an L-shaped pusher corner, in cm and grams
+    ell = [(0, 0), (6, 0), (6, 2), (2, 2), (2, 5), (0, 5)]
+    part = Part("ell", ell, 150.0, 0.4)
+    pusher = Pusher([(-1, -1), (8, -1), (8, 0), (0, 0), (0, 7), (-1, 7)])
+    contacts = [Contact(0, PUSHER, (0, 0), (0, 1), 0.3), Contact(0, PUSHER, (6, 0), (0, 1), 0.3),
+                Contact(0, PUSHER, (0, 0), (1, 0), 0.3), Contact(0, PUSHER, (0, 5), (1, 0), 0.3)]
+    a = Assembly((part,), pusher, contacts)
+    sm = sim.build_model(a, {"length": "cm", "mass": "g"}, FAST)
+    assert sm.length_scale == 0.01 and sm.size == pytest.approx(math.hypot(6, 5) * 0.01)
+    assert 'type="mesh"' in sm.xml  # the L part is two convex prisms
+    total = sum(sm.model.body_mass[sm.model.body(f"{b}0").id] for b in ("part", "foot"))
+    assert total == pytest.approx(0.150)
+    out, res = sim.check_push(a, translation_twist(math.radians(45))[0],
+                              units={"length": "cm", "mass": "g"}, config=FAST)
+    assert out.assembled, out
+    assert res.settle_shift < out.drift_threshold
+
+
+def test_bad_input_exits_2(tmp_path, capsys):
+    scen = tmp_path / "fence.yaml"
+    scen.write_text(FENCE_YAML)
+    bad = tmp_path / "bad.csv"
+    bad.write_text("t,x,y\n0,0,0\n")
+    assert sim.run_simulate_cli(args(scen, trajectory=str(bad))) == 2
+    err = capsys.readouterr().err
+    assert "bad.csv" in err and "missing column" in err and "Traceback" not in err
+    assert sim.run_simulate_cli(args(scen, twist=[0.0, 0.0, 0.0])) == 2
+    assert "--twist" in capsys.readouterr().err
+    assert sim.run_simulate_cli(args(scen)) == 2
+    assert "exactly one" in capsys.readouterr().err
+    assert sim.run_simulate_cli(args(tmp_path / "missing.yaml", translate=0.0)) == 2
+
+
+def test_summary_output(tmp_path, capsys):
+    scen = tmp_path / "fence.yaml"
+    scen.write_text(FENCE_YAML)
+    rc = sim.run_simulate_cli(args(scen, translate=180.0, json=False, duration=0.5))
+    assert rc == 0
+    text = capsys.readouterr().out
+    assert "broke (separated from the pusher)" in text and "max drift" in text
