@@ -39,7 +39,11 @@ from .twist import as_twists, is_translation
 TOL = 1e-6
 EQ_TOL = 1e-9
 MAX_LP_COMBINATIONS = 200_000
-_CHUNK = 2_000_000  # floats per facet-evaluation chunk
+"""method='lp' refuses assemblies with more than this many corner combinations (8^n)."""
+FALLBACK_LPS = 50_000
+"""When facets are unavailable, the P test enumerates combinations only if it needs at most
+this many LPs per twist (8^n x 2k); beyond, rotations are labelled I or U, never P."""
+_CHUNK = 1_000_000  # floats per facet-evaluation chunk (cache-sized)
 
 
 class Label(str, Enum):
@@ -62,6 +66,8 @@ class Classification:
     margin: np.ndarray
     method: str
     lp_solves: int = 0
+    note: str = ""
+    """Why a faster or exact path was not available (empty when all went as asked)."""
 
 
 @dataclass(frozen=True)
@@ -80,18 +86,22 @@ def _normalized(cone: WrenchCone, corners: np.ndarray) -> np.ndarray:
 
 
 def _sum_max_min(W: np.ndarray, Xn: np.ndarray, n: int):
-    """For rows w of W (R, 3n): sum_i max_k and sum_i min_k of w_i . x^{ik}, each (N, R)."""
+    """For rows w of W (R, 3n): sum_i max_k and sum_i min_k of w_i . x^{ik}, each (N, R).
+
+    One batched matrix product per chunk: (n, R, 3) @ (n, 3, 8*c)."""
     N = Xn.shape[0]
     R = W.shape[0]
-    smax = np.empty((N, R))
-    smin = np.empty((N, R))
-    Wb = W.reshape(R, n, 3)
+    smax = np.zeros((N, R))
+    smin = np.zeros((N, R))
+    Wb = np.ascontiguousarray(W.reshape(R, n, 3).transpose(1, 0, 2))  # (n, R, 3)
     step = max(1, _CHUNK // max(1, n * 8 * R))
     for s in range(0, N, step):
         x = Xn[s:s + step]  # (c, n, 3, 8)
-        v = np.einsum("rnj,cnjk->cnrk", Wb, x)  # (c, n, R, 8)
-        smax[s:s + step] = v.max(axis=3).sum(axis=1)
-        smin[s:s + step] = v.min(axis=3).sum(axis=1)
+        c = len(x)
+        X = np.ascontiguousarray(x.transpose(1, 2, 3, 0)).reshape(n, 3, 8 * c)
+        v = np.matmul(Wb, X).reshape(n, R, 8, c)  # corners on a middle axis: fast reductions
+        smax[s:s + c] = v.max(axis=2).sum(axis=0).T
+        smin[s:s + c] = v.min(axis=2).sum(axis=0).T
     return smax, smin
 
 
@@ -152,7 +162,12 @@ def analyze(assembly: Assembly, twists, *, method: str = "facets") -> Classifica
     labels = np.full(len(t), "U", dtype="<U1")
     margin = np.full(len(t), np.nan)
     solves = 0
+    note = ""
     use_facets = method == "facets" and cone.A is not None
+    n = assembly.n_parts
+    if method == "facets" and cone.A is None:
+        note = ("the wrench cone's facets could not be computed (double description timed out "
+                "or failed numerically); fell back to linear programs")
     if use_facets:
         fv = facet_values(cone, corners)
         margin = fv.margin
@@ -163,15 +178,21 @@ def analyze(assembly: Assembly, twists, *, method: str = "facets") -> Classifica
         labels[certain_i] = "I"
         todo = np.flatnonzero(~p & ~trans & ~certain_i)
     else:
-        n = assembly.n_parts
-        n_lp = (8 ** n) * 2 * max(cone.dim, 1) * int(np.sum(~trans)) + int(np.sum(trans))
-        if n_lp > MAX_LP_COMBINATIONS * max(1, len(t)) or 8 ** n > MAX_LP_COMBINATIONS:
+        enumerate_p = (8 ** n <= MAX_LP_COMBINATIONS if method == "lp"
+                       else 8 ** n * 2 * max(cone.dim, 1) <= FALLBACK_LPS)
+        if not enumerate_p and method == "lp":
             raise StableTransportError(
                 f"method='lp' enumerates 8^{n} = {8 ** n} corner combinations per twist; "
                 "use method='facets'")
+        if not enumerate_p:
+            note += (f"; the P test would need 8^{n} = {8 ** n} LP blocks per twist, so rotations "
+                     "are labelled I or U only (never P)")
         member = ConeMembership(cone.G)
         todo = []
         for j in range(len(t)):
+            if not (enumerate_p or trans[j]):
+                todo.append(j)
+                continue
             ok, k = _lp_p_test(cone, member, Xn[j], bool(trans[j]))
             solves += k
             if ok:
@@ -188,7 +209,7 @@ def analyze(assembly: Assembly, twists, *, method: str = "facets") -> Classifica
         solves += len(todo)
         labels[todo] = np.where(gaps > TOL, "I", "U")
     return Classification(twists=t, labels=labels, margin=margin, method=method,
-                          lp_solves=solves)
+                          lp_solves=solves, note=note)
 
 
 def classify(assembly: Assembly, twists, *, method: str = "facets") -> np.ndarray:

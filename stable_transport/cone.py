@@ -104,19 +104,51 @@ def prune_redundant(G: np.ndarray) -> np.ndarray:
     return G[:, keep]
 
 
-_ROW_ORDERS = ("MAX_CUTOFF", "LEX_MIN", "MIN_INDEX", "MIX_CUTOFF")
+def pusher_first_order(G: np.ndarray, n: int) -> np.ndarray:
+    """Column order of G by breadth-first depth from the pusher of the parts each generator
+    touches (the double description runs much faster when it grows the cone outward from
+    the pusher: 1 s instead of 10 s on a chain of 7 blocks)."""
+    touched = [np.unique(np.flatnonzero(np.abs(G[:, j]) > 1e-14) // 3) for j in range(G.shape[1])]
+    depth = np.full(n, np.inf)
+    frontier = {int(t[0]) for t in touched if len(t) == 1}
+    d = 0
+    while frontier:
+        for i in frontier:
+            depth[i] = d
+        nxt = set()
+        for t in touched:
+            if len(t) == 2 and any(depth[i] == d for i in t):
+                nxt |= {int(i) for i in t if not np.isfinite(depth[i])}
+        frontier, d = nxt, d + 1
+    key = [(max(depth[t]) if len(t) else 0.0, max(t) if len(t) else 0) for t in touched]
+    return np.array(sorted(range(len(key)), key=lambda j: key[j]), dtype=int)
 
 
-def _facets(G: np.ndarray, U: np.ndarray) -> np.ndarray:
-    """Facets, retrying cddlib's float arithmetic with other row orders when it reports a
-    numerical inconsistency or returns facets that miss a generator."""
-    last = None
+_ROW_ORDERS = ("MAX_CUTOFF", "MIN_INDEX", "LEX_MIN", "MIX_CUTOFF")
+"""cddlib row orders tried; float double description can fail, or silently miss facets,
+depending on the order, so two successful orders are merged (``_merge``)."""
+
+
+def _merge(parts: list[np.ndarray]) -> np.ndarray:
+    """Union of facet lists (unit rows), duplicates removed."""
+    A = np.vstack(parts)
+    _, idx = np.unique(np.round(A, 8), axis=0, return_index=True)
+    return A[np.sort(idx)]
+
+
+def _facets(G: np.ndarray, U: np.ndarray, want: int = 2) -> np.ndarray:
+    """Facets from the first ``want`` row orders that succeed, merged."""
+    found, last = [], None
     for order in _ROW_ORDERS:
         try:
-            return _facets_once(G, U, order)
+            found.append(_facets_once(G, U, order))
         except SolverError as exc:
             last = exc
-    raise last
+        if len(found) == want:
+            break
+    if not found:
+        raise last
+    return _merge(found)
 
 
 def _facets_once(G: np.ndarray, U: np.ndarray, order: str) -> np.ndarray:
@@ -155,32 +187,57 @@ _INPROCESS_DIM = 15
 
 
 def _facets_limited(G: np.ndarray, U: np.ndarray, time_limit: float) -> np.ndarray | None:
-    """``_facets`` in a forked child process killed after ``time_limit`` seconds (cddlib
-    cannot be interrupted in-process). None when it ran out of time."""
+    """Race row orders two at a time in forked child processes (cddlib cannot be
+    interrupted in-process). The first result is kept; the other of its pair is merged in if
+    it arrives within twice the first one's time; when both of a pair fail numerically the
+    next pair runs. None when nothing finished within ``time_limit`` seconds."""
     import multiprocessing as mp
+    import time
+    from multiprocessing.connection import wait
 
     ctx = mp.get_context("fork")
-    recv, send = ctx.Pipe(duplex=False)
+    start = time.monotonic()
+    deadline = start + time_limit
+    found, errors = [], []
+    for pair in (_ROW_ORDERS[:2], _ROW_ORDERS[2:]):  # two at a time: one per core
+        procs, pending = [], []
+        for order in pair:
+            recv, send = ctx.Pipe(duplex=False)
 
-    def child():
+            def child(send=send, order=order):
+                try:
+                    send.send(("ok", _facets_once(G, U, order)))
+                except BaseException as exc:  # noqa: BLE001 - sent to the parent
+                    send.send(("error", f"{type(exc).__name__}: {exc}"))
+
+            proc = ctx.Process(target=child, daemon=True)
+            proc.start()
+            procs.append(proc)
+            pending.append(recv)
+        t0 = time.monotonic()
         try:
-            send.send(("ok", _facets(G, U)))
-        except BaseException as exc:  # noqa: BLE001 - sent to the parent and re-raised
-            send.send(("error", exc))
-
-    proc = ctx.Process(target=child, daemon=True)
-    proc.start()
-    try:
-        if not recv.poll(time_limit):
-            return None
-        kind, value = recv.recv()
-    finally:
-        if proc.is_alive():
-            proc.kill()
-        proc.join()
-    if kind == "error":
-        raise value
-    return value
+            while pending:
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    break
+                for r in wait(pending, timeout=left):
+                    pending.remove(r)
+                    kind, value = r.recv()
+                    (found if kind == "ok" else errors).append(value)
+                if found and pending:
+                    deadline = min(deadline, t0 + 2.0 * (time.monotonic() - t0) + 1.0)
+        finally:
+            for proc in procs:
+                if proc.is_alive():
+                    proc.kill()
+                proc.join()
+        if found or time.monotonic() >= deadline:
+            break
+    if found:
+        return _merge(found)
+    if errors:
+        raise SolverError(errors[0], solver="cdd", status="failed in every row order")
+    return None
 
 
 def wrench_cone(assembly: Assembly, *, facets: bool = True,
@@ -215,6 +272,7 @@ def _build(assembly: Assembly, facets: bool, time_limit: float) -> WrenchCone:
             A = np.zeros((0, 0))
         else:
             Gp = prune_redundant(G)
+            Gp = Gp[:, pusher_first_order(Gp, n)]
             try:
                 A = _facets(Gp, U) if k <= _INPROCESS_DIM else _facets_limited(Gp, U, time_limit)
             except SolverError:
