@@ -43,7 +43,7 @@ MAX_LP_COMBINATIONS = 200_000
 FALLBACK_LPS = 50_000
 """When facets are unavailable, the P test enumerates combinations only if it needs at most
 this many LPs per twist (8^n x 2k); beyond, rotations are labelled I or U, never P."""
-_CHUNK = 1_000_000  # floats per facet-evaluation chunk (cache-sized)
+_CHUNK = 4_000_000  # floats per facet-evaluation chunk
 
 
 class Label(str, Enum):
@@ -72,10 +72,13 @@ class Classification:
 
 @dataclass(frozen=True)
 class FacetValues:
-    """Per twist: P margin, I certificate (L-inf distance lower bound) and span residual."""
+    """Per twist: the P margin; ``certificate``, a lower bound of the L-infinity distance from
+    the support polyhedra to K (> TOL proves I); ``feasible``, True where a point of the
+    support polyhedra (the corners' centroid) lies in K, which proves not I."""
 
     margin: np.ndarray
     certificate: np.ndarray
+    feasible: np.ndarray
 
 
 def _normalized(cone: WrenchCone, corners: np.ndarray) -> np.ndarray:
@@ -85,23 +88,26 @@ def _normalized(cone: WrenchCone, corners: np.ndarray) -> np.ndarray:
     return np.einsum("nij,Nnjk->Nnik", blocks, corners)
 
 
-def _sum_max_min(W: np.ndarray, Xn: np.ndarray, n: int):
-    """For rows w of W (R, 3n): sum_i max_k and sum_i min_k of w_i . x^{ik}, each (N, R).
-
-    One batched matrix product per chunk: (n, R, 3) @ (n, 3, 8*c)."""
+def _sum_max_min(plan, Xn: np.ndarray):
+    """For the rows w of a ``RowPlan`` (R, 3n): sum_i max_k and sum_i min_k of
+    w_i . x^{ik}, each (N, R). Per part, one matrix product against its distinct unit
+    directions, reductions over the 8 corners, then a gather scaled per row."""
     N = Xn.shape[0]
-    R = W.shape[0]
+    R = plan.W.shape[0]
     smax = np.zeros((N, R))
     smin = np.zeros((N, R))
-    Wb = np.ascontiguousarray(W.reshape(R, n, 3).transpose(1, 0, 2))  # (n, R, 3)
-    step = max(1, _CHUNK // max(1, n * 8 * R))
+    width = max(len(d) for d in plan.dirs) + R
+    step = max(1, _CHUNK // max(1, 8 * width))
     for s in range(0, N, step):
         x = Xn[s:s + step]  # (c, n, 3, 8)
         c = len(x)
-        X = np.ascontiguousarray(x.transpose(1, 2, 3, 0)).reshape(n, 3, 8 * c)
-        v = np.matmul(Wb, X).reshape(n, R, 8, c)  # corners on a middle axis: fast reductions
-        smax[s:s + c] = v.max(axis=2).sum(axis=0).T
-        smin[s:s + c] = v.min(axis=2).sum(axis=0).T
+        for i, u in enumerate(plan.dirs):
+            v = (np.ascontiguousarray(x[:, i].transpose(2, 0, 1)).reshape(8 * c, 3) @ u.T)
+            v = v.reshape(8, c, len(u))
+            sc = plan.scale[i]
+            idx = plan.index[i]
+            smax[s:s + c] += v.max(axis=0)[:, idx] * sc
+            smin[s:s + c] += v.min(axis=0)[:, idx] * sc
     return smax, smin
 
 
@@ -112,19 +118,23 @@ def facet_values(cone: WrenchCone, corners: np.ndarray) -> FacetValues:
     N = Xn.shape[0]
     margin = np.full(N, np.inf)
     cert = np.full(N, -np.inf)
+    centroid = Xn.mean(axis=3).reshape(N, 3 * n)
+    feasible = np.ones(N, dtype=bool)
     if cone.N.shape[1]:  # equality constraints N^T x = 0
-        vmax, vmin = _sum_max_min(cone.N.T, Xn, n)
+        vmax, vmin = _sum_max_min(cone.span_plan, Xn)
         resid = np.maximum(vmax, -vmin).max(axis=1)
         l1 = np.abs(cone.N).sum(axis=0)
         cert = np.maximum(cert, (np.maximum(vmin, -vmax) / l1).max(axis=1))
         margin = np.where(resid > EQ_TOL, -resid, margin)
+        feasible &= np.abs(centroid @ cone.N).max(axis=1) <= EQ_TOL
     if cone.A is not None and len(cone.A):
-        W = cone.A @ cone.U.T  # facet normals in the full space (F, 3n)
-        hmax, hmin = _sum_max_min(W, Xn, n)
+        W = cone.facet_plan.W  # facet normals in the full space (F, 3n)
+        hmax, hmin = _sum_max_min(cone.facet_plan, Xn)
         l1 = np.abs(W).sum(axis=1)
         margin = np.minimum(margin, (-hmax).min(axis=1))
         cert = np.maximum(cert, (hmin / l1).max(axis=1))
-    return FacetValues(margin=margin, certificate=cert)
+        feasible &= (centroid @ W.T).max(axis=1) <= 0.0
+    return FacetValues(margin=margin, certificate=cert, feasible=feasible)
 
 
 def _robust_directions(cone: WrenchCone) -> np.ndarray:
@@ -176,7 +186,8 @@ def analyze(assembly: Assembly, twists, *, method: str = "facets") -> Classifica
         labels[trans & ~p] = "I"
         certain_i = ~p & ~trans & (fv.certificate > TOL)
         labels[certain_i] = "I"
-        todo = np.flatnonzero(~p & ~trans & ~certain_i)
+        # U where a support wrench combination is generatable (not I) and not P: no LP needed
+        todo = np.flatnonzero(~p & ~trans & ~certain_i & ~fv.feasible)
     else:
         enumerate_p = (8 ** n <= MAX_LP_COMBINATIONS if method == "lp"
                        else 8 ** n * 2 * max(cone.dim, 1) <= FALLBACK_LPS)

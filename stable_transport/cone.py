@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -58,12 +59,42 @@ class WrenchCone:
     def n_facets(self) -> int | None:
         return None if self.A is None else len(self.A)
 
+    @cached_property
+    def facet_plan(self) -> RowPlan | None:
+        """Facet normals in the full space, W = A U^T (F, 3n), ready for batched evaluation."""
+        return None if self.A is None or not len(self.A) else RowPlan(self.A @ self.U.T,
+                                                                      self.n_parts)
+
+    @cached_property
+    def span_plan(self) -> RowPlan | None:
+        """Rows of N^T (the equality constraints), ready for batched evaluation."""
+        return RowPlan(self.N.T, self.n_parts) if self.N.shape[1] else None
+
     def normalize(self, wrenches: np.ndarray) -> np.ndarray:
         """Assembly-frame part wrenches (..., n, 3, K) -> normalized stacked (..., 3n, K)."""
         w = np.asarray(wrenches, dtype=float)
         shp = w.shape
         flat = w.reshape(shp[:-3] + (3 * self.n_parts, shp[-1]))
         return np.einsum("ij,...jk->...ik", self.T, flat)
+
+
+class RowPlan:
+    """Rows w (R, 3n) split per part into distinct unit directions times a scale, so that
+    ``max_k w_i . x^{ik} = scale * max_k u . x^{ik}`` is reduced once per direction (facets
+    of an assembly cone share few distinct part blocks: ~12% of rows on a 7-part chain)."""
+
+    def __init__(self, W: np.ndarray, n: int):
+        self.W = np.asarray(W, dtype=float)
+        R = len(self.W)
+        blocks = self.W.reshape(R, n, 3)
+        self.dirs, self.index = [], np.empty((n, R), dtype=np.intp)
+        self.scale = np.linalg.norm(blocks, axis=2).T  # (n, R)
+        for i in range(n):
+            unit = blocks[:, i] / np.where(self.scale[i] > 0, self.scale[i], 1.0)[:, None]
+            u, inv = np.unique(np.round(unit, 12), axis=0, return_inverse=True)
+            self.dirs.append(u)
+            self.index[i] = inv.reshape(-1)
+        self.n = n
 
 
 def normalization(assembly: Assembly) -> np.ndarray:

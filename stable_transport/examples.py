@@ -23,12 +23,14 @@ def block_row(n: int, *, mu: float = 0.5, width: float = 400.0, height: float = 
     contacts = []
     for i in range(n):
         x0, x1 = i * width, (i + 1) * width
-        contacts += [Contact(i, PUSHER, [x0, 0], [0, 1], mu), Contact(i, PUSHER, [x1, 0], [0, 1], mu)]
+        contacts += [Contact(i, PUSHER, [x0, 0], [0, 1], mu),
+                     Contact(i, PUSHER, [x1, 0], [0, 1], mu)]
         if i + 1 < n:
             contacts += [Contact(i, i + 1, [x1, 0], [-1, 0], mu),
                          Contact(i, i + 1, [x1, height], [-1, 0], mu)]
     if wall:
-        contacts += [Contact(0, PUSHER, [0, 0], [1, 0], mu), Contact(0, PUSHER, [0, height], [1, 0], mu)]
+        contacts += [Contact(0, PUSHER, [0, 0], [1, 0], mu),
+                     Contact(0, PUSHER, [0, height], [1, 0], mu)]
     return Assembly(parts, pusher, contacts, gravity)
 
 
@@ -46,7 +48,8 @@ def block_stack(n: int, *, mu: float = 0.5, width: float = 400.0, height: float 
     contacts = [Contact(0, PUSHER, [0, 0], [0, 1], mu), Contact(0, PUSHER, [width, 0], [0, 1], mu)]
     for i in range(n):
         y0, y1 = i * height, (i + 1) * height
-        contacts += [Contact(i, PUSHER, [0, y0], [1, 0], mu), Contact(i, PUSHER, [0, y1], [1, 0], mu)]
+        contacts += [Contact(i, PUSHER, [0, y0], [1, 0], mu),
+                     Contact(i, PUSHER, [0, y1], [1, 0], mu)]
         if i + 1 < n:
             contacts += [Contact(i + 1, i, [0, y1], [0, 1], mu),
                          Contact(i + 1, i, [width, y1], [0, 1], mu)]

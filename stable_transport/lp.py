@@ -91,18 +91,27 @@ class ConeMembership:
 
     def __init__(self, G: np.ndarray):
         self.G = np.asarray(G, dtype=float)
+        self._rows = np.arange(self.G.shape[0], dtype=np.int32)
+        self._h = self._model(np.zeros(self.G.shape[0]))
+
+    def _model(self, x: np.ndarray):
         D, M = self.G.shape
-        self._h = _highs()
-        _pass(self._h, np.zeros(M), self.G if M else np.zeros((D, 0)), np.zeros(D), np.zeros(D),
-              np.zeros(M), np.full(M, np.inf))
-        self._rows = np.arange(D, dtype=np.int32)
+        h = _highs()
+        _pass(h, np.zeros(M), self.G, x, x, np.zeros(M), np.full(M, np.inf))
+        return h
 
     def contains(self, x: np.ndarray) -> bool:
         x = np.asarray(x, dtype=float)
         if self.G.shape[1] == 0:
             return bool(np.all(np.abs(x) <= FEAS_TOL))
         self._h.changeRowsBounds(len(x), self._rows, x, x)
-        return _run(self._h) == "optimal"
+        try:
+            return _run(self._h) == "optimal"
+        except SolverError:
+            # A warm-started solve can end with status Unknown (seen after a few infeasible
+            # right-hand sides); solve this one from scratch before calling it a failure.
+            self._h = self._model(x)
+            return _run(self._h) == "optimal"
 
 
 def support_gaps(Xn: np.ndarray, G: np.ndarray, *, chunk: int = 128) -> np.ndarray:

@@ -1,0 +1,130 @@
+"""Collision checking of the moving assembly (pusher and parts) on the floor (shapely 2).
+
+A pose is free when every body (pusher and parts, moved rigidly) lies inside the workspace
+rectangle and off every obstacle. Swept motions do not tunnel: if no point of the bodies moves
+more than ``2 * buffer`` between two checked poses (sub-steps bounded with
+:func:`planners.kinematics.max_point_speed`), every intermediate point lies within ``buffer``
+of its position at one of the two poses (the arc it travels is at most ``2 * buffer`` long).
+So poses are checked against obstacles grown by ``buffer`` and a workspace shrunk by ``buffer``
+(Minkowski sums: the same as growing the bodies), which makes checking poses at that spacing
+conservative for the whole motion. The grown obstacles are one prepared shapely geometry; the
+batched check builds all moved polygons at once and asks ``shapely.intersects`` in one call.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import shapely
+
+from stable_transport.model import Assembly
+
+from .kinematics import max_point_speed, se2_exp
+
+
+def assembly_bodies(assembly: Assembly) -> tuple[np.ndarray, ...]:
+    """The pusher's and the parts' polygons in the assembly frame."""
+    return (np.asarray(assembly.pusher.polygon),) + tuple(np.asarray(p.polygon)
+                                                        for p in assembly.parts)
+
+
+def transform(points: np.ndarray, poses: np.ndarray) -> np.ndarray:
+    """Points (k, 2) in the assembly frame -> floor coordinates at poses (N, 3): (N, k, 2)."""
+    p = np.atleast_2d(poses)
+    c, s = np.cos(p[:, 2])[:, None], np.sin(p[:, 2])[:, None]
+    x, y = points[None, :, 0], points[None, :, 1]
+    return np.stack([p[:, :1] + c * x - s * y, p[:, 1:2] + s * x + c * y], axis=-1)
+
+
+@dataclass(frozen=True)
+class World:
+    """Workspace rectangle ``[[xmin, ymin], [xmax, ymax]]``, obstacles and the moving bodies.
+
+    ``buffer`` is the clearance added around obstacles and inside the workspace walls; motions
+    are checked at sub-steps of at most ``2 * buffer`` point displacement (module docstring).
+    """
+
+    workspace: np.ndarray
+    obstacles: tuple[np.ndarray, ...]
+    bodies: tuple[np.ndarray, ...]
+    buffer: float
+    _grown: object = field(init=False, repr=False, compare=False)
+    _radius: float = field(init=False, repr=False, compare=False)
+    _outline: tuple = field(init=False, repr=False, compare=False)
+    _inner: tuple = field(init=False, repr=False, compare=False)
+    _no_obstacles: bool = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self):
+        ws = np.asarray(self.workspace, dtype=float)
+        object.__setattr__(self, "workspace", ws)
+        polys = [shapely.Polygon(o) for o in self.obstacles]
+        grown = shapely.union_all([p.buffer(self.buffer, quad_segs=4) for p in polys]) \
+            if polys else shapely.Polygon()
+        shapely.prepare(grown)
+        object.__setattr__(self, "_grown", grown)
+        r = max(float(np.max(np.linalg.norm(b, axis=1))) for b in self.bodies)
+        object.__setattr__(self, "_radius", r)
+        # one outline for all bodies when they form a single polygon (they touch in contacts)
+        union = shapely.union_all([shapely.Polygon(b) for b in self.bodies])
+        if isinstance(union, shapely.Polygon) and not union.interiors:
+            outline = (np.asarray(union.exterior.coords)[:-1],)
+        else:
+            outline = tuple(np.asarray(b, dtype=float) for b in self.bodies)
+        object.__setattr__(self, "_outline", outline)
+        object.__setattr__(self, "_inner", (tuple(ws[0] + self.buffer), tuple(ws[1] - self.buffer)))
+        object.__setattr__(self, "_no_obstacles", bool(grown.is_empty))
+
+    @property
+    def radius(self) -> float:
+        """Largest distance of a body vertex from the assembly frame's origin."""
+        return self._radius
+
+    def poses_free(self, poses) -> np.ndarray:
+        """True where the (grown) check passes at each pose (N, 3) -> (N,)."""
+        p = np.atleast_2d(np.asarray(poses, dtype=float))
+        lo, hi = self.workspace[0] + self.buffer, self.workspace[1] - self.buffer
+        ok = np.ones(len(p), bool)
+        for body in self._outline:
+            pts = transform(body, p)
+            ok &= np.all((pts >= lo) & (pts <= hi), axis=(1, 2))
+            if not self._grown.is_empty and ok.any():
+                idx = np.flatnonzero(ok)
+                hit = shapely.intersects(self._grown, shapely.polygons(pts[idx]))
+                ok[idx[hit]] = False
+        return ok
+
+    def pose_free(self, x: float, y: float, theta: float) -> bool:
+        """One pose (the planner's state validity check)."""
+        return bool(self.poses_free(np.array([[x, y, theta]]))[0])
+
+    def substep(self, twist) -> float:
+        """Longest time step keeping every body point's displacement within ``2 * buffer``."""
+        speed = float(max_point_speed(twist, self.radius)[0])
+        return math.inf if speed == 0 else 2 * self.buffer / speed
+
+    def motion_free(self, pose, twist, duration: float) -> bool:
+        """The whole motion from ``pose`` under ``twist`` for ``duration`` is free.
+
+        Fast path: every body point stays within ``radius + |v| duration`` of the start
+        position of the frame origin (the origin moves at speed ``|v|``); when that disk is
+        clear of the walls and the grown obstacles, the motion is free without sub-steps.
+        """
+        x, y = float(pose[0]), float(pose[1])
+        reach = self._radius + math.hypot(float(twist[0]), float(twist[1])) * duration
+        lo, hi = self._inner
+        if (x - reach >= lo[0] and x + reach <= hi[0] and y - reach >= lo[1]
+                and y + reach <= hi[1]) and (
+                self._no_obstacles or not shapely.dwithin(self._grown, shapely.Point(x, y),
+                                                          reach)):
+            return True
+        n = max(1, math.ceil(duration / self.substep(twist)))
+        ts = np.linspace(0.0, duration, n + 1)
+        return bool(np.all(self.poses_free(se2_exp(pose, twist, ts[1:]))))
+
+
+def first_collision(world: World, poses) -> int | None:
+    """Index of the first pose that fails the check, or None."""
+    bad = np.flatnonzero(~world.poses_free(poses))
+    return int(bad[0]) if len(bad) else None

@@ -1,0 +1,70 @@
+"""Exact SE(2) kinematics of a body twist held constant (the planning state's motion).
+
+A pose ``(x, y, theta)`` places the assembly frame on the floor. A body twist ``(vx, vy, w)``
+(velocity of the frame's origin in the frame, angular velocity) held for time ``t`` moves it by
+the closed-form exponential ``exp(t [v, w])``: ``theta' = theta + w t`` and, in the frame at the
+start, the origin moves by ``t * [[S, -C], [C, S]] @ (vx, vy)`` with ``S = sin(wt)/(wt)`` and
+``C = (1 - cos(wt))/(wt)`` (both written with ``np.sinc`` so ``w -> 0`` is exact translation).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def _sc(phi):
+    """S = sin(phi)/phi and C = (1 - cos(phi))/phi, stable at phi = 0 (arrays)."""
+    s = np.sinc(phi / np.pi)
+    c = np.sin(phi / 2) * np.sinc(phi / (2 * np.pi))
+    return s, c
+
+
+def se2_exp(pose, twist, t) -> np.ndarray:
+    """Poses after holding body twists for times ``t`` (broadcast over N): (N, 3)."""
+    p = np.atleast_2d(np.asarray(pose, dtype=float))
+    v = np.atleast_2d(np.asarray(twist, dtype=float))
+    t = np.asarray(t, dtype=float).reshape(-1)
+    n = max(len(p), len(v), len(t))
+    p, v = np.broadcast_to(p, (n, 3)), np.broadcast_to(v, (n, 3))
+    t = np.broadcast_to(t, (n,))
+    phi = v[:, 2] * t
+    s, c = _sc(phi)
+    dx = t * (s * v[:, 0] - c * v[:, 1])
+    dy = t * (c * v[:, 0] + s * v[:, 1])
+    ct, st = np.cos(p[:, 2]), np.sin(p[:, 2])
+    return np.column_stack([p[:, 0] + ct * dx - st * dy, p[:, 1] + st * dx + ct * dy,
+                            p[:, 2] + phi])
+
+
+def se2_exp1(x: float, y: float, th: float, vx: float, vy: float, w: float,
+             t: float) -> tuple[float, float, float]:
+    """Scalar :func:`se2_exp` for the planner's propagator (no numpy overhead)."""
+    phi = w * t
+    if abs(phi) < 1e-9:
+        s, c = 1.0 - phi * phi / 6.0, phi / 2.0
+    else:
+        s, c = math.sin(phi) / phi, (1.0 - math.cos(phi)) / phi
+    dx = t * (s * vx - c * vy)
+    dy = t * (c * vx + s * vy)
+    ct, st = math.cos(th), math.sin(th)
+    return x + ct * dx - st * dy, y + st * dx + ct * dy, th + phi
+
+
+def sample_motion(pose, twist, duration: float, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Times ``0, dt, ..., duration`` (last one exact) and the poses there: (M,), (M, 3)."""
+    n = max(1, math.ceil(duration / dt - 1e-9))
+    ts = np.minimum(np.arange(n + 1) * dt, duration)
+    return ts, se2_exp(pose, twist, ts)
+
+
+def max_point_speed(twist, radius: float) -> np.ndarray:
+    """Bound on the floor speed of any point within ``radius`` of the frame origin: |v| + |w| r."""
+    v = np.atleast_2d(np.asarray(twist, dtype=float))
+    return np.linalg.norm(v[:, :2], axis=1) + np.abs(v[:, 2]) * radius
+
+
+def wrap_angle(a):
+    """Angles wrapped to [-pi, pi)."""
+    return (np.asarray(a, dtype=float) + np.pi) % (2 * np.pi) - np.pi

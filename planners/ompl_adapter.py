@@ -1,0 +1,352 @@
+"""The one module that talks to OMPL (control-based planning on SE(2)).
+
+Binding decision (checked on this machine, 2026-12-12, CPython 3.11, Linux x86_64):
+
+- PyPI ``ompl`` 2.0.1 (nanobind): ``ompl.control.RRT``, ``KPIECE1`` and ``EST`` construct and
+  solve from Python, but ``ompl.control.SST(si)`` and ``PDST(si)`` raise
+  ``TypeError: ... no constructor defined!``; ``ControlSampler`` has no Python-overridable
+  methods; the interpreter prints nanobind reference-leak reports at exit (exit status 0).
+- PyPI ``ompl`` 1.7.0 (Py++/Boost.Python): all of RRT, KPIECE1, EST, SST construct and solve,
+  but the interpreter segfaults at exit (status 139) unless ``ompl.dll_loader`` is replaced by
+  a no-op before the submodules are imported (the extension modules find ``libompl`` through
+  their own run path; tested: status 0).
+- Choice: **pin ompl==1.7.0**, because SST (the default planner: it keeps shortening the path
+  until the time limit) exists only there. This module disables ``ompl.dll_loader`` before
+  importing any submodule. It still runs on 2.0.x for rrt, kpiece1 and est (the few API
+  differences are handled below) and says plainly that sst needs 1.7.0 there.
+
+Controls never need a Python control sampler: the control space is the box ``[0, 1]^3`` (a
+bounded ``RealVectorControlSpace``) that :meth:`stable_transport.control_set.ControlSet.control`
+maps onto the certified cone inside the state propagator, and OMPL samples the duration (a
+whole number of propagation steps between the minimum and maximum control duration).
+
+Cost: the SE(2) space's subspace weights are ``1/speed_linear`` (position) and
+``1/speed_angular`` (angle), so its distance, OMPL's default path-length objective, is a travel
+time (an upper bound of it for combined moves). Goal: a region with separate position and
+angle tolerances (a Python ``GoalSampleableRegion``, so RRT's and SST's goal bias work), widened
+by the optional ``connect`` callback to states from which a closed-form final approach reaches
+the goal (:mod:`planners.steering`); the found path is then cut at the state with the fastest
+total time and the approach appended (``Solution.link``). OMPL 2.0.x has no ParamSet access
+from Python, so planner settings go through the setters it has.
+
+Determinism: ``ompl.util.RNG.setSeed(seed)`` before anything is built (OMPL reseeds its seed
+generator, so later runs in the same process repeat too), and, when ``max_propagations`` is
+given, a termination condition that counts propagation steps instead of reading the clock.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import ompl
+
+_V1 = callable(getattr(ompl, "dll_loader", None))
+if _V1:  # ompl 1.7.x: its loader makes the interpreter crash at exit; the run path suffices
+    ompl.dll_loader = lambda lib, path: None
+
+from ompl import base as ob  # noqa: E402
+from ompl import control as oc  # noqa: E402
+from ompl import util as ou  # noqa: E402
+
+PLANNERS = ("sst", "rrt", "kpiece1", "est")
+BINDING = f"ompl {'1.x (Py++)' if _V1 else '2.x (nanobind)'}"
+
+
+@dataclass(frozen=True)
+class Problem:
+    """A control-based planning query on SE(2); callbacks are plain Python functions.
+
+    ``control(u0, u1, u2) -> (vx, vy, w)`` maps a box control to a body twist;
+    ``motion_free(pose, twist, t) -> bool`` checks the whole swept motion of one propagation
+    step (a step whose motion collides yields a state outside the bounds, which OMPL's
+    propagate-while-valid then rejects); ``step`` the propagation step (s);
+    ``min_steps``/``max_steps`` bound a control's duration in steps. ``time_limit`` is wall
+    clock; with ``max_propagations`` the step budget ends planning and the clock is a guard.
+    """
+
+    bounds: tuple[tuple[float, float], tuple[float, float]]
+    start: tuple[float, float, float]
+    goal: tuple[float, float, float]
+    tol_position: float
+    tol_angle: float
+    speed_linear: float
+    speed_angular: float
+    control: Callable[[float, float, float], tuple[float, float, float]]
+    motion_free: Callable[[tuple, tuple, float], bool]
+    step: float
+    min_steps: int
+    max_steps: int
+    planner: str = "sst"
+    time_limit: float = 10.0
+    seed: int | None = None
+    max_propagations: int | None = None
+    selection_radius: float | None = None
+    pruning_radius: float | None = None
+    goal_bias: float | None = None
+    control_attempts: int = 1
+    connect: Callable[[float, float, float], tuple | None] | None = None
+    connect_radius: float = 0.0
+
+
+@dataclass(frozen=True)
+class Solution:
+    """Found (exact) or not; segments ``(u, duration)``; planner statistics."""
+
+    found: bool
+    status: str
+    segments: tuple[tuple[tuple[float, float, float], float], ...]
+    planning_time: float
+    first_solution_time: float | None
+    propagations: int
+    planner: str
+    binding: str
+    closest: float = math.inf
+    """Least goal distance seen, ``max(|dxy|, |dtheta| * tol_position / tol_angle)``."""
+    link: tuple = ()
+    """Final approach ``((twist, duration), ...)`` from the path's last state (``connect``)."""
+
+
+def available_planners() -> tuple[str, ...]:
+    """Planner names this binding can construct (sst needs ompl 1.7.x)."""
+    return PLANNERS if _V1 else tuple(p for p in PLANNERS if p != "sst")
+
+
+def _fn(wrapper_name: str, f):
+    return getattr(ob if wrapper_name != "StatePropagatorFn" else oc, wrapper_name)(f) \
+        if _V1 else f
+
+
+def _wrap_angle(a: float) -> float:
+    return (a + math.pi) % (2 * math.pi) - math.pi
+
+
+class _Goal(ob.GoalSampleableRegion):
+    """Pose region: |dxy| <= tol_position and |dtheta| <= tol_angle (sampleable: goal bias)."""
+
+    def __init__(self, si, goal, tol_position, tol_angle, clock, connect=None, radius=0.0):
+        super().__init__(si)
+        self._connect, self._radius = connect, radius
+        self.links: dict = {}
+        self._g = goal
+        self._tol = (tol_position, tol_angle)
+        self._n = 0
+        self._k = tol_position / tol_angle
+        self._clock = clock
+        self.first = None
+        self.best = math.inf
+        self.setThreshold(tol_position)
+
+    def distanceGoal(self, state):  # noqa: N802  (OMPL's name)
+        x, y, th = state.getX(), state.getY(), state.getYaw()
+        dxy = math.hypot(x - self._g[0], y - self._g[1])
+        d = max(dxy, abs(_wrap_angle(th - self._g[2])) * self._k)
+        if d > self.getThreshold() and self._connect is not None and dxy <= self._radius:
+            key = (x, y, th)
+            link = self.links.get(key)
+            if link is None and key not in self.links:
+                link = self.links[key] = self._connect(x, y, th)
+            if link is not None:
+                d = 0.0
+        if d < self.best:
+            self.best = d
+        if self.first is None and d <= self.getThreshold():
+            self.first = self._clock()
+        return d
+
+    def sampleGoal(self, state):  # noqa: N802
+        # a deterministic low-discrepancy walk over the goal region (no extra RNG)
+        self._n += 1
+        a, b, c = ((self._n * g) % 1.0 for g in (0.7548776662, 0.5698402910, 0.6180339887))
+        r = 0.5 * self._tol[0] * math.sqrt(a)
+        state.setX(self._g[0] + r * math.cos(2 * math.pi * b))
+        state.setY(self._g[1] + r * math.sin(2 * math.pi * b))
+        state.setYaw(_wrap_angle(self._g[2] + 0.5 * self._tol[1] * (2 * c - 1)))
+
+    def maxSampleCount(self):  # noqa: N802
+        return 1 << 30
+
+
+def _make_planner(name: str, si, problem: Problem):
+    if name not in PLANNERS:
+        raise ValueError(f"unknown planner {name!r}; choose one of {', '.join(PLANNERS)}")
+    if name not in available_planners():
+        raise ValueError(f"planner {name!r} cannot be built with the installed {BINDING} "
+                         "bindings (SST is not constructible from Python in ompl 2.0.x); "
+                         "install ompl==1.7.0 or choose rrt, kpiece1 or est")
+    planner = {"sst": getattr(oc, "SST", None), "rrt": oc.RRT, "kpiece1": oc.KPIECE1,
+               "est": oc.EST}[name](si)
+    settings = {"goal_bias": problem.goal_bias}
+    if name == "sst":
+        settings.update(selection_radius=problem.selection_radius,
+                        pruning_radius=problem.pruning_radius)
+    try:
+        params = planner.params()
+    except TypeError:  # ompl 2.0.x cannot return a ParamSet: use the setters it has
+        params = None
+    for k, v in settings.items():
+        if v is None:
+            continue
+        if params is not None and params.hasParam(k):
+            params.setParam(k, repr(float(v)))
+        else:
+            setter = getattr(planner, "set" + "".join(w.title() for w in k.split("_")), None)
+            if setter is not None:
+                setter(float(v))
+    return planner
+
+
+def _state(space, x, y, th):
+    if _V1:
+        s = ob.State(space)
+        s().setX(x)
+        s().setY(y)
+        s().setYaw(th)
+        return s
+    s = space.allocState()
+    s.setX(x)
+    s.setY(y)
+    s.setYaw(th)
+    return s
+
+
+def _shortcut(path, segments, goal, problem):
+    """Cut the path at the state with the fastest total time to the goal via ``connect``.
+
+    Returns ``(segments, link)``, or ``(None, ())`` if the path's end neither satisfies the
+    goal nor connects (which cannot happen for a path the planner reported as exact).
+    """
+    best = None
+    t = 0.0
+    for i in range(path.getStateCount()):
+        st = path.getState(i)
+        x, y, th = st.getX(), st.getY(), st.getYaw()
+        d = max(math.hypot(x - problem.goal[0], y - problem.goal[1]),
+                abs(_wrap_angle(th - problem.goal[2])) * goal._k)
+        if d <= goal.getThreshold():
+            cand = (t, i, ())
+        elif problem.connect is not None and math.hypot(
+                x - problem.goal[0], y - problem.goal[1]) <= problem.connect_radius:
+            key = (x, y, th)
+            link = goal.links[key] if key in goal.links else problem.connect(x, y, th)
+            cand = (t + sum(s[1] for s in link), i, link) if link else None
+        else:
+            cand = None
+        if cand is not None and (best is None or cand[0] < best[0] - 1e-12):
+            best = cand
+        if i < len(segments):
+            t += segments[i][1]
+    if best is None:
+        return None, ()
+    return list(segments[:best[1]]), tuple(best[2])
+
+
+def solve(problem: Problem) -> Solution:
+    """Plan with OMPL; never raises for "no path" (``found`` is False then)."""
+    ou.setLogLevel(ou.LogLevel.LOG_NONE)
+    if problem.seed is not None:
+        ou.RNG.setSeed(int(problem.seed) if problem.seed > 0 else 1)
+    space = ob.SE2StateSpace()
+    b = ob.RealVectorBounds(2)
+    for i in range(2):
+        b.setLow(i, float(problem.bounds[0][i]))
+        b.setHigh(i, float(problem.bounds[1][i]))
+    space.setBounds(b)
+    space.setSubspaceWeight(0, 1.0 / problem.speed_linear)
+    space.setSubspaceWeight(1, 1.0 / problem.speed_angular)
+    cspace = oc.RealVectorControlSpace(space, 3)
+    cb = ob.RealVectorBounds(3)
+    cb.setLow(0.0)
+    cb.setHigh(1.0)
+    cspace.setBounds(cb)
+    ss = oc.SimpleSetup(cspace)
+    si = ss.getSpaceInformation()
+
+    count = [0]
+    cache: dict = {}
+    step = problem.step
+    control = problem.control
+
+    def propagate(start, u, duration, result):
+        count[0] += 1
+        key = (u[0], u[1], u[2])
+        tw = cache.get(key)
+        if tw is None:
+            if len(cache) > 4096:
+                cache.clear()
+            tw = cache[key] = control(*key)
+        x, y, th = start.getX(), start.getY(), start.getYaw()
+        phi = tw[2] * duration
+        if abs(phi) < 1e-9:
+            s_, c_ = 1.0 - phi * phi / 6.0, phi / 2.0
+        else:
+            s_, c_ = math.sin(phi) / phi, (1.0 - math.cos(phi)) / phi
+        dx = duration * (s_ * tw[0] - c_ * tw[1])
+        dy = duration * (c_ * tw[0] + s_ * tw[1])
+        ct, st = math.cos(th), math.sin(th)
+        if motion_free((x, y, th), tw, duration):
+            result.setX(x + ct * dx - st * dy)
+            result.setY(y + st * dx + ct * dy)
+        else:  # mark the state invalid: outside the state space bounds
+            result.setX(outside)
+            result.setY(outside)
+        result.setYaw(_wrap_angle(th + phi))
+
+    motion_free = problem.motion_free
+    outside = float(problem.bounds[0][0]) - 1e9
+
+    def valid(state):
+        return si.satisfiesBounds(state)
+
+    ss.setStateValidityChecker(_fn("StateValidityCheckerFn", valid))
+    ss.setStatePropagator(_fn("StatePropagatorFn", propagate))
+    si.setPropagationStepSize(step)
+    if problem.control_attempts > 1 and _V1:  # steer: best of k random controls (1.7 only)
+        k = int(problem.control_attempts)
+
+        def alloc(si_):
+            return oc.SimpleDirectedControlSampler(si_, k)
+
+        si.setDirectedControlSamplerAllocator(
+            oc.DirectedControlSamplerAllocator(alloc) if _V1 and hasattr(
+                oc, "DirectedControlSamplerAllocator") else alloc)
+    si.setMinMaxControlDuration(int(problem.min_steps), int(problem.max_steps))
+
+    t0 = time.perf_counter()
+    goal = _Goal(si, problem.goal, problem.tol_position, problem.tol_angle,
+                 lambda: time.perf_counter() - t0, problem.connect, problem.connect_radius)
+    ss.setStartState(_state(space, *problem.start))
+    ss.setGoal(goal)
+    ss.setPlanner(_make_planner(problem.planner, si, problem))
+    ss.setup()
+
+    budget = problem.max_propagations
+    limit = problem.time_limit
+
+    def stop():  # the step budget (deterministic) and/or the wall clock (a guard then)
+        if budget is not None and count[0] >= budget:
+            return True
+        return time.perf_counter() - t0 >= limit
+
+    ptc = ob.PlannerTerminationCondition(_fn("PlannerTerminationConditionFn", stop))
+    t0 = time.perf_counter()
+    status = ss.solve(ptc)
+    elapsed = time.perf_counter() - t0
+    exact = bool(ss.haveExactSolutionPath())
+    segments: list = []
+    link: tuple = ()
+    if exact:
+        path = ss.getSolutionPath()
+        for i in range(path.getControlCount()):
+            c = path.getControl(i)
+            segments.append(((float(c[0]), float(c[1]), float(c[2])),
+                             float(path.getControlDuration(i))))
+        segments, link = _shortcut(path, segments, goal, problem)
+        exact = segments is not None
+        segments = segments or []
+    return Solution(found=exact, status=str(status), segments=tuple(segments),
+                    planning_time=elapsed, first_solution_time=goal.first,
+                    propagations=count[0], planner=problem.planner, binding=BINDING,
+                    closest=goal.best, link=tuple(link))

@@ -1,0 +1,68 @@
+"""The path figure ``path.png``: workspace, obstacles, assembly footprints, start and goal."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.patches import Polygon as MplPolygon  # noqa: E402
+from matplotlib.patches import Rectangle  # noqa: E402
+
+from .collision import transform  # noqa: E402
+
+
+def _draw_bodies(ax, bodies, pose, *, color, alpha, lw=0.6, zorder=2):
+    for k, b in enumerate(bodies):
+        pts = transform(np.asarray(b), np.asarray(pose)[None])[0]
+        ax.add_patch(MplPolygon(pts, closed=True, facecolor=color if k else "0.35",
+                                edgecolor="k", alpha=alpha, lw=lw, zorder=zorder))
+
+
+def plot_path(path, *, workspace, obstacles, bodies, start, goal, poses=None,
+              footprints=None, title: str = "", goal_tolerance: float | None = None) -> Path:
+    """Write the path figure to ``path`` (PNG) and return it.
+
+    ``bodies`` are the pusher's then the parts' polygons in the assembly frame; ``poses``
+    (N, 3) the sampled path of the frame origin; ``footprints`` (M, 3) the poses at which to
+    draw the assembly (default: about 12 along ``poses``).
+    """
+    ws = np.asarray(workspace, dtype=float)
+    fig, ax = plt.subplots(figsize=(8, 8 * (ws[1, 1] - ws[0, 1]) / max(ws[1, 0] - ws[0, 0], 1e-9)
+                                    if ws[1, 0] > ws[0, 0] else 8))
+    try:
+        ax.add_patch(Rectangle(ws[0], *(ws[1] - ws[0]), fill=False, lw=1.5, edgecolor="k"))
+        for o in obstacles:
+            ax.add_patch(MplPolygon(np.asarray(o), closed=True, facecolor="0.6",
+                                    edgecolor="0.2", zorder=1))
+        if poses is not None and len(poses):
+            poses = np.asarray(poses)
+            if footprints is None:
+                idx = np.unique(np.linspace(0, len(poses) - 1, 12).round().astype(int))
+                footprints = poses[idx]
+            for p in footprints:
+                _draw_bodies(ax, bodies, p, color="tab:blue", alpha=0.25)
+            ax.plot(poses[:, 0], poses[:, 1], "-", color="tab:blue", lw=1.2, zorder=3,
+                    label="path of the assembly frame")
+        _draw_bodies(ax, bodies, start, color="tab:green", alpha=0.7, zorder=4)
+        _draw_bodies(ax, bodies, goal, color="tab:red", alpha=0.5, zorder=4)
+        ax.plot(*np.asarray(start)[:2], "o", color="tab:green", label="start", zorder=5)
+        ax.plot(*np.asarray(goal)[:2], "*", color="tab:red", ms=12, label="goal", zorder=5)
+        if goal_tolerance:
+            ax.add_patch(plt.Circle(np.asarray(goal)[:2], goal_tolerance, fill=False,
+                                    edgecolor="tab:red", ls="--", zorder=5))
+        pad = 0.02 * float(max(ws[1] - ws[0]))
+        ax.set_xlim(ws[0, 0] - pad, ws[1, 0] + pad)
+        ax.set_ylim(ws[0, 1] - pad, ws[1, 1] + pad)
+        ax.set_aspect("equal")
+        ax.legend(loc="upper left", fontsize=8)
+        if title:
+            ax.set_title(title, fontsize=10)
+        out = Path(path)
+        fig.savefig(out, dpi=110, bbox_inches="tight", format="png")
+    finally:
+        plt.close(fig)
+    return out
