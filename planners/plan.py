@@ -78,10 +78,12 @@ _FIELDS = ("generators", "center", "polygon", "basis")
 
 
 def cached_control_set(assembly, speed_linear: float, speed_angular: float,
-                       key: str | None = None) -> csm.ControlSet:
-    """:func:`stable_transport.control_set.build_control_set`, cached on disk by content."""
+                       key: str | None = None, *,
+                       min_margin: float = csm.DEFAULT_MIN_MARGIN) -> csm.ControlSet:
+    """:func:`stable_transport.control_set.build_control_set`, cached on disk by content
+    and margin."""
     key = key or csm.assembly_key(assembly)
-    f = cache_dir() / f"control_set-{CACHE_VERSION}-{key[:32]}.npz"
+    f = cache_dir() / f"control_set-{CACHE_VERSION}-{key[:32]}-m{min_margin:.6g}.npz"
     if f.exists():
         try:
             with np.load(f, allow_pickle=False) as z:
@@ -95,7 +97,8 @@ def cached_control_set(assembly, speed_linear: float, speed_angular: float,
             return cs.with_speeds(speed_linear, speed_angular)
         except (OSError, ValueError, KeyError, IndexError):
             pass  # a stale or broken cache file: rebuild it
-    cs = csm.build_control_set(assembly, speed_linear=speed_linear, speed_angular=speed_angular)
+    cs = csm.build_control_set(assembly, speed_linear=speed_linear, speed_angular=speed_angular,
+                               min_margin=min_margin)
     try:
         f.parent.mkdir(parents=True, exist_ok=True)
         meta = np.array([cs.kind, repr(cs.length_scale), str(cs.reverse),
@@ -147,7 +150,8 @@ def plan(scenario, *, planner: str | None = None, time_limit: float | None = Non
     assembly = scenario.assembly
     try:
         cs = cached_control_set(assembly, spec.speed_linear, spec.speed_angular,
-                                getattr(scenario, "content_hash", None))
+                                getattr(scenario, "content_hash", None),
+                                min_margin=spec.min_margin)
     except csm.NoStableMotion as err:
         raise PlanningFailed(str(err), status="no P motion") from err
 

@@ -122,11 +122,18 @@ def facet_values(cone: WrenchCone, corners: np.ndarray) -> FacetValues:
     feasible = np.ones(N, dtype=bool)
     if cone.N.shape[1]:  # equality constraints N^T x = 0
         vmax, vmin = _sum_max_min(cone.span_plan, Xn)
-        resid = np.maximum(vmax, -vmin).max(axis=1)
         l1 = np.abs(cone.N).sum(axis=0)
         cert = np.maximum(cert, (np.maximum(vmin, -vmax) / l1).max(axis=1))
+        # Distance of the corner combinations from lin(K), bounded above without choosing a
+        # basis of its complement (so it moves with the frame): |N^T x_c| <= |N^T xbar| +
+        # sum_i max_k |N_i^T (x^{ik} - xbar^i)| for every combination c.
+        off = np.linalg.norm(centroid @ cone.N, axis=1)
+        dev = Xn - Xn.mean(axis=3, keepdims=True)  # (N, n, 3, 8)
+        Nb = cone.N.reshape(n, 3, -1)
+        spread = np.linalg.norm(np.einsum("nja,Nnjk->Nnak", Nb, dev), axis=2).max(axis=2)
+        resid = off + spread.sum(axis=1)
         margin = np.where(resid > EQ_TOL, -resid, margin)
-        feasible &= np.abs(centroid @ cone.N).max(axis=1) <= EQ_TOL
+        feasible &= off <= EQ_TOL
     if cone.A is not None and len(cone.A):
         W = cone.facet_plan.W  # facet normals in the full space (F, 3n)
         hmax, hmin = _sum_max_min(cone.facet_plan, Xn)

@@ -17,7 +17,8 @@ The printed ``alpha_min`` (a PDF extraction) was checked against a brute-force s
 dipod angle beta (tests/test_support.py): it is the minimum of phi(beta) to 1e-10.
 
 CORs with ``d <= r`` lie outside the paper's bounds. There we use the box
-``|s_x|, |s_y| <= f_max, |s_z - (c x f)| <= r f_max``: every support distribution over a
+``|s_x'|, |s_y'| <= f_max, |s_z - (c x f)| <= r f_max`` (x' towards the COR, so the bound
+moves rigidly with the frame): every support distribution over a
 region within r of the CM gives a force of magnitude at most f_max (the friction magnitudes
 add up to f_max) and a moment about the CM at most r f_max. It is conservative, so labels
 stay sound there (such CORs come out U, or P under force closure).
@@ -118,14 +119,14 @@ def support_corners(assembly: Assembly, twists) -> np.ndarray:
         ff = np.broadcast_to(f, d.shape)
         inside = d <= rr * (1.0 + DISK_MARGIN)
         d_safe = np.where(inside, 2.0 * rr, d)
-        local = dipod_corners(rr, d_safe, ff)  # (Nr, n, 3, 8), CM frame, COR on +x, cw
+        # CM frame with the COR on +x: dipod corners, or the box inside the support disk
+        local = np.where(inside[..., None, None], _box_corners(rr, ff),
+                         dipod_corners(rr, d_safe, ff))  # (Nr, n, 3, 8)
         cs, sn = np.cos(psi)[..., None], np.sin(psi)[..., None]
         fx = cs * local[..., 0, :] - sn * local[..., 1, :]
         fy = sn * local[..., 0, :] + cs * local[..., 1, :]
-        rotated = np.stack([fx, fy, local[..., 2, :]], axis=-2)
-        rotated = rotated * (-sense[rot])[:, None, None, None]  # cw: +1; ccw: negate
-        box = _box_corners(rr, ff)
-        cm_frame = np.where(inside[..., None, None], box, rotated)
+        cm_frame = np.stack([fx, fy, local[..., 2, :]], axis=-2)
+        cm_frame = cm_frame * (-sense[rot])[:, None, None, None]  # cw: +1; ccw: negate
         tau0 = (cm_frame[..., 2, :] + c[None, :, 0, None] * cm_frame[..., 1, :]
                 - c[None, :, 1, None] * cm_frame[..., 0, :])
         out[rot] = np.stack([cm_frame[..., 0, :], cm_frame[..., 1, :], tau0], axis=-2)

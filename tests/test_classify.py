@@ -787,8 +787,11 @@ def test_margin_means_distance_to_the_cone(seed, n, layout):
         x, row, equality = worst[j]
         if m < -1e-6:
             assert not member.contains(x), (seed, t[j], m)
-            if not equality:
+            if cone.N.shape[1] == 0:
                 assert row @ x == pytest.approx(-m, rel=1e-9, abs=1e-12)
+            else:  # -m bounds every combination's distance from lin(K), and the facet value
+                assert np.linalg.norm(cone.N.T @ x) <= -m * (1 + 1e-9) + 1e-12
+                assert row @ x <= -m * (1 + 1e-9) + 1e-12
         elif m > 1e-4:
             assert not equality
             assert member.contains(x)
@@ -895,14 +898,12 @@ def _cor_in_the_disk() -> tuple[Assembly, Assembly, np.ndarray, np.ndarray]:
     return build(np.eye(2)), build(_R(0.7)), t, _moved_twists(t, _R(0.7), np.zeros(2))
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "margin() is not frame-invariant (reported to the lead): (a) the equality residual is "
-    "max_j |N_j^T x| over an SVD basis N of lin(K)'s complement, which depends on the frame "
-    "when that complement has dimension >= 2 (here -0.776 vs -0.934); (b) CORs inside a "
-    "support disk use an axis-aligned box. Labels are unaffected."))
 @pytest.mark.parametrize("make", [_one_frictionless_contact, _cor_in_the_disk],
                          ids=["equality residual", "support-disk box"])
-def test_margin_frame_invariance_known_gaps(make):
+def test_margin_frame_invariance_former_gaps(make):
+    """Once frame-dependent (found by this file): (a) the equality residual was taken along an
+    SVD basis of lin(K)'s complement (-0.776 vs -0.934 under a rotation); (b) CORs inside a
+    support disk used an axis-aligned box."""
     a, b, ta, tb = make()
     np.testing.assert_allclose(margin(b, tb), margin(a, ta), rtol=REL)
 
