@@ -2,9 +2,8 @@
 
 A pose ``(x, y, theta)`` places the assembly frame on the floor. A body twist ``(vx, vy, w)``
 (velocity of the frame's origin in the frame, angular velocity) held for time ``t`` moves it by
-the closed-form exponential ``exp(t [v, w])``: ``theta' = theta + w t`` and, in the frame at the
-start, the origin moves by ``t * [[S, -C], [C, S]] @ (vx, vy)`` with ``S = sin(wt)/(wt)`` and
-``C = (1 - cos(wt))/(wt)`` (both written with ``np.sinc`` so ``w -> 0`` is exact translation).
+the closed-form exponential (:mod:`stable_transport.se2`); ``se2_exp1`` is its scalar copy for
+OMPL's per-step propagator, where numpy's call overhead would dominate.
 """
 
 from __future__ import annotations
@@ -13,12 +12,7 @@ import math
 
 import numpy as np
 
-
-def _sc(phi):
-    """S = sin(phi)/phi and C = (1 - cos(phi))/phi, stable at phi = 0 (arrays)."""
-    s = np.sinc(phi / np.pi)
-    c = np.sin(phi / 2) * np.sinc(phi / (2 * np.pi))
-    return s, c
+from stable_transport import se2
 
 
 def se2_exp(pose, twist, t) -> np.ndarray:
@@ -28,14 +22,7 @@ def se2_exp(pose, twist, t) -> np.ndarray:
     t = np.asarray(t, dtype=float).reshape(-1)
     n = max(len(p), len(v), len(t))
     p, v = np.broadcast_to(p, (n, 3)), np.broadcast_to(v, (n, 3))
-    t = np.broadcast_to(t, (n,))
-    phi = v[:, 2] * t
-    s, c = _sc(phi)
-    dx = t * (s * v[:, 0] - c * v[:, 1])
-    dy = t * (c * v[:, 0] + s * v[:, 1])
-    ct, st = np.cos(p[:, 2]), np.sin(p[:, 2])
-    return np.column_stack([p[:, 0] + ct * dx - st * dy, p[:, 1] + st * dx + ct * dy,
-                            p[:, 2] + phi])
+    return se2.compose(p, se2.exp(v, np.broadcast_to(t, (n,))))
 
 
 def se2_exp1(x: float, y: float, th: float, vx: float, vy: float, w: float,
@@ -65,6 +52,4 @@ def max_point_speed(twist, radius: float) -> np.ndarray:
     return np.linalg.norm(v[:, :2], axis=1) + np.abs(v[:, 2]) * radius
 
 
-def wrap_angle(a):
-    """Angles wrapped to [-pi, pi)."""
-    return (np.asarray(a, dtype=float) + np.pi) % (2 * np.pi) - np.pi
+wrap_angle = se2.wrap

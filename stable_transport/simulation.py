@@ -73,6 +73,7 @@ import numpy as np
 import shapely
 from shapely.geometry import Polygon
 
+from . import se2
 from .errors import ScenarioError
 from .model import PUSHER, Assembly, polygon_area
 
@@ -421,45 +422,10 @@ def build_model(assembly: Assembly, units: dict | None = None,
 # ----------------------------------------------------------------------------------------------
 
 
-def se2_exp(twist: np.ndarray, t: np.ndarray | float) -> np.ndarray:
-    """exp(t xi) for a body twist xi = (vx, vy, w): the displacement (dx, dy, dtheta), (..., 3).
-
-    Closed form: dtheta = w t, (dx, dy) = V(w t) (vx, vy) t with
-    V = [[sin a / a, -(1 - cos a) / a], [(1 - cos a) / a, sin a / a]] (V = I at a = 0).
-    """
-    twist = np.asarray(twist, dtype=float)
-    t = np.asarray(t, dtype=float)[..., None]
-    v, w = twist[..., :2] * t, twist[..., 2:3] * t
-    a = w[..., 0]
-    small = np.abs(a) < 1e-9
-    a_safe = np.where(small, 1.0, a)
-    s = np.where(small, 1 - a * a / 6, np.sin(a) / a_safe)
-    c = np.where(small, a / 2, (1 - np.cos(a)) / a_safe)
-    dx = s * v[..., 0] - c * v[..., 1]
-    dy = c * v[..., 0] + s * v[..., 1]
-    return np.stack([dx, dy, a], axis=-1)
-
-
-def compose(pose: np.ndarray, delta: np.ndarray) -> np.ndarray:
-    """pose o delta for planar poses (x, y, theta), broadcasting."""
-    pose, delta = np.asarray(pose, dtype=float), np.asarray(delta, dtype=float)
-    c, s = np.cos(pose[..., 2]), np.sin(pose[..., 2])
-    return np.stack([pose[..., 0] + c * delta[..., 0] - s * delta[..., 1],
-                     pose[..., 1] + s * delta[..., 0] + c * delta[..., 1],
-                     pose[..., 2] + delta[..., 2]], axis=-1)
-
-
-def relative(pose: np.ndarray, other: np.ndarray) -> np.ndarray:
-    """inv(pose) o other: ``other`` expressed in the frame ``pose``."""
-    pose, other = np.asarray(pose, dtype=float), np.asarray(other, dtype=float)
-    c, s = np.cos(pose[..., 2]), np.sin(pose[..., 2])
-    dx, dy = other[..., 0] - pose[..., 0], other[..., 1] - pose[..., 1]
-    return np.stack([c * dx + s * dy, -s * dx + c * dy,
-                     _wrap(other[..., 2] - pose[..., 2])], axis=-1)
-
-
-def _wrap(a):
-    return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
+se2_exp = se2.exp
+compose = se2.compose
+relative = se2.relative
+_wrap = se2.wrap
 
 
 def max_point_speed(twists: np.ndarray, points: np.ndarray) -> np.ndarray:

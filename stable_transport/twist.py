@@ -62,7 +62,7 @@ def twist_cor(twists, *, rel_tol: float = 1e-12) -> tuple[np.ndarray, np.ndarray
     rot = np.abs(t[:, 2]) > rel_tol * np.maximum(speed, 1e-300)
     cor = np.full((len(t), 2), np.nan)
     w = np.where(rot, t[:, 2], 1.0)
-    cor[rot] = np.column_stack([-t[:, 1] / w, t[:, 0] / w])[rot]
+    cor[rot] = np.column_stack([-t[:, 1] / w, t[:, 0] / w])[rot] + 0.0  # no -0.0
     return cor, np.where(rot, np.sign(t[:, 2]), 0.0)
 
 
