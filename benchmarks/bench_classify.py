@@ -16,7 +16,9 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from stable_transport import cor_twist, load_scenario  # noqa: E402
-from stable_transport.classify import (  # noqa: E402
+from stable_transport.cone import wrench_cone  # noqa: E402
+from stable_transport.examples import block_row, block_stack  # noqa: E402
+from stable_transport.labels import (  # noqa: E402
     TOL,
     _lp_p_test,
     _normalized,
@@ -24,8 +26,6 @@ from stable_transport.classify import (  # noqa: E402
     facet_values,
     stable_translations,
 )
-from stable_transport.cone import wrench_cone  # noqa: E402
-from stable_transport.examples import block_row, block_stack  # noqa: E402
 from stable_transport.lp import ConeMembership, support_gaps  # noqa: E402
 from stable_transport.support import support_corners  # noqa: E402
 from stable_transport.twist_map import cor_map  # noqa: E402

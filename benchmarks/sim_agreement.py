@@ -2,7 +2,7 @@
 
 For each ``scenarios/*.yaml``: seeded random candidate twists (CORs uniform in a box of
 ``--spread`` assembly sizes around the assembly, either sense, and 25 % translations) are
-labelled by :func:`stable_transport.classify.classify`; the first ``--per-label`` P and I twists
+labelled by :func:`stable_transport.labels.classify`; the first ``--per-label`` P and I twists
 are pushed in MuJoCo (default :class:`stable_transport.simulation.SimConfig`: the fastest point
 travels 2 assembly sizes; "assembled" = every part within 2 % of the assembly size and 2 degrees
 of its start pose in the pusher frame). The table counts the outcomes per predicted label.
@@ -24,7 +24,7 @@ import numpy as np
 from tqdm import tqdm
 
 from stable_transport import simulation as sim
-from stable_transport.classify import classify, margin
+from stable_transport.labels import classify, margin
 from stable_transport.scenario import load_scenario
 from stable_transport.twist import cor_twist, translation_twist
 

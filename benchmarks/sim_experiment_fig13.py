@@ -26,7 +26,7 @@ import numpy as np
 from tqdm import tqdm
 
 from stable_transport import simulation as sim
-from stable_transport.classify import classify
+from stable_transport.labels import classify
 from stable_transport.plotting import plot_cor_map, save_figure
 from stable_transport.scenario import load_scenario
 from stable_transport.twist import cor_twist

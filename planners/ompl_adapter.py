@@ -247,7 +247,7 @@ def solve(problem: Problem) -> Solution:
     """Plan with OMPL; never raises for "no path" (``found`` is False then)."""
     ou.setLogLevel(ou.LogLevel.LOG_NONE)
     if problem.seed is not None:
-        ou.RNG.setSeed(int(problem.seed) if problem.seed > 0 else 1)
+        ou.RNG.setSeed(int(problem.seed) + 1)  # OMPL needs a positive seed; 0 -> 1, 1 -> 2
     space = ob.SE2StateSpace()
     b = ob.RealVectorBounds(2)
     for i in range(2):

@@ -246,7 +246,7 @@ def _connector(cs, world, goal, tol_p, tol_a, dt):
 
 def certify(assembly, start, twists, durations, dt) -> Trajectory:
     """Re-label every segment's twist with the classifier (one batched call)."""
-    from stable_transport.classify import analyze  # noqa: PLC0415
+    from stable_transport.labels import analyze  # noqa: PLC0415
 
     twists = np.atleast_2d(np.asarray(twists, float))
     res = analyze(assembly, twists)

@@ -62,7 +62,7 @@ def plot_path(path, *, workspace, obstacles, bodies, start, goal, poses=None,
         if title:
             ax.set_title(title, fontsize=10)
         out = Path(path)
-        fig.savefig(out, dpi=110, bbox_inches="tight", format="png")
+        fig.savefig(out, dpi=110, bbox_inches="tight", format="png", metadata={"Software": None})
     finally:
         plt.close(fig)
     return out

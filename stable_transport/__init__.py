@@ -1,7 +1,8 @@
 """stable-transport: which pushing motions keep a planar assembly together (P, I, U),
 twist-space maps, and stable-push path planning."""
 
-from .classify import (
+from .errors import ModelError, PlanningFailed, ScenarioError, SolverError, StableTransportError
+from .labels import (
     Classification,
     Label,
     TranslationSet,
@@ -10,7 +11,6 @@ from .classify import (
     margin,
     stable_translations,
 )
-from .errors import ModelError, PlanningFailed, ScenarioError, SolverError, StableTransportError
 from .model import PUSHER, Assembly, Contact, Part, Pusher
 from .twist import cor_twist, translation_twist, twist_cor
 

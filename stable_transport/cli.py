@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import PlanningFailed, ScenarioError, StableTransportError
+from .scenario import PLANNERS
 
 SENSES = {"cw": -1, "ccw": 1}
 METHODS = ("facets", "lp")
@@ -75,9 +76,11 @@ def build_parser() -> argparse.ArgumentParser:
                                    "section and write it to DIR.")
     p.add_argument("scenario", help="scenario YAML file")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
-    p.add_argument("--planner", metavar="NAME", help="OMPL planner (default: the scenario's)")
-    p.add_argument("--time-limit", type=float, metavar="S", help="planning time limit, seconds")
-    p.add_argument("--seed", type=int, metavar="N", help="random seed")
+    p.add_argument("--planner", type=str.lower, choices=PLANNERS,
+                   help="OMPL planner (default: the scenario's planning.planner, else sst)")
+    p.add_argument("--time-limit", type=_positive, metavar="S",
+                   help="planning time limit, seconds")
+    p.add_argument("--seed", type=_nonnegative_int, metavar="N", help="random seed (>= 0)")
     p.set_defaults(run=cmd_plan)
 
     p = sub.add_parser("simulate", help="simulate a push with MuJoCo",
@@ -183,23 +186,36 @@ def _describe_translations(tr) -> str:
         for a, b in ivs)
 
 
+def _positive(text: str) -> float:
+    value = float(text)
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"must be positive, got {text}")
+    return value
+
+
+def _nonnegative_int(text: str) -> int:
+    value = int(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be a whole number >= 0, got {text}")
+    return value
+
+
 # --- commands ----------------------------------------------------------------------------------
 
 def cmd_classify(args: argparse.Namespace) -> int:
-    from .classify import analyze
+    from .labels import analyze
     from .twist import twist_cor
 
     scenario = _load(args.scenario)
     twist = twist_from_args(args)
     result = analyze(scenario.assembly, twist.reshape(1, 3), method=args.method)
     label = _letter(np.asarray(result.labels).reshape(-1)[0])
+    if result.note:
+        print(f"note: {result.note}", file=sys.stderr)
     if not args.json:
         print(label)
         return 0
     cor, sense = twist_cor(twist.reshape(1, 3))
-    status = getattr(result, "status", None)
-    if isinstance(status, (list, tuple, np.ndarray)):
-        status = np.asarray(status).reshape(-1)[0]
     out = {
         "scenario": getattr(scenario, "name", None),
         "label": label,
@@ -208,8 +224,9 @@ def cmd_classify(args: argparse.Namespace) -> int:
         "sense": {-1: "cw", 0: "translation", 1: "ccw"}[int(sense[0])],
         "margin": _json_number(np.asarray(result.margin, dtype=float).reshape(-1)[0]),
         "method": args.method,
-        "solver_status": "ok" if status is None else str(status),
+        "solver_status": "ok",  # a solver failure is an error (exit 1), never a label
         "lp_solves": int(getattr(result, "lp_solves", 0)),
+        "note": result.note or None,
     }
     print(json.dumps(out))
     return 0
@@ -219,7 +236,7 @@ def write_map_csv(cor_map, path: Path) -> Path:
     """Columns cor_x, cor_y, sense (cw/ccw), label, margin; one row per tested COR."""
     names = {-1: "cw", 1: "ccw"}
     with open(path, "w", newline="") as fh:
-        w = csv.writer(fh)
+        w = csv.writer(fh, lineterminator="\n")
         w.writerow(["cor_x", "cor_y", "sense", "label", "margin"])
         for x, y, s, lab, m in zip(cor_map.cor_x, cor_map.cor_y, cor_map.sense, cor_map.label,
                                    cor_map.margin, strict=True):
@@ -249,8 +266,17 @@ def cmd_map(args: argparse.Namespace) -> int:
             bar.total = total
             bar.update(done - bar.n)
 
-        m = cor_map(scenario.assembly, region=region, resolution=resolution,
-                    method=args.method, progress=progress)
+        try:
+            m = cor_map(scenario.assembly, region=region, resolution=resolution,
+                        method=args.method, progress=progress)
+        except ValueError as exc:  # a region or resolution the map cannot use
+            raise ScenarioError(str(exc), file=args.scenario, key="--region/--resolution") from None
+    from .cone import wrench_cone
+
+    if wrench_cone(scenario.assembly).A is None:
+        print("note: the wrench cone's facets could not be computed; rotations were labelled "
+              "by linear programs (I or U only when the P enumeration is too large)",
+              file=sys.stderr)
     sphere = sphere_points(m, length_scale)
     elapsed = time.perf_counter() - t0
 

@@ -14,7 +14,6 @@ facet normals of the full-dimensional cone U^T K in R^k (pycddlib, double descri
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -70,13 +69,6 @@ class WrenchCone:
         """Rows of N^T (the equality constraints), ready for batched evaluation."""
         return RowPlan(self.N.T, self.n_parts) if self.N.shape[1] else None
 
-    def normalize(self, wrenches: np.ndarray) -> np.ndarray:
-        """Assembly-frame part wrenches (..., n, 3, K) -> normalized stacked (..., 3n, K)."""
-        w = np.asarray(wrenches, dtype=float)
-        shp = w.shape
-        flat = w.reshape(shp[:-3] + (3 * self.n_parts, shp[-1]))
-        return np.einsum("ij,...jk->...ik", self.T, flat)
-
 
 class RowPlan:
     """Rows w (R, 3n) split per part into distinct unit directions times a scale, so that
@@ -108,18 +100,6 @@ def normalization(assembly: Assembly) -> np.ndarray:
         block = np.diag([1.0 / f, 1.0 / f, 1.0 / (f * p.support_radius)]) @ block
         T[3 * i:3 * i + 3, 3 * i:3 * i + 3] = block
     return T
-
-
-def facet_count_bound(m: int, k: int) -> float:
-    """Upper bound theorem: facets of a pointed k-dim cone with m generators (a (k-1)-polytope
-    with m vertices) are at most those of the cyclic polytope C(m, k-1)."""
-    d = k - 1
-    if d <= 0 or m <= d:
-        return float(m + 1)
-    h = d // 2
-    if d % 2 == 0:
-        return (m / (m - h)) * math.comb(m - h, h)
-    return 2.0 * math.comb(m - h - 1, h)
 
 
 def prune_redundant(G: np.ndarray) -> np.ndarray:
@@ -161,10 +141,11 @@ depending on the order, so two successful orders are merged (``_merge``)."""
 
 
 def _merge(parts: list[np.ndarray]) -> np.ndarray:
-    """Union of facet lists (unit rows), duplicates removed."""
+    """Union of facet lists (unit rows), duplicates removed, in a canonical (sorted) order so
+    that the result does not depend on which row order finished first."""
     A = np.vstack(parts)
     _, idx = np.unique(np.round(A, 8), axis=0, return_index=True)
-    return A[np.sort(idx)]
+    return A[idx]
 
 
 def _facets(G: np.ndarray, U: np.ndarray, want: int = 2) -> np.ndarray:
@@ -218,10 +199,10 @@ _INPROCESS_DIM = 15
 
 
 def _facets_limited(G: np.ndarray, U: np.ndarray, time_limit: float) -> np.ndarray | None:
-    """Race row orders two at a time in forked child processes (cddlib cannot be
-    interrupted in-process). The first result is kept; the other of its pair is merged in if
-    it arrives within twice the first one's time; when both of a pair fail numerically the
-    next pair runs. None when nothing finished within ``time_limit`` seconds."""
+    """Run row orders two at a time in forked child processes (cddlib cannot be interrupted
+    in-process) and merge what both return; when both of a pair fail numerically the next
+    pair runs. Whatever finished by ``time_limit`` seconds is used (one order only if the
+    other ran out of time); None when nothing did."""
     import multiprocessing as mp
     import time
     from multiprocessing.connection import wait
@@ -245,7 +226,6 @@ def _facets_limited(G: np.ndarray, U: np.ndarray, time_limit: float) -> np.ndarr
             proc.start()
             procs.append(proc)
             pending.append(recv)
-        t0 = time.monotonic()
         try:
             while pending:
                 left = deadline - time.monotonic()
@@ -255,8 +235,6 @@ def _facets_limited(G: np.ndarray, U: np.ndarray, time_limit: float) -> np.ndarr
                     pending.remove(r)
                     kind, value = r.recv()
                     (found if kind == "ok" else errors).append(value)
-                if found and pending:
-                    deadline = min(deadline, t0 + 2.0 * (time.monotonic() - t0) + 1.0)
         finally:
             for proc in procs:
                 if proc.is_alive():
@@ -282,8 +260,8 @@ def wrench_cone(assembly: Assembly, *, facets: bool = True,
     limit = FACET_TIME_LIMIT if time_limit is None else time_limit
     if not facets:
         return assembly.cached(("wrench_cone", False), lambda: _build(assembly, False, limit))
-    cone = assembly.cached(("wrench_cone", True), lambda: _build(assembly, True, limit))
-    return cone
+    # The first computation's time limit decides: later calls reuse the cached cone.
+    return assembly.cached(("wrench_cone", True), lambda: _build(assembly, True, limit))
 
 
 def _build(assembly: Assembly, facets: bool, time_limit: float) -> WrenchCone:

@@ -37,6 +37,7 @@ import dataclasses
 import hashlib
 import importlib
 import math
+import types
 from collections import OrderedDict
 from dataclasses import dataclass
 
@@ -252,11 +253,16 @@ def _hull(polygon: np.ndarray) -> np.ndarray:
 
 
 def _analyzer():
-    return importlib.import_module("stable_transport.classify")  # lazy: the heavy module
+    return importlib.import_module("stable_transport.labels")  # lazy: the heavy module
 
 
 def _margins(analyzer, assembly, twists) -> np.ndarray:
-    m = np.asarray(analyzer.analyze(assembly, twists).margin, dtype=float)
+    """Margins only (the facet test; no LP is needed to tell P from not P)."""
+    if isinstance(analyzer, types.ModuleType):  # stable_transport.labels
+        m = analyzer.margin(assembly, twists)
+    else:  # a stand-in with the analyze() interface (tests)
+        m = analyzer.analyze(assembly, twists).margin
+    m = np.asarray(m, dtype=float)
     return np.where(np.isnan(m), -np.inf, m)
 
 
@@ -270,7 +276,7 @@ def build_control_set(assembly: Assembly, *, speed_linear: float, speed_angular:
                       min_margin: float = DEFAULT_MIN_MARGIN, analyzer=None) -> ControlSet:
     """Build and certify the control set of ``assembly`` (module docstring), scaled to speeds.
 
-    ``analyzer`` (default :mod:`stable_transport.classify`) provides ``analyze`` and
+    ``analyzer`` (default :mod:`stable_transport.labels`) provides ``analyze`` and
     ``stable_translations``. Raises :class:`NoStableMotion` when no twist is P.
     Memoized in memory per assembly content and settings (:func:`assembly_key`).
     """

@@ -69,7 +69,7 @@ _CONTACT = ("part", "other", "point", "normal", "mu")
 _PLANNING = ("workspace", "obstacles", "start", "goal", "goal_tolerance", "speed", "planner",
              "time_limit", "seed", "min_margin")
 DEFAULT_MIN_MARGIN = 0.25
-"""Default ``planning.min_margin``: the robustness margin (classify.py) every twist of the
+"""Default ``planning.min_margin``: the robustness margin (labels.py) every twist of the
 control set must keep. In MuJoCo, frictional P pushes with margins below ~0.2 crept along
 the pusher while those above ~0.25 held (benchmarks/sim_agreement.py)."""
 _MAP = ("region", "resolution", "length_scale")
@@ -138,7 +138,7 @@ def load_scenario(path) -> Scenario:
         what = " ".join(x for x in (exc.context, exc.problem) if x)
         raise ScenarioError(f"YAML syntax error{where}: {what}; fix the YAML", file=file) from None
     except yaml.YAMLError as exc:
-        raise ScenarioError(f"YAML error: {exc}", file=file) from None
+        raise ScenarioError(f"YAML error: {' '.join(str(exc).split())}", file=file) from None
     if data is None:
         raise ScenarioError("the file is empty; a scenario is a mapping with at least "
                             "'pusher' and 'parts'", file=file)
@@ -428,6 +428,17 @@ def _contacts(rd: _Reader, value, parts: list[Part], pusher: Pusher, contact_mu:
                 raise rd.error(f"{key}.point", f"point {_pt(point)} is not on the boundary of "
                                                f"{label} (distance {_fmt(d)} > tolerance "
                                                f"{_fmt(tol)})")
+        # The normal must point into `part` (Section III): the part's material within a small
+        # disk around the point lies on the normal's side (its centroid has n . (c - p) > 0).
+        unit = np.asarray(normal, dtype=float) / np.linalg.norm(normal)
+        step = 10.0 * tol
+        local = Point(*point).buffer(step).intersection(Polygon(polys[i]))
+        inward = (np.dot(np.asarray(local.centroid.coords[0]) - point, unit)
+                  if not local.is_empty else 0.0)
+        if inward < -0.05 * step:
+            raise rd.error(f"{key}.normal", f"normal {_pt(normal)} points out of part "
+                                            f"{part_name!r}; the normal points into 'part' "
+                                            f"(flip its sign)")
         out.append(Contact(i, j, point, normal, mu))
     return out
 

@@ -44,7 +44,8 @@ def translation_twist(angle) -> np.ndarray:
 
 
 def as_twists(twists) -> np.ndarray:
-    """Validate and return twists as a float (N, 3) array."""
+    """Validate twists (N, 3) and scale each row to a largest component of 1 (labels and
+    CORs do not depend on the speed; this keeps 1e300 from overflowing)."""
     t = np.atleast_2d(np.asarray(twists, dtype=float))
     if t.ndim != 2 or t.shape[1] != 3:
         raise ValueError(f"twists must have shape (N, 3), got {np.shape(twists)}")
@@ -52,7 +53,7 @@ def as_twists(twists) -> np.ndarray:
         raise ValueError("twists must be finite")
     if np.any(np.all(t == 0, axis=1)):
         raise ValueError("the zero twist is not a motion")
-    return t
+    return t / np.abs(t).max(axis=1, keepdims=True)  # labels do not depend on the speed
 
 
 def twist_cor(twists, *, rel_tol: float = 1e-12) -> tuple[np.ndarray, np.ndarray]:

@@ -3,7 +3,7 @@
 For each rotation sense, a coarse grid of CORs is labelled first; cells whose label differs
 from a neighbouring cell's are then split in four, level by level, until the cells are no
 bigger than the requested resolution (the paper's "progressively finer grids ... home in on the
-boundary"). Every level is one batched call of :func:`stable_transport.classify.analyze` with
+boundary"). Every level is one batched call of :func:`stable_transport.labels.analyze` with
 all new CORs of both senses stacked. Unlike the paper, CORs inside the parts' support disks are
 classified too (the classifier's bound there is conservative), not skipped.
 
@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .classify import analyze, stable_translations
+from .labels import analyze, stable_translations
 from .model import Assembly
 from .twist import cor_twist
 
@@ -176,9 +176,20 @@ def _region(region) -> np.ndarray:
     return r
 
 
+MAX_FINE_CELLS = 4_000_000
+"""Largest finest-level grid (cells per sense) a map may ask for."""
+
+
 def _grid(region: np.ndarray, resolution: float) -> tuple[int, np.ndarray, np.ndarray]:
     """Levels and coarse cell counts (nx0, ny0) so that the finest cells are <= resolution."""
     extent = region[1] - region[0]
+    if not resolution > 0:
+        raise ValueError(f"the resolution must be positive, got {resolution:g}")
+    fine = float(np.prod(np.ceil(extent / resolution)))
+    if fine > MAX_FINE_CELLS:
+        raise ValueError(f"a {extent[0]:g} x {extent[1]:g} region at resolution {resolution:g} "
+                         f"needs {fine:.3g} finest cells (at most {MAX_FINE_CELLS:.0e}); "
+                         "use a coarser resolution or a smaller region")
     levels = max(0, math.floor(math.log2(extent.min() / (MIN_COARSE_CELLS * resolution))))
     coarse = resolution * 2**levels
     n0 = np.maximum(1, np.ceil(extent / coarse - 1e-9)).astype(int)
@@ -226,7 +237,7 @@ def cor_map(assembly: Assembly, *, region=None, resolution: float | None = None,
 
     ``region``: ``[[xmin, ymin], [xmax, ymax]]`` (default :func:`default_region`);
     ``resolution``: largest side of the finest cells (default :func:`default_resolution`);
-    ``method`` is passed to :func:`~stable_transport.classify.analyze`; ``progress(done, total)``
+    ``method`` is passed to :func:`~stable_transport.labels.analyze`; ``progress(done, total)``
     is called after each refinement level (``total`` grows as cells are split).
     """
     reg = default_region(assembly) if region is None else _region(region)

@@ -22,7 +22,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from stable_transport.classify import classify, margin, stable_translations
+from stable_transport.labels import classify, margin, stable_translations
 from stable_transport.model import PUSHER, Assembly, Contact, Part, Pusher
 from stable_transport.twist import cor_twist, translation_twist
 

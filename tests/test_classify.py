@@ -1,4 +1,4 @@
-"""Fast exact classification (issue 3): the facet path of ``classify.py`` against the LP path.
+"""Fast exact classification (issue 3): the facet path of ``labels.py`` against the LP path.
 
 * On random assemblies (1-4 rectangles or convex polygons side by side or stacked, explicit
   pusher and part-part contacts, mu in {0, 0.3, 0.8}) ``analyze(method="facets")`` and
@@ -8,7 +8,7 @@
   the facets are unavailable, facet merging across cddlib row orders, the meaning and the
   invariances of the margin, and determinism.
 
-The tolerance band (``TOL`` of classify.py): the facet path wants a Euclidean margin above
+The tolerance band (``TOL`` of labels.py): the facet path wants a Euclidean margin above
 TOL, the LP path an L1 ball of radius TOL sqrt(k) (k <= 3n), which holds the Euclidean ball of
 radius TOL and lies in the one of radius TOL sqrt(k); so P may differ only for margins in
 [-TOL, TOL sqrt(3n)]. I needs an L-infinity gap above TOL in both, so I/U may differ only for
@@ -28,7 +28,6 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import stable_transport.cone as cone_mod
-from stable_transport.classify import EQ_TOL, TOL, analyze, margin, stable_translations
 from stable_transport.cone import (
     _ROW_ORDERS,
     _facets_once,
@@ -39,6 +38,7 @@ from stable_transport.cone import (
 )
 from stable_transport.errors import SolverError, StableTransportError
 from stable_transport.examples import block_row, block_stack
+from stable_transport.labels import EQ_TOL, TOL, _normalized, analyze, margin, stable_translations
 from stable_transport.lp import ConeMembership, support_gaps
 from stable_transport.model import PUSHER, Assembly, Contact, Part, Pusher
 from stable_transport.support import inside_support_disk, support_corners
@@ -203,7 +203,7 @@ def arc_translations(rng, a: Assembly, k: int) -> np.ndarray:
 def normalized_corners(a: Assembly, t: np.ndarray) -> np.ndarray:
     """Normalized support corners (N, n, 3, 8) in the cone's coordinates."""
     cone = wrench_cone(a)
-    return cone.normalize(support_corners(a, t)).reshape(len(t), a.n_parts, 3, 8)
+    return _normalized(cone, support_corners(a, t))
 
 
 def band_mask(a: Assembly, t: np.ndarray) -> np.ndarray:
@@ -707,8 +707,9 @@ def test_merge_removes_duplicates():
     noisy = A + rng.uniform(-1e-12, 1e-12, A.shape)
     merged = _merge([A, A[rng.permutation(25)], noisy[:10]])
     assert merged.shape == A.shape
-    np.testing.assert_array_equal(merged, A)  # first occurrences, in order
-    np.testing.assert_array_equal(_merge([A[:3], A[3:]]), A)
+    canonical = A[np.lexsort(np.round(A, 8).T[::-1])]  # sorted rows: independent of input order
+    np.testing.assert_allclose(merged, canonical, atol=1e-11)
+    np.testing.assert_array_equal(_merge([A[3:], A[:3]]), _merge([A[:3], A[3:]]))
 
 
 @pytest.mark.parametrize("make", [block_row, block_stack])

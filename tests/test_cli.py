@@ -157,7 +157,7 @@ def test_good_tmp_scenario_classifies(tmp_path, capsys):
 
 
 def test_solver_error_is_one_line_exit_1(monkeypatch, capsys):
-    mod = importlib.import_module("stable_transport.classify")
+    mod = importlib.import_module("stable_transport.labels")
 
     def broken(*a, **k):
         raise SolverError("linear program not solved", solver="HiGHS", status="kError")

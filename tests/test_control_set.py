@@ -225,15 +225,15 @@ def test_speed_validation():
 
 def _have_classifier():
     try:
-        import stable_transport.classify  # noqa: F401
+        import stable_transport.labels  # noqa: F401
     except ImportError:
         return False
     return True
 
 
-@pytest.mark.skipif(not _have_classifier(), reason="stable_transport.classify not landed")
+@pytest.mark.skipif(not _have_classifier(), reason="stable_transport.labels not landed")
 def test_real_classifier_cone_is_p():
-    from stable_transport.classify import analyze
+    from stable_transport.labels import analyze
 
     asm = simple_assembly()
     cs = csm.build_control_set(asm, speed_linear=200, speed_angular=0.3)

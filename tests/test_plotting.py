@@ -13,7 +13,7 @@ import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
-from stable_transport.classify import TranslationSet  # noqa: E402
+from stable_transport.labels import TranslationSet  # noqa: E402
 from stable_transport.model import PUSHER, Assembly, Contact, Part, Pusher  # noqa: E402
 from stable_transport.plotting import plot_cor_map, plot_sphere, save_figure  # noqa: E402
 from stable_transport.twist_map import cor_map, sphere_points  # noqa: E402

@@ -24,7 +24,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.optimize import linprog
 
-from stable_transport.classify import analyze, margin, stable_translations
+from stable_transport.labels import analyze, margin, stable_translations
 from stable_transport.model import PUSHER, Assembly, Contact, Part, Pusher
 from stable_transport.support import support_corners
 

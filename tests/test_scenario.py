@@ -106,7 +106,7 @@ def test_paper_assemblies_follow_the_text():
 
 @pytest.mark.parametrize("name", ["paper_fig9", "paper_fig11", "experiment", "block_friction"])
 def test_shipped_assemblies_have_p_regions(name):
-    from stable_transport.classify import classify
+    from stable_transport.labels import classify
     from stable_transport.twist import cor_twist
 
     a = load_scenario(shipped_path(name)).assembly
@@ -558,3 +558,15 @@ def test_translation_moves_contacts_and_keeps_normals(name, dx, dy):
         assert (c.part, c.other, c.mu) == (m.part, m.other, m.mu)
         assert np.allclose(m.point, c.point + off, rtol=0, atol=1e-9 * size)
         assert np.allclose(m.normal, c.normal, rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize("point", [[0, 0], [200, 0], [400, 0]])
+def test_explicit_normal_pointing_out_of_the_part_is_an_error(point):
+    """A flipped normal would turn pulling the block away from its fence into P."""
+    d = block_dict(contacts=[{"part": "block", "other": "pusher", "point": point,
+                              "normal": [0, -1], "mu": 0.5}])
+    with pytest.raises(ScenarioError, match=r"x\.yaml: contacts\[0\]\.normal: .*points out of "
+                                            r"part 'block'.*flip its sign"):
+        scenario_from_dict(d, file="x.yaml")
+    d["contacts"][0]["normal"] = [0, 1]
+    assert scenario_from_dict(d, file="x.yaml").assembly.contacts[0].normal.tolist() == [0, 1]

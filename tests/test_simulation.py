@@ -12,7 +12,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from stable_transport import simulation as sim
-from stable_transport.classify import classify
+from stable_transport.labels import classify
 from stable_transport.model import PUSHER, Assembly, Contact, Part, Pusher, polygon_area
 from stable_transport.twist import translation_twist
 

@@ -11,7 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import stable_transport.twist_map as tm
-from stable_transport.classify import TranslationSet, analyze
+from stable_transport.labels import TranslationSet, analyze
 from stable_transport.model import PUSHER, Assembly, Contact, Part, Pusher
 from stable_transport.twist import cor_twist, twist_cor
 

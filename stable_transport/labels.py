@@ -111,10 +111,12 @@ def _sum_max_min(plan, Xn: np.ndarray):
     return smax, smin
 
 
-def facet_values(cone: WrenchCone, corners: np.ndarray) -> FacetValues:
-    """Margin and I certificate of every twist from the cone's facets, batched."""
+def facet_values(cone: WrenchCone, corners: np.ndarray, Xn: np.ndarray | None = None
+                 ) -> FacetValues:
+    """Margin and I certificate of every twist from the cone's facets, batched (``Xn``: the
+    normalized corners, when the caller has them)."""
     n = cone.n_parts
-    Xn = _normalized(cone, corners)
+    Xn = _normalized(cone, corners) if Xn is None else Xn
     N = Xn.shape[0]
     margin = np.full(N, np.inf)
     cert = np.full(N, -np.inf)
@@ -186,7 +188,7 @@ def analyze(assembly: Assembly, twists, *, method: str = "facets") -> Classifica
         note = ("the wrench cone's facets could not be computed (double description timed out "
                 "or failed numerically); fell back to linear programs")
     if use_facets:
-        fv = facet_values(cone, corners)
+        fv = facet_values(cone, corners, Xn)
         margin = fv.margin
         p = margin > TOL
         labels[p] = "P"
@@ -220,8 +222,10 @@ def analyze(assembly: Assembly, twists, *, method: str = "facets") -> Classifica
             else:
                 todo.append(j)
         todo = np.asarray(todo, dtype=int)
-        if cone.A is not None:
-            margin = facet_values(cone, corners).margin
+        if method == "lp":  # margins come from the facets, when they can be had
+            fcone = wrench_cone(assembly)
+            if fcone.A is not None:
+                margin = facet_values(fcone, corners).margin
     if len(todo):
         gaps = support_gaps(Xn[todo], cone.G)
         solves += len(todo)
