@@ -60,7 +60,10 @@ class World:
         ws = np.asarray(self.workspace, dtype=float)
         object.__setattr__(self, "workspace", ws)
         polys = [shapely.Polygon(o) for o in self.obstacles]
-        grown = shapely.union_all([p.buffer(self.buffer, quad_segs=4) for p in polys]) \
+        # a buffer polygon's vertices sit on the circle; dividing by cos(pi / (4 quad_segs))
+        # puts its edges outside it, so the grown obstacle holds every point within `buffer`
+        out = self.buffer / math.cos(math.pi / 16)
+        grown = shapely.union_all([p.buffer(out, quad_segs=4) for p in polys]) \
             if polys else shapely.Polygon()
         shapely.prepare(grown)
         object.__setattr__(self, "_grown", grown)

@@ -51,6 +51,8 @@ from ompl import base as ob  # noqa: E402
 from ompl import control as oc  # noqa: E402
 from ompl import util as ou  # noqa: E402
 
+from .kinematics import se2_exp1  # noqa: E402
+
 PLANNERS = ("sst", "rrt", "kpiece1", "est")
 BINDING = f"ompl {'1.x (Py++)' if _V1 else '2.x (nanobind)'}"
 
@@ -278,21 +280,14 @@ def solve(problem: Problem) -> Solution:
                 cache.clear()
             tw = cache[key] = control(*key)
         x, y, th = start.getX(), start.getY(), start.getYaw()
-        phi = tw[2] * duration
-        if abs(phi) < 1e-9:
-            s_, c_ = 1.0 - phi * phi / 6.0, phi / 2.0
-        else:
-            s_, c_ = math.sin(phi) / phi, (1.0 - math.cos(phi)) / phi
-        dx = duration * (s_ * tw[0] - c_ * tw[1])
-        dy = duration * (c_ * tw[0] + s_ * tw[1])
-        ct, st = math.cos(th), math.sin(th)
+        nx, ny, nth = se2_exp1(x, y, th, tw[0], tw[1], tw[2], duration)
         if motion_free((x, y, th), tw, duration):
-            result.setX(x + ct * dx - st * dy)
-            result.setY(y + st * dx + ct * dy)
+            result.setX(nx)
+            result.setY(ny)
         else:  # mark the state invalid: outside the state space bounds
             result.setX(outside)
             result.setY(outside)
-        result.setYaw(_wrap_angle(th + phi))
+        result.setYaw(_wrap_angle(nth))
 
     motion_free = problem.motion_free
     outside = float(problem.bounds[0][0]) - 1e9

@@ -14,14 +14,14 @@ direction, negated for counter-clockwise rotation and expressed in the assembly 
 (torque about its origin: ``tau_0 = tau_cm + c x f``).
 
 The printed ``alpha_min`` (a PDF extraction) was checked against a brute-force sweep of the
-dipod angle beta (tests/test_support.py): it is the minimum of phi(beta) to 1e-10.
+dipod angle beta (tests/test_support_conservative.py): it is the minimum of phi(beta) to 1e-10.
 
 CORs with ``d <= r`` lie outside the paper's bounds. There we use the box
 ``|s_x'|, |s_y'| <= f_max, |s_z - (c x f)| <= r f_max`` (x' towards the COR, so the bound
 moves rigidly with the frame): every support distribution over a
 region within r of the CM gives a force of magnitude at most f_max (the friction magnitudes
 add up to f_max) and a moment about the CM at most r f_max. It is conservative, so labels
-stay sound there (such CORs come out U, or P under force closure).
+stay sound there (such CORs come out U or I; P only under force closure).
 """
 
 from __future__ import annotations
