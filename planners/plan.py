@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from stable_transport import control_set as csm
+from stable_transport.cache import cache_dir
 from stable_transport.errors import PlanningFailed, ScenarioError, StableTransportError
 
 from .collision import World, assembly_bodies
@@ -67,11 +68,6 @@ class PlanResult:
     time_limit: float
     wall_guard_fired: bool
     files: dict
-
-
-def cache_dir() -> Path:
-    env = os.environ.get("STABLE_TRANSPORT_CACHE")
-    return Path(env) if env else Path.home() / ".cache" / "stable-transport"
 
 
 _FIELDS = ("generators", "center", "polygon", "basis")

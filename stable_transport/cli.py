@@ -140,6 +140,15 @@ def _check_map_args(parser: argparse.ArgumentParser, args: argparse.Namespace) -
 
 # --- helpers -----------------------------------------------------------------------------------
 
+def _load_with_cone(path):
+    """The scenario, with its wrench cone read from (or written to) the on-disk cache."""
+    from .cache import cached_wrench_cone
+
+    scenario = _load(path)
+    cached_wrench_cone(scenario.assembly)
+    return scenario
+
+
 def _load(path: str):
     from .scenario import load_scenario
 
@@ -206,7 +215,7 @@ def cmd_classify(args: argparse.Namespace) -> int:
     from .labels import analyze
     from .twist import twist_cor
 
-    scenario = _load(args.scenario)
+    scenario = _load_with_cone(args.scenario)
     twist = twist_from_args(args)
     result = analyze(scenario.assembly, twist.reshape(1, 3), method=args.method)
     label = _letter(np.asarray(result.labels).reshape(-1)[0])
@@ -251,7 +260,7 @@ def cmd_map(args: argparse.Namespace) -> int:
     from .plotting import plot_cor_map, plot_sphere, save_figure
     from .twist_map import cor_map, sphere_points
 
-    scenario = _load(args.scenario)
+    scenario = _load_with_cone(args.scenario)
     settings = map_settings(scenario)
     region = np.array(args.region).reshape(2, 2) if args.region else settings.get("region")
     resolution = args.resolution or settings.get("resolution")

@@ -68,3 +68,17 @@ def warehouse_path() -> Path:
 @pytest.fixture
 def blocked_goal_path() -> Path:
     return shipped_path("blocked_goal")
+
+
+@pytest.fixture(autouse=True, scope="session")
+def _private_cache(tmp_path_factory):
+    """Keep the on-disk caches (wrench cones, control sets) of the tests out of ~/.cache."""
+    import os
+
+    old = os.environ.get("STABLE_TRANSPORT_CACHE")
+    os.environ["STABLE_TRANSPORT_CACHE"] = str(tmp_path_factory.mktemp("cache"))
+    yield
+    if old is None:
+        os.environ.pop("STABLE_TRANSPORT_CACHE", None)
+    else:
+        os.environ["STABLE_TRANSPORT_CACHE"] = old
