@@ -24,7 +24,7 @@ from planners import plan as pp  # noqa: E402
 from stable_transport.errors import PlanningFailed  # noqa: E402
 from stable_transport.scenario import load_scenario  # noqa: E402
 
-SCENARIOS = {"open floor": "block_friction.yaml", "corridor": "corridor.yaml",
+SCENARIOS = {"open floor": "open_floor.yaml", "corridor": "corridor.yaml",
              "warehouse": "warehouse.yaml", "blocked goal": "blocked_goal.yaml"}
 
 

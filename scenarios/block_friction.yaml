@@ -20,17 +20,6 @@ parts:
     mu_support: 0.3
 contact_mu: 0.5
 contacts: auto
-planning:
-  # Open floor, no obstacles: start facing +y, goal turned a quarter turn counter-clockwise.
-  workspace: [[0, 0], [6000, 4000]]
-  obstacles: []
-  start: [500, 500, 0]
-  goal: [4500, 3000, 90]
-  goal_tolerance: {position: 50, angle: 5}
-  speed: {linear: 200, angular: 20}
-  planner: sst
-  time_limit: 10
-  seed: 1
 map:
   region: [[-1500, -1500], [1900, 1600]]
   resolution: 25

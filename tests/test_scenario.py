@@ -75,7 +75,7 @@ def test_every_shipped_scenario_loads(shipped_scenario_path):
 
 def test_the_brief_scenarios_are_shipped():
     for name in ("block_frictionless", "block_friction", "paper_fig9", "paper_fig11",
-                 "experiment", "corridor", "warehouse", "blocked_goal"):
+                 "experiment", "open_floor", "corridor", "warehouse", "blocked_goal"):
         assert name in SHIPPED
 
 
@@ -120,9 +120,9 @@ def test_shipped_assemblies_have_p_regions(name):
 def test_same_assembly_same_hash_and_planning_does_not_count():
     hashes = {n: load_scenario(shipped_path(n)).content_hash
               for n in ("block_friction", "corridor", "warehouse", "blocked_goal",
-                        "block_frictionless")}
-    assert len({hashes[n] for n in ("block_friction", "corridor", "warehouse",
-                                    "blocked_goal")}) == 1
+                        "block_frictionless", "open_floor", "experiment")}
+    assert len({hashes[n] for n in ("open_floor", "corridor", "warehouse", "blocked_goal",
+                                    "experiment")}) == 1
     assert hashes["block_frictionless"] != hashes["block_friction"]
     base = scenario_from_dict(block_dict()).content_hash
     assert scenario_from_dict(block_dict(name="other name")).content_hash == base

@@ -200,3 +200,49 @@ def test_summary_output(tmp_path, capsys):
     assert rc == 0
     text = capsys.readouterr().out
     assert "broke (separated from the pusher)" in text and "max drift" in text
+
+
+def _scenario(name):
+    from pathlib import Path
+
+    from stable_transport.scenario import load_scenario
+
+    return load_scenario(Path(__file__).resolve().parents[1] / "scenarios" / f"{name}.yaml")
+
+
+def _run_trajectory(sc, times, poses, twists):
+    sm = sim.build_model(sc.assembly, sc.units)
+    res = sim.simulate(sm, sim.trajectory_motion(sm, times, poses, twists))
+    return sim.assess(res, sc.assembly)
+
+
+def test_planned_trajectory_stays_assembled(tmp_path):
+    """Issue 5: a trajectory from the planner (open floor, frictionless fixture: every P push
+    is guaranteed) keeps the assembly together in MuJoCo."""
+    from planners.plan import plan
+
+    sc = _scenario("open_floor")
+    plan(sc, planner="kpiece1", time_limit=2, seed=1, out_dir=tmp_path)
+    times, poses, twists = sim.read_trajectory_csv(tmp_path / "trajectory.csv")
+    out = _run_trajectory(sc, times, poses, twists)
+    assert out.assembled, out
+    assert out.max_drift < 0.25 * 0.02 * sim.assembly_size(sc.assembly)
+
+
+def test_trajectory_of_i_twists_breaks():
+    """A deliberately bad trajectory: a P push, then a pull away from the fixture (I)."""
+    from stable_transport import analyze, translation_twist
+    from stable_transport.se2 import compose, exp
+
+    sc = _scenario("open_floor")
+    good, bad = translation_twist(np.radians([45.0, 225.0]))
+    assert analyze(sc.assembly, np.vstack([good, bad])).labels.tolist() == ["P", "I"]
+    v = 5.0
+    twists = np.vstack([good * v, bad * v])
+    p0 = np.array([50.0, 50.0, 0.0])
+    p1 = compose(p0, exp(twists[0], 4.0))
+    times = np.array([0.0, 4.0, 8.0])
+    poses = np.vstack([p0, p1, compose(p1, exp(twists[1], 4.0))])
+    out = _run_trajectory(sc, times, poses, np.vstack([twists, twists[-1:]]))
+    assert not out.assembled
+    assert out.failure
