@@ -28,7 +28,12 @@ import numpy as np
 
 from stable_transport import control_set as csm
 from stable_transport.cache import cache_dir
-from stable_transport.errors import PlanningFailed, ScenarioError, StableTransportError
+from stable_transport.errors import (
+    PlanningFailed,
+    ScenarioError,
+    StableTransportError,
+    exit_status,
+)
 
 from .collision import World, assembly_bodies
 from .kinematics import se2_exp, wrap_angle
@@ -345,14 +350,10 @@ def run_plan_cli(args) -> int:
         result = plan(scenario, planner=getattr(args, "planner", None),
                       time_limit=getattr(args, "time_limit", None),
                       seed=getattr(args, "seed", None), out_dir=getattr(args, "out", None))
-    except ScenarioError as err:
-        print(str(err), file=sys.stderr)
-        return 2
-    except PlanningFailed as err:
-        print(f"found: no\nplanning failed: {err}", file=sys.stderr)
-        return 1
     except StableTransportError as err:
-        print(f"{type(err).__name__}: {err}", file=sys.stderr)
-        return 1
+        status, message = exit_status(err)
+        prefix = "found: no\n" if isinstance(err, PlanningFailed) else ""
+        print(prefix + message, file=sys.stderr)
+        return status
     print(summary(result))
     return 0

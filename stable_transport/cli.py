@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import PlanningFailed, ScenarioError, StableTransportError
+from .errors import ScenarioError, StableTransportError, exit_status
 from .scenario import PLANNERS
 
 SENSES = {"cw": -1, "ccw": 1}
@@ -352,18 +352,13 @@ def main(argv: list[str] | None = None) -> int:
     _check_map_args(parser, args)
     try:
         return args.run(args)
-    except ScenarioError as err:
-        print(str(err), file=sys.stderr)
-        return 2
     except _Unavailable as err:
         print(str(err), file=sys.stderr)
         return 2
-    except PlanningFailed as err:
-        print(f"planning failed: {err}", file=sys.stderr)
-        return 1
     except StableTransportError as err:
-        print(f"{type(err).__name__}: {err}", file=sys.stderr)
-        return 1
+        status, message = exit_status(err)
+        print(message, file=sys.stderr)
+        return status
     except OSError as err:
         print(f"stable-transport: {err}", file=sys.stderr)
         return 1

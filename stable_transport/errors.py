@@ -41,3 +41,13 @@ class PlanningFailed(StableTransportError):
     def __init__(self, message: str, *, status: object = None):
         self.status = status
         super().__init__(message)
+
+
+def exit_status(err: BaseException) -> tuple[int, str]:
+    """The command line's exit status and one-line message for an error: bad input (a
+    ``ScenarioError``) exits 2, a failed plan or solver 1."""
+    if isinstance(err, ScenarioError):
+        return 2, str(err)
+    if isinstance(err, PlanningFailed):
+        return 1, f"planning failed: {err}"
+    return 1, f"{type(err).__name__}: {err}"
