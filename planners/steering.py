@@ -1,13 +1,11 @@
 """Closed-form final approach to the goal pose with certified twists (turn, push, turn).
 
 Sampling planners rarely land inside a small pose region, so the planners' goal is widened to
-"a state from which this maneuver reaches the goal pose without collision". A word ``A S A``
-turns about the COR ``q`` of a tightest-turn generator ``A`` (both turns of the same sense),
-pushes straight along the cone's central translation ``S``, and turns about ``q`` again.
-Turning about ``q`` keeps ``q``'s floor position fixed and the push moves it straight, so
-with ``Q0``/``Qg`` the floor positions of ``q`` at start and goal: the push must carry ``Q0``
-to ``Qg``, which fixes the first turn's angle (the heading that points the push at ``Qg``), the
-push length ``|Qg - Q0|`` and the last turn (the remaining heading change), in closed form.
+"a state from which this maneuver reaches the goal pose without collision". A word ``A S B``
+turns about the COR of a tightest-turn generator ``A``, pushes straight along the cone's
+central translation ``S`` and turns about the COR of ``B`` (Dubins' words: same sense, or
+opposite senses like LSR and RSL); the push length and both turn angles follow in closed form
+(:func:`word_durations`), and the fastest collision-free word wins.
 Each duration is rounded up to the trajectory's time step and its twist slowed by the same
 factor (a positive multiple of a certified twist is the same motion, so still P, and within the
 speed limits), so the end pose stays exact; every segment is collision-checked like the
@@ -27,29 +25,49 @@ from .trajectory import pose_error
 TAU = 2 * math.pi
 
 
-def word_durations(start, goal, turn, push) -> tuple[float, float, float] | None:
-    """Exact durations ``(t1, t_push, t2)`` of the word turn-push-turn, or None."""
+def _cor(turn) -> np.ndarray:
     vx, vy, w = turn
-    if w == 0:
+    return np.array([-vy / w, vx / w])
+
+
+def _floor(p, q) -> np.ndarray:
+    """Floor position of the body point q when the frame is at pose p."""
+    c, s = math.cos(p[2]), math.sin(p[2])
+    return p[:2] + np.array([c * q[0] - s * q[1], s * q[0] + c * q[1]])
+
+
+def word_durations(start, goal, turn, push, turn2=None) -> tuple[float, float, float] | None:
+    """Exact durations ``(t1, t_push, t2)`` of the word turn-push-turn2, or None.
+
+    Turn 1 keeps its COR ``q1`` fixed on the floor (at ``Q1``), the push translates along the
+    body direction u, turn 2 keeps ``q2`` fixed (at its goal position ``Q2g``). With the heading
+    ``h`` after turn 1: ``Q2g - Q1 = R(h) ((q2 - q1) + L u)``, so the push length L solves
+    ``|(q2 - q1) + L u| = |Q2g - Q1|`` (L >= 0) and h follows from the angles; each turn runs
+    forward in its own sense. ``turn2`` defaults to ``turn`` (the same-sense word A S A).
+    """
+    turn2 = turn if turn2 is None else turn2
+    if turn[2] == 0 or turn2[2] == 0:
         return None
-    q = np.array([-vy / w, vx / w])
+    q1, q2 = _cor(turn), _cor(turn2)
     p0, pg = np.asarray(start, float), np.asarray(goal, float)
-
-    def floor_q(p):
-        c, s = math.cos(p[2]), math.sin(p[2])
-        return p[:2] + np.array([c * q[0] - s * q[1], s * q[0] + c * q[1]])
-
-    d = floor_q(pg) - floor_q(p0)
-    dist = float(np.hypot(*d))
+    D = _floor(pg, q2) - _floor(p0, q1)
     speed = math.hypot(push[0], push[1])
-    phi_c = math.atan2(push[1], push[0])
-    sense = 1.0 if w > 0 else -1.0
-    if dist < 1e-9:
-        a1 = 0.0
-    else:
-        a1 = sense * ((sense * (math.atan2(d[1], d[0]) - phi_c - p0[2])) % TAU)
-    a2 = sense * ((sense * (pg[2] - p0[2] - a1)) % TAU)
-    return a1 / w, dist / speed, a2 / w
+    u = np.array(push[:2]) / speed
+    e = q2 - q1
+    b = float(e @ u)
+    disc = b * b - float(e @ e) + float(D @ D)
+    if disc < 0:
+        return None
+    L = -b + math.sqrt(disc)
+    if L < 0:
+        return None
+    v = e + L * u
+    h = math.atan2(D[1], D[0]) - math.atan2(v[1], v[0])  # heading after turn 1
+    s1 = 1.0 if turn[2] > 0 else -1.0
+    s2 = 1.0 if turn2[2] > 0 else -1.0
+    a1 = s1 * ((s1 * (h - p0[2])) % TAU)
+    a2 = s2 * ((s2 * (pg[2] - h)) % TAU)
+    return a1 / turn[2], L / speed, a2 / turn2[2]
 
 
 def make_connector(turns, push, dt: float, goal, tol_position: float, tol_angle: float,
@@ -62,12 +80,12 @@ def make_connector(turns, push, dt: float, goal, tol_position: float, tol_angle:
     def connect(x, y, th):
         start = np.array([x, y, th])
         best, best_t = None, math.inf
-        for turn in turns:
-            exact = word_durations(start, goal, turn, push)
+        for turn, turn2 in ((a, b) for a in turns for b in turns):
+            exact = word_durations(start, goal, turn, push, turn2)
             if exact is None:
                 continue
             segs = []
-            for tw, t in zip((turn, push, turn), exact, strict=True):
+            for tw, t in zip((turn, push, turn2), exact, strict=True):
                 if t <= 1e-9:
                     continue
                 tq = math.ceil(t / dt - 1e-9) * dt  # on the time grid, twist slowed to match

@@ -313,3 +313,28 @@ def test_connector_rounds_to_grid_and_avoids_walls():
     # a goal across the thin wall: the maneuver would cross it, so no link
     blocked = make_connector([turn], push, 0.1, (30.0, 0.0, 0.0), 1.0, 0.05, w.motion_free)
     assert blocked(0.0, 0.0, -math.pi / 2) is None
+
+
+@pytest.mark.parametrize("senses", [(1, 1), (1, -1), (-1, 1), (-1, -1)])
+def test_turn_push_turn_words_of_both_senses_reach_the_goal(senses):
+    """Dubins-style words A S B (LSL, LSR, RSL, RSR): the closed-form durations are all
+    non-negative and integrating the three segments lands exactly on the goal pose."""
+    from planners.steering import word_durations
+
+    rng = np.random.default_rng(11)
+    push = np.array([0.0, 5.0, 0.0])
+    a = np.array([3.0 * senses[0], 2.0, 0.2 * senses[0]])  # CORs at different body points
+    b = np.array([-4.0 * senses[1], 1.0, 0.25 * senses[1]])
+    hits = 0
+    for _ in range(50):
+        start = np.array([*rng.uniform(-50, 50, 2), rng.uniform(-np.pi, np.pi)])
+        goal = np.array([*rng.uniform(-50, 50, 2), rng.uniform(-np.pi, np.pi)])
+        d = word_durations(start, goal, a, push, b)
+        if d is None:
+            continue
+        hits += 1
+        assert min(d) >= 0
+        p = se2_exp(se2_exp(se2_exp(start, a, d[0])[0], push, d[1])[0], b, d[2])[0]
+        np.testing.assert_allclose(p[:2], goal[:2], atol=1e-7)
+        assert abs((p[2] - goal[2] + np.pi) % (2 * np.pi) - np.pi) < 1e-9
+    assert hits > 25
