@@ -285,7 +285,9 @@ def build_control_set(assembly: Assembly, *, speed_linear: float, speed_angular:
     if not (ell > 0):
         raise ValueError(f"length_scale must be positive, got {length_scale}")
     an = _analyzer() if analyzer is None else analyzer
-    key = (assembly_key(assembly), ell, n_rays, radial_samples, min_margin, id(an))
+    # the analyzer itself is in the key (not its id(), which a new object may reuse once
+    # the old one is gone): the memo keeps it alive for as long as the entry lives
+    key = (assembly_key(assembly), ell, n_rays, radial_samples, min_margin, an)
     if key in _MEMO:
         _MEMO.move_to_end(key)
         base = _MEMO[key]
