@@ -55,6 +55,7 @@ class World:
     _outline: tuple = field(init=False, repr=False, compare=False)
     _inner: tuple = field(init=False, repr=False, compare=False)
     _no_obstacles: bool = field(init=False, repr=False, compare=False)
+    _raw: object = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
         ws = np.asarray(self.workspace, dtype=float)
@@ -78,6 +79,9 @@ class World:
         object.__setattr__(self, "_outline", outline)
         object.__setattr__(self, "_inner", (tuple(ws[0] + self.buffer), tuple(ws[1] - self.buffer)))
         object.__setattr__(self, "_no_obstacles", bool(grown.is_empty))
+        raw = shapely.union_all(polys) if polys else shapely.Polygon()
+        shapely.prepare(raw)
+        object.__setattr__(self, "_raw", raw)
 
     @property
     def radius(self) -> float:
@@ -125,6 +129,26 @@ class World:
         n = max(1, math.ceil(duration / self.substep(twist)))
         ts = np.linspace(0.0, duration, n + 1)
         return bool(np.all(self.poses_free(se2_exp(pose, twist, ts[1:]))))
+
+
+    def motion_clear(self, pose, twist, duration: float, resolution: float = 0.1) -> bool:
+        """The whole motion misses the true (ungrown) obstacles and walls: sampled so that no
+        body point moves more than ``delta = resolution * buffer`` between samples, each
+        sampled footprint keeping a clearance above ``delta / 2`` (so every point of the
+        motion, within ``delta / 2`` of a sample, is clear). The path's final re-check."""
+        delta = resolution * self.buffer
+        speed = float(max_point_speed(twist, self.radius)[0])
+        n = max(1, math.ceil(duration * speed / delta)) if speed > 0 else 1
+        poses = se2_exp(pose, twist, np.linspace(0.0, duration, n + 1))
+        lo, hi = self.workspace[0] + delta / 2, self.workspace[1] - delta / 2
+        for body in self._outline:
+            pts = transform(body, poses)
+            if not np.all((pts > lo) & (pts < hi)):
+                return False
+            if not self._raw.is_empty and np.any(
+                    shapely.dwithin(self._raw, shapely.polygons(pts), delta / 2)):
+                return False
+        return True
 
 
 def first_collision(world: World, poses) -> int | None:

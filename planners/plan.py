@@ -264,7 +264,7 @@ def _check_result(traj: Trajectory, world: World, goal, tol_p, tol_a) -> None:
                              status="certificate")
     poses = traj.segment_starts()
     for i, (tw, d) in enumerate(zip(traj.twists, traj.durations, strict=True)):
-        if not world.motion_free(poses[i], tw, d):
+        if not world.motion_clear(poses[i], tw, d):
             raise PlanningFailed(f"segment {i} of the path collides on re-check",
                                  status="collision")
     ep, ea = pose_error(poses[-1], goal)

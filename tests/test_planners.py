@@ -338,3 +338,15 @@ def test_turn_push_turn_words_of_both_senses_reach_the_goal(senses):
         np.testing.assert_allclose(p[:2], goal[:2], atol=1e-7)
         assert abs((p[2] - goal[2] + np.pi) % (2 * np.pi) - np.pi) < 1e-9
     assert hits > 25
+
+
+def test_final_recheck_uses_the_true_obstacles():
+    """motion_clear: a push that stops 0.5 short of the wall (inside the planner's 1.0 buffer)
+    is clear of the true wall; one that crosses the 0.2-thick wall is not, however coarse its
+    own duration; one that ends touching the wall is not."""
+    w = _world(buffer=1.0)
+    push = np.array([1.0, 0.0, 0.0])
+    assert w.motion_clear((0, 0, 0), push, 8.5)  # body front at x = 9.5, wall at 10
+    assert not w.motion_free((0, 0, 0), push, 8.5)  # the grown check is stricter
+    assert not w.motion_clear((0, 0, 0), push, 30.0)  # through the wall
+    assert not w.motion_clear((0, 0, 0), push, 9.0)  # front reaches x = 10
