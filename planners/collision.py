@@ -149,9 +149,3 @@ class World:
                     shapely.dwithin(self._raw, shapely.polygons(pts), delta / 2)):
                 return False
         return True
-
-
-def first_collision(world: World, poses) -> int | None:
-    """Index of the first pose that fails the check, or None."""
-    bad = np.flatnonzero(~world.poses_free(poses))
-    return int(bad[0]) if len(bad) else None

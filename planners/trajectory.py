@@ -19,6 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
+from stable_transport.twist import twist_cor
+
 from .kinematics import se2_exp, wrap_angle
 
 CSV_COLUMNS = ("t", "x", "y", "theta", "vx", "vy", "w", "cor_x", "cor_y", "label", "margin",
@@ -106,9 +108,7 @@ class Trajectory:
         p = np.vstack(poses)
         s = np.concatenate(seg).astype(int)
         tw = self.twists[s]
-        rot = np.abs(tw[:, 2]) > 0
-        w = np.where(rot, tw[:, 2], 1.0)
-        cor = np.where(rot[:, None], np.column_stack([-tw[:, 1] / w, tw[:, 0] / w]), np.nan)
+        cor, _ = twist_cor(tw)
         return {"t": t, "x": p[:, 0], "y": p[:, 1], "theta": p[:, 2], "vx": tw[:, 0],
                 "vy": tw[:, 1], "w": tw[:, 2], "cor_x": cor[:, 0], "cor_y": cor[:, 1],
                 "label": self.labels[s], "margin": self.margins[s], "segment": s}

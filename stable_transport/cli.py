@@ -167,10 +167,6 @@ def _json_number(x: float):
     return x if math.isfinite(x) else ("inf" if x > 0 else "-inf" if x < 0 else "nan")
 
 
-def _letter(label) -> str:
-    return str(getattr(label, "value", label))
-
-
 def map_settings(scenario) -> dict:
     """The scenario's optional ``map:`` section (already checked by the loader) as keywords."""
     spec = getattr(scenario, "map", None)
@@ -218,7 +214,7 @@ def cmd_classify(args: argparse.Namespace) -> int:
     scenario = _load_with_cone(args.scenario)
     twist = twist_from_args(args)
     result = analyze(scenario.assembly, twist.reshape(1, 3), method=args.method)
-    label = _letter(np.asarray(result.labels).reshape(-1)[0])
+    label = str(result.labels[0])
     if result.note:
         print(f"note: {result.note}", file=sys.stderr)
     if not args.json:

@@ -23,7 +23,7 @@ import numpy as np
 
 from .labels import analyze, stable_translations
 from .model import Assembly
-from .twist import cor_twist
+from .twist import cor_twist, sphere_twist
 
 LABELS = ("I", "U", "P")
 """Label letters in code order (0, 1, 2), used for the integer label rasters."""
@@ -132,14 +132,6 @@ def _frozen(a, dtype=None) -> np.ndarray:
     arr = np.array(a, dtype=dtype)
     arr.setflags(write=False)
     return arr
-
-
-def _letters(labels) -> np.ndarray:
-    """One-letter label strings from the classifier's output (strings or a str Enum)."""
-    arr = np.asarray(labels)
-    if arr.dtype.kind == "U":
-        return arr.astype("<U1")
-    return np.array([getattr(x, "value", x) for x in arr.ravel()], dtype="<U1")
 
 
 def assembly_bounds(assembly: Assembly) -> np.ndarray:
@@ -269,7 +261,7 @@ def cor_map(assembly: Assembly, *, region=None, resolution: float | None = None,
         cy = reg[0, 1] + (jnew + sn / 2) * cell[1]
         result = analyze(assembly, cor_twist(np.column_stack([cx, cy]), senses[kn]),
                                    method=method)
-        lab = _letters(result.labels)
+        lab = result.labels
         first = sum(len(x) for x in xs)
         xs.append(cx)
         ys.append(cy)
@@ -359,9 +351,8 @@ def sphere_points(cor_map: CorMap, length_scale: float | None = None, *,
         raise ValueError(f"length_scale must be a positive number, got {length_scale!r}")
     p = cor_map.label == "P"
     sense = cor_map.sense[p].astype(float)
-    v = cor_twist(np.column_stack([cor_map.cor_x[p], cor_map.cor_y[p]]), sense).reshape(-1, 3)
-    v = v * np.array([1.0, 1.0, l])
-    v = v / np.linalg.norm(v, axis=1, keepdims=True)
+    v = sphere_twist(cor_twist(np.column_stack([cor_map.cor_x[p], cor_map.cor_y[p]]),
+                               sense).reshape(-1, 3), l)
     ang = _interval_angles(cor_map.translations, math.radians(equator_step_deg))
     eq = np.column_stack([np.cos(ang), np.sin(ang), np.zeros_like(ang)])
     return SpherePoints(points=_frozen(v), sense=_frozen(cor_map.sense[p]), equator=_frozen(eq),
