@@ -1,12 +1,15 @@
 """Whole-process benchmark of ``stable-transport map`` (issue 13: under 1 s warm).
 
 Runs the real command as a fresh process ``--runs`` times with the wrench cone already on
-disk (a private cache directory, warmed by one untimed run), and prints the median wall
-time and CPU time (user + sys of the child). Then runs an instrumented child the same
-number of times to split a run into interpreter start-up, imports, labelling (scenario,
-cached cone, adaptive COR grid, sphere points) and figures (CSV, both PNGs), and reports
-which heavy modules the command imported. Prints the machine's load average: wall times on
-a loaded machine are inflated; compare CPU times or re-run on a quiet machine.
+disk (a private cache directory, warmed by one untimed run), and prints the median and
+minimum wall time and the CPU time (user + sys of the process and its figure processes),
+interleaved with the same command drawing its figures in process
+(``STABLE_TRANSPORT_SERIAL_FIGURES=1``), and their ratio. Then runs an instrumented child
+the same number of times to split the work of one process (figures drawn in process) into
+interpreter start-up, imports, labelling (scenario, cached cone, adaptive COR grid, sphere
+points) and figures (CSV, both PNGs), and reports which heavy modules that imported. Prints
+the machine's load average: wall times on a loaded machine are inflated; compare CPU times
+or re-run on a quiet machine.
 
     python benchmarks/bench_map.py [--scenario scenarios/paper_fig9.yaml] [--runs 7]
 """
@@ -82,7 +85,11 @@ def main() -> None:
         print(f"load average before: {os.getloadavg()[0]:.2f} (1 min), {os.cpu_count()} CPUs")
         _timed(cli + [str(Path(tmp) / "warm")], env)  # computes and caches the cone
         start = [_timed([py, "-c", "pass"], env)[:2] for _ in range(args.runs)]
-        runs = [_timed(cli + [str(Path(tmp) / f"run{k}")], env)[:2] for k in range(args.runs)]
+        serial_env = dict(env, STABLE_TRANSPORT_SERIAL_FIGURES="1")
+        runs, serial = [], []
+        for k in range(args.runs):  # interleaved, so that both see the same machine
+            runs.append(_timed(cli + [str(Path(tmp) / f"run{k}")], env)[:2])
+            serial.append(_timed(cli + [str(Path(tmp) / f"serial{k}")], serial_env)[:2])
         parts = []
         for k in range(args.runs):
             out = Path(tmp) / f"split{k}"
@@ -92,8 +99,13 @@ def main() -> None:
         med = statistics.median
         print(f"scenario {Path(args.scenario).name}: {parts[0]['cors']} CORs, "
               f"{args.runs} runs, cone cached on disk")
-        print(f"  whole command       wall median {med(w for w, _ in runs):.3f} s "
-              f"(min {min(w for w, _ in runs):.3f}), CPU median {med(c for _, c in runs):.3f} s")
+        for label, rows in (("whole command", runs), ("  figures in process", serial)):
+            print(f"  {label:<21} wall median {med(w for w, _ in rows):.3f} s "
+                  f"(min {min(w for w, _ in rows):.3f}), CPU median "
+                  f"{med(c for _, c in rows):.3f} s")
+        print(f"  speed-up of the figure processes: "
+              f"{med(w for w, _ in serial) / med(w for w, _ in runs):.2f}x (medians)")
+        print("split of one process, figures drawn in process:")
         print(f"  python start-up     wall median {med(w for w, _ in start):.3f} s")
         for key in ("imports", "labelling", "figures"):
             print(f"  {key:<19} wall median {med(p[key] for p in parts):.3f} s")

@@ -11,24 +11,31 @@ whether a P push is the only consistent contact mode (:func:`uniqueness`, ``uniq
 ``classify --json``), and the errors. Maps (:mod:`stable_transport.twist_map`), control sets
 (:mod:`stable_transport.control_set`), planning (:mod:`planners`) and simulation
 (:mod:`stable_transport.simulation`) are imported from their modules.
+
+The names are imported when first used (PEP 562), so ``import stable_transport`` and the
+command line's start-up stay cheap (``map`` forks its figure process before numpy is loaded,
+:mod:`stable_transport.figure_process`); ``from stable_transport import classify`` works as
+usual.
 """
 
-from .errors import ModelError, PlanningFailed, ScenarioError, SolverError, StableTransportError
-from .labels import (
-    Certificate,
-    Classification,
-    Label,
-    TranslationSet,
-    analyze,
-    certify,
-    classify,
-    margin,
-    stable_translations,
-)
-from .model import PUSHER, Assembly, Contact, Part, Pusher
-from .scenario import Scenario, load_scenario
-from .twist import cor_twist, translation_twist, twist_cor
-from .uniqueness import Uniqueness, uniqueness
+from __future__ import annotations
+
+import importlib
+import sys
+import types
+from typing import TYPE_CHECKING
+
+_EXPORTS = {
+    "errors": ("ModelError", "PlanningFailed", "ScenarioError", "SolverError",
+               "StableTransportError"),
+    "labels": ("Certificate", "Classification", "Label", "TranslationSet", "analyze", "certify",
+               "classify", "margin", "stable_translations"),
+    "model": ("PUSHER", "Assembly", "Contact", "Part", "Pusher"),
+    "scenario": ("Scenario", "load_scenario"),
+    "twist": ("cor_twist", "translation_twist", "twist_cor"),
+    "uniqueness": ("Uniqueness", "uniqueness"),
+}
+_MODULE_OF = {name: module for module, names in _EXPORTS.items() for name in names}
 
 __all__ = [
     "PUSHER", "Assembly", "Certificate", "Classification", "Contact", "Label", "ModelError",
@@ -37,3 +44,59 @@ __all__ = [
     "cor_twist", "load_scenario", "margin", "stable_translations", "translation_twist",
     "twist_cor", "uniqueness",
 ]
+assert sorted(__all__) == sorted(_MODULE_OF), "every export names its module"
+
+
+def __getattr__(name: str):
+    module = _MODULE_OF.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f".{module}", __name__), name)
+    globals()[name] = value  # the next lookup is a plain attribute
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))
+
+
+class _Package(types.ModuleType):
+    """``stable_transport.uniqueness`` is the function, as with an eager ``from .uniqueness
+    import uniqueness``, also after its submodule is first imported (the import system then
+    binds the package attribute to the submodule; this keeps the function)."""
+
+    @property
+    def uniqueness(self):
+        return importlib.import_module(".uniqueness", __name__).uniqueness
+
+    @uniqueness.setter
+    def uniqueness(self, value) -> None:  # the import system binding the submodule
+        pass
+
+
+sys.modules[__name__].__class__ = _Package
+
+
+if TYPE_CHECKING:
+    from .errors import (
+        ModelError,
+        PlanningFailed,
+        ScenarioError,
+        SolverError,
+        StableTransportError,
+    )
+    from .labels import (
+        Certificate,
+        Classification,
+        Label,
+        TranslationSet,
+        analyze,
+        certify,
+        classify,
+        margin,
+        stable_translations,
+    )
+    from .model import PUSHER, Assembly, Contact, Part, Pusher
+    from .scenario import Scenario, load_scenario
+    from .twist import cor_twist, translation_twist, twist_cor
+    from .uniqueness import Uniqueness, uniqueness

@@ -21,12 +21,13 @@ import re
 import sys
 import time
 from pathlib import Path
-
-import numpy as np
+from typing import TYPE_CHECKING
 
 from . import limits
 from .errors import Interrupted, ScenarioError, StableTransportError, UsageError, exit_status
-from .scenario import PLANNERS
+
+if TYPE_CHECKING:
+    import numpy as np
 
 SENSES = {"cw": -1, "ccw": 1}
 MAP_FILES = ("map.csv", "cor_map.png", "sphere.png")
@@ -85,6 +86,8 @@ def _add_twist_options(p: argparse.ArgumentParser, *, trajectory: bool = False) 
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from .scenario import PLANNERS
+
     parser = _Parser(
         prog="stable-transport",
         description="Stable transport of planar assemblies by pushing: P/I/U labels of pushing "
@@ -232,6 +235,8 @@ def twist_from_args(args: argparse.Namespace) -> np.ndarray | None:
     if getattr(args, "translate", None) is not None:
         return translation_twist(math.radians(math.fmod(args.translate, 360.0)))[0]
     if getattr(args, "twist", None) is not None:
+        import numpy as np
+
         return np.array(args.twist, dtype=float)
     return None
 
@@ -274,6 +279,8 @@ def _check_out(parser: argparse.ArgumentParser, args: argparse.Namespace) -> Non
 def _check_map_limits(args: argparse.Namespace, scenario) -> None:
     """``--region``, ``--resolution`` and ``--length-scale`` against the limits relative to the
     assembly size (:mod:`stable_transport.limits`)."""
+    import numpy as np
+
     from .geometry import size_of
     from .scenario import region_problem
 
@@ -411,6 +418,8 @@ def _margin_reason(margin: float, note: str) -> str | None:
 
 
 def cmd_classify(args: argparse.Namespace) -> int:
+    import numpy as np
+
     from .jsonout import dumps, number
     from .labels import analyze
     from .twist import twist_cor
@@ -461,6 +470,16 @@ def write_map_csv(cor_map, path: Path) -> Path:
 
 
 def cmd_map(args: argparse.Namespace) -> int:
+    from .figure_process import FigureProcess
+
+    figures = getattr(args, "figure_process", None) or FigureProcess()
+    with figures:  # matplotlib is imported there while the twists are labelled here
+        return _map_run(args, figures)
+
+
+def _map_run(args: argparse.Namespace, figures) -> int:
+    import numpy as np
+
     from .twist_map import cor_map, sphere_points
 
     scenario = _load_with_cone(args.scenario, args)
@@ -471,7 +490,6 @@ def cmd_map(args: argparse.Namespace) -> int:
     from .outputs import prepare_output_dir
 
     out = prepare_output_dir(args.out)  # a bad --out fails now, not after the work
-
     t0 = time.perf_counter()
     if sys.stderr.isatty():  # tqdm would disable itself elsewhere: skip its import then
         from tqdm import tqdm
@@ -503,13 +521,18 @@ def cmd_map(args: argparse.Namespace) -> int:
     unit = scenario.units.get("length")
     name = getattr(scenario, "name", None) or Path(args.scenario).stem
     from .outputs import output_set
-    from .plotting import plot_cor_map, plot_sphere, save_figure
 
     with output_set(out, MAP_FILES) as stage:
         write_map_csv(m, stage / "map.csv")
-        save_figure(plot_cor_map(m, scenario.assembly, margin=args.margin, units=unit,
-                                 title=name), stage / "cor_map.png")
-        save_figure(plot_sphere(sphere, title=name), stage / "sphere.png")
+        jobs = [("plot_cor_map", (m, scenario.assembly),
+                 {"margin": args.margin, "units": unit, "title": name}, str(stage / "cor_map.png")),
+                ("plot_sphere", (sphere,), {"title": name}, str(stage / "sphere.png"))]
+        # draw() leaves no figure process running, however it ends (the stage is safe)
+        if not figures.draw(jobs):  # no drawing process here, or it failed: draw in process
+            from . import plotting
+
+            for function, fargs, kwargs, path in jobs:
+                plotting.save_figure(getattr(plotting, function)(*fargs, **kwargs), path)
 
     c = m.counts()
     reg = m.settings.region
@@ -594,10 +617,14 @@ def one_blas_thread():
     the wall time); Dask's workers run one BLAS thread each anyway (docs/sweeps.md, "BLAS
     threads"). Libraries loaded already are limited with threadpoolctl; the environment
     variable covers those loaded later (scipy's own copy) and child processes. Returns the
-    threadpoolctl limiter (``restore_original_limits()`` undoes it), None when left alone."""
+    threadpoolctl limiter (``restore_original_limits()`` undoes it), None when left alone or
+    when no BLAS is loaded yet (numpy and scipy not imported: the variable is enough, and the
+    command line's start-up skips threadpoolctl's import)."""
     if any(os.environ.get(name) for name in BLAS_THREAD_VARIABLES):
         return None
     os.environ["OPENBLAS_NUM_THREADS"] = "1"
+    if "numpy" not in sys.modules and "scipy" not in sys.modules:
+        return None
     try:
         from threadpoolctl import threadpool_limits
     except ImportError:  # pragma: no cover - a dependency
@@ -605,12 +632,32 @@ def one_blas_thread():
     return threadpool_limits(1, user_api="blas")
 
 
+def _early_figure_process(argv: list[str] | None):
+    """For ``map`` (not its ``--help``), the figure process forked now, before numpy and the
+    classifier are imported, so that matplotlib's import runs beside all of the parent's
+    work (:mod:`stable_transport.figure_process`); None for every other command."""
+    words = sys.argv[1:] if argv is None else list(argv)
+    if words[:1] != ["map"] or "-h" in words or "--help" in words:
+        return None
+    from .figure_process import FigureProcess
+
+    return FigureProcess()
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit status (0 ok, 1 failure, 2 bad input, 130/143
     interrupted). A bad argument raises ``SystemExit(2)`` after one line on stderr."""
-    from .cache import notes_to
-
     one_blas_thread()
+    figures = _early_figure_process(argv)
+    try:
+        return _main(argv, figures)
+    finally:
+        if figures is not None:
+            figures.close()
+
+
+def _main(argv: list[str] | None, figures) -> int:
+    from .cache import notes_to
     from .outputs import handled, hold_output_dir, raise_if_interrupted, signals_raise
 
     parser = build_parser()
@@ -618,6 +665,7 @@ def main(argv: list[str] | None = None) -> int:
         prog = parser.prog
         try:
             args = parser.parse_args(argv)
+            args.figure_process = figures
             sub = parser.commands[args.command]
             prog = sub.prog
             _check_args(sub, args)

@@ -1,0 +1,224 @@
+"""The forked figure processes of ``map`` (issue 13, one-second maps): figures drawn in parallel
+in other processes, byte-identical PNGs to drawing in process, failures reported and drawn
+again in process, and no process left behind however the parent's drawing ends."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+from stable_transport import figure_process
+from stable_transport.figure_process import FigureProcess, parallel_figures_available
+
+ROOT = Path(__file__).resolve().parents[1]
+JOBS = "figure_jobs"  # tests/figure_jobs.py: text "figures" that record who drew them
+
+def _stop_tqdm_monitor() -> None:
+    """An earlier test's progress bar may have left tqdm's monitor thread running in this
+    process; with another thread running, no figure process is forked (by design)."""
+    tqdm = sys.modules.get("tqdm")
+    monitor = getattr(getattr(tqdm, "tqdm", None), "monitor", None)
+    if monitor is not None:
+        monitor.exit()
+        tqdm.tqdm.monitor = None
+
+
+@pytest.fixture
+def forks():
+    _stop_tqdm_monitor()
+    if not parallel_figures_available():
+        threads = sorted(t.name for t in threading.enumerate())
+        pytest.skip(f"figures are drawn in process here (platform {sys.platform}, "
+                    f"threads {threads})")
+
+
+needs_fork = pytest.mark.usefixtures("forks")
+
+
+def _gone(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return True
+    return False
+
+
+@needs_fork
+def test_two_figures_are_drawn_at_once_in_two_other_processes(tmp_path):
+    a, b = tmp_path / "a.txt", tmp_path / "b.txt"
+    with FigureProcess(JOBS) as figures:
+        child = figures.pid
+        assert figures.draw([("pid_figure", ("first",), {}, str(a)),
+                             ("pid_figure", (), {"text": "second"}, str(b))]), figures.error
+        assert not figures.active
+    pid_a, parent_a, text_a = a.read_text().split()
+    pid_b, parent_b, text_b = b.read_text().split()
+    assert (text_a, text_b) == ("first", "second")
+    assert int(pid_a) == child and int(parent_a) == os.getpid()
+    assert int(parent_b) == child and pid_b != pid_a  # the child's own child drew the second
+    assert _gone(child) and _gone(int(pid_b))
+
+
+@needs_fork
+def test_a_failing_figure_is_reported_and_the_caller_can_draw_again(tmp_path):
+    with FigureProcess(JOBS) as figures:
+        ok = figures.draw([("pid_figure", (), {}, str(tmp_path / "a.txt")),
+                           ("failing_figure", (), {}, str(tmp_path / "b.txt"))])
+    assert not ok
+    assert figures.error == "failing_figure: its process ended with status 1"
+    with FigureProcess(JOBS) as figures:
+        assert not figures.draw([("failing_figure", (), {}, str(tmp_path / "c.txt"))])
+    assert figures.error == "failing_figure: ValueError: this figure cannot be drawn"
+
+
+@needs_fork
+def test_a_crashed_figure_process_is_reported(tmp_path):
+    with FigureProcess(JOBS) as figures:
+        assert not figures.draw([("pid_figure", (), {}, str(tmp_path / "a.txt")),
+                                 ("crashing_figure", (), {}, str(tmp_path / "b.txt"))])
+    assert figures.error == f"crashing_figure: its process ended with status -{signal.SIGKILL}"
+    with FigureProcess(JOBS) as figures:
+        assert not figures.draw([("crashing_figure", (), {}, str(tmp_path / "c.txt"))])
+    assert figures.error == "the figure process ended without a reply"
+
+
+@needs_fork
+def test_an_interrupted_draw_leaves_no_figure_process(tmp_path):
+    """A signal's exception while the figures are drawn (SIGINT, SIGTERM in the CLI) stops the
+    child and the child's own children before draw() returns: nothing writes into the staging
+    directory after the parent has removed it."""
+    pids = [tmp_path / "a.pid", tmp_path / "b.pid"]
+
+    def interrupt(signum, frame):
+        if all(p.exists() and p.read_text() for p in pids):
+            raise KeyboardInterrupt
+
+    figures = FigureProcess(JOBS)
+    child = figures.pid
+    assert child is not None
+    old = signal.signal(signal.SIGALRM, interrupt)
+    try:
+        signal.setitimer(signal.ITIMER_REAL, 0.2, 0.2)  # until both figures are being drawn
+        with pytest.raises(KeyboardInterrupt):
+            figures.draw([("slow_figure", (str(p),), {}, str(tmp_path / f"{p.stem}.txt"))
+                          for p in pids])
+            pytest.fail("draw() returned")  # pragma: no cover
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, old)
+    assert not figures.active and _gone(child)
+    assert all(_gone(int(p.read_text())) for p in pids)
+    assert not list(tmp_path.glob("*.txt"))
+
+
+@needs_fork
+def test_a_figure_process_given_nothing_to_draw_just_ends():
+    figures = FigureProcess(JOBS)
+    child = figures.pid
+    figures.close()
+    assert _gone(child) and not figures.active
+    assert not figures.draw([("pid_figure", (), {}, "unused.txt")])  # closed: draw in process
+
+
+def test_where_figures_are_drawn_in_process(monkeypatch):
+    monkeypatch.setenv("STABLE_TRANSPORT_SERIAL_FIGURES", "1")
+    assert not parallel_figures_available() and not FigureProcess(JOBS).active
+    monkeypatch.delenv("STABLE_TRANSPORT_SERIAL_FIGURES")
+    monkeypatch.setattr(figure_process.sys, "platform", "darwin")  # fork without exec: unsafe
+    assert not parallel_figures_available()
+    monkeypatch.undo()
+    stop = threading.Event()
+    thread = threading.Thread(target=stop.wait)
+    thread.start()  # another Python thread: a fork could copy a lock it holds
+    try:
+        assert not parallel_figures_available()
+    finally:
+        stop.set()
+        thread.join()
+
+
+def _map(out: Path, cache: Path, **env) -> subprocess.CompletedProcess:
+    environment = dict(os.environ, STABLE_TRANSPORT_CACHE=str(cache), MPLBACKEND="Agg", **env)
+    environment["PYTHONPATH"] = os.pathsep.join(filter(None, [str(ROOT),
+                                                              os.environ.get("PYTHONPATH")]))
+    return subprocess.run([sys.executable, "-m", "stable_transport", "map",
+                           str(ROOT / "scenarios" / "paper_fig9.yaml"), "--out", str(out),
+                           "--margin"], capture_output=True, text=True, env=environment,
+                          check=True, timeout=300)
+
+
+def test_map_figures_are_byte_identical_drawn_in_parallel_or_in_process(tmp_path):
+    cache = tmp_path / "cache"
+    _map(tmp_path / "parallel", cache)
+    _map(tmp_path / "serial", cache, STABLE_TRANSPORT_SERIAL_FIGURES="1")
+    for name in ("map.csv", "cor_map.png", "sphere.png"):
+        assert (tmp_path / "parallel" / name).read_bytes() == \
+            (tmp_path / "serial" / name).read_bytes(), name
+
+
+@needs_fork
+@pytest.mark.skipif(not Path("/proc/self/cmdline").exists(), reason="needs /proc")
+def test_sigterm_while_drawing_leaves_no_process_of_the_run(tmp_path):
+    out, cache = tmp_path / "out", tmp_path / "cache"
+    _map(tmp_path / "warm", cache)  # the cone is cached: the run reaches its figures fast
+    env = dict(os.environ, STABLE_TRANSPORT_CACHE=str(cache), MPLBACKEND="Agg")
+    env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")]))
+    proc = subprocess.Popen([sys.executable, "-m", "stable_transport", "map",
+                             str(ROOT / "scenarios" / "paper_fig9.yaml"), "--out", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
+    end = time.monotonic() + 60
+    while not (out.exists() and any(p.name.startswith(".staging-") for p in out.iterdir())):
+        assert proc.poll() is None and time.monotonic() < end, proc.communicate()
+        time.sleep(0.001)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 128 + signal.SIGTERM, err
+    left = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                if str(out).encode() in (entry / "cmdline").read_bytes():
+                    left.append(entry.name)
+            except OSError:  # the process ended meanwhile
+                pass
+    assert left == []
+    assert not out.exists() or not any(out.iterdir())  # nothing written, no staging left
+
+
+def test_the_package_imports_nothing_heavy_until_a_name_is_used():
+    """``import stable_transport`` and the command line's module load no numpy (``map`` forks
+    its figure process first); every exported name still resolves."""
+    code = ("import sys, stable_transport, stable_transport.cli; "
+            "print(sorted(k for k in ('numpy', 'matplotlib', 'scipy', 'highspy', 'shapely') "
+            "if k in sys.modules))")
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [
+        str(ROOT), os.environ.get("PYTHONPATH")])))
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         env=env, check=True)
+    assert run.stdout.strip() == "[]"
+    import stable_transport
+
+    for name in stable_transport.__all__:
+        assert getattr(stable_transport, name) is not None, name
+    assert set(stable_transport.__all__) <= set(dir(stable_transport))
+    with pytest.raises(AttributeError, match="no attribute 'nope'"):
+        _ = stable_transport.nope
+
+
+def test_uniqueness_stays_the_function_after_its_submodule_is_imported():
+    code = ("import stable_transport.uniqueness, stable_transport as st; "
+            "from stable_transport import uniqueness; "
+            "from stable_transport.uniqueness import Uniqueness, uniqueness as f; "
+            "print(st.uniqueness is f is uniqueness, callable(f), Uniqueness.__name__)")
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [
+        str(ROOT), os.environ.get("PYTHONPATH")])))
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         env=env, check=True)
+    assert run.stdout.split() == ["True", "True", "Uniqueness"]
