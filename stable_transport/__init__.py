@@ -63,15 +63,25 @@ def __dir__() -> list[str]:
 class _Package(types.ModuleType):
     """``stable_transport.uniqueness`` is the function, as with an eager ``from .uniqueness
     import uniqueness``, also after its submodule is first imported (the import system then
-    binds the package attribute to the submodule; this keeps the function)."""
+    binds the package attribute to the submodule: that one binding is ignored). Any other
+    value assigned (``monkeypatch.setattr``, ``mock.patch``) is kept until deleted."""
 
     @property
     def uniqueness(self):
+        override = self.__dict__.get("_uniqueness_override")
+        if override is not None:
+            return override
         return importlib.import_module(".uniqueness", __name__).uniqueness
 
     @uniqueness.setter
-    def uniqueness(self, value) -> None:  # the import system binding the submodule
-        pass
+    def uniqueness(self, value) -> None:
+        if isinstance(value, types.ModuleType) and value.__name__ == f"{__name__}.uniqueness":
+            return  # the import system binding the submodule
+        self.__dict__["_uniqueness_override"] = value
+
+    @uniqueness.deleter
+    def uniqueness(self) -> None:
+        self.__dict__.pop("_uniqueness_override", None)
 
 
 sys.modules[__name__].__class__ = _Package

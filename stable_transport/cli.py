@@ -529,6 +529,8 @@ def _map_run(args: argparse.Namespace, figures) -> int:
                 ("plot_sphere", (sphere,), {"title": name}, str(stage / "sphere.png"))]
         # draw() leaves no figure process running, however it ends (the stage is safe)
         if not figures.draw(jobs):  # no drawing process here, or it failed: draw in process
+            if figures.error and os.environ.get("STABLE_TRANSPORT_DEBUG"):
+                print(f"note: figures drawn in process: {figures.error}", file=sys.stderr)
             from . import plotting
 
             for function, fargs, kwargs, path in jobs:

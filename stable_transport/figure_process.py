@@ -13,16 +13,29 @@ Used only where it is cheap and safe: Linux (``fork`` without ``exec``; macOS an
 draw in process), two or more usable CPUs, and no other Python thread at the fork (any other
 thread is a native BLAS pool, which re-initialises itself in a forked child; the command line
 forks before numpy is even loaded). ``STABLE_TRANSPORT_SERIAL_FIGURES=1`` turns it off.
-Anything that goes wrong in a child (an exception, a crash, a signal) makes
-:meth:`~FigureProcess.draw` return False and the caller draws in process, where an error
+Anything that goes wrong (no fork or pipe to be had, a job that cannot be pickled, an
+exception or a crash in a child) makes :meth:`~FigureProcess.draw` return False, with
+:attr:`~FigureProcess.error` saying why, and the caller draws in process, where an error
 surfaces as usual.
 
-Signals: the children ignore SIGINT (a Ctrl-C reaches the whole process group; the parent
-decides) and, on SIGTERM or SIGHUP, kill and reap their own children before exiting; the
-parent terminates and reaps its child whenever it leaves the ``with`` block, so no child
-writes into a staging directory after the parent has removed it (``outputs.output_set``).
-Children leave with ``os._exit``: they never run the parent's ``finally`` blocks or
-``atexit`` handlers, and never flush the parent's buffered output.
+The figure processes behave as if the figures were drawn in process:
+
+* Their standard error goes to a temporary file, handed to the parent with the reply and
+  written to the parent's standard error by :meth:`~FigureProcess.draw` (what matplotlib says
+  on import, such as a cache-directory warning, appears only when figures are drawn, as it
+  would in process; a run that fails earlier prints its one line only).
+* They leave with ``os._exit`` (never running the parent's ``finally`` blocks, ``atexit``
+  handlers or buffered output), after removing the temporary configuration directory that
+  matplotlib makes (and would remove at exit) when the user's is not writable.
+* Signals: they run in a process group of their own (a Ctrl-C reaches the parent only; the
+  children ignore SIGINT anyway); the parent stops its child with SIGUSR1, and on SIGUSR1,
+  SIGTERM or SIGHUP the child kills and reaps its own children first. A signal the user
+  ignores (``nohup``) stays ignored. The parent blocks SIGINT, SIGTERM and SIGHUP while it
+  forks and while it stops and reaps its child (a second Ctrl-C is delivered just after), and
+  kills the whole group if the child has not gone within ``STOP_SECONDS``; so when
+  :meth:`~FigureProcess.draw` or :meth:`~FigureProcess.close` returns or raises, no figure
+  process is running, and none writes into a staging directory after the parent has removed
+  it (``outputs.output_set``).
 """
 
 from __future__ import annotations
@@ -35,14 +48,23 @@ import signal
 import struct
 import sys
 import threading
+import time
 import warnings
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from typing import Any
 
 Job = tuple[str, tuple, dict, str]
 """``(function name in the plotting module, args, kwargs, PNG path)``."""
 
+STOP_SECONDS = 2.0
+"""How long a figure process may take to stop when asked before its group is killed."""
+
 _HANGUP = tuple(getattr(signal, n) for n in ("SIGTERM", "SIGHUP") if hasattr(signal, n))
+_SIGNALS = (signal.SIGINT, *_HANGUP)
+_STOP = getattr(signal, "SIGUSR1", signal.SIGTERM)
+"""How the parent asks its figure process to stop (never ignored there, unlike a SIGTERM the
+user chose to ignore)."""
+_CHILD_STOPS = (_STOP, *_HANGUP)
 _HEADER = struct.Struct("<Q")
 
 
@@ -57,6 +79,17 @@ def parallel_figures_available() -> bool:
     except (AttributeError, OSError):  # pragma: no cover - Linux has it
         cpus = os.cpu_count() or 1
     return cpus >= 2 and threading.active_count() == 1
+
+
+@contextlib.contextmanager
+def _signals_held() -> Iterator[None]:
+    """SIGINT, SIGTERM and SIGHUP held back by the kernel (delivered, and their handlers'
+    exceptions raised, when the block ends)."""
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, _SIGNALS)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
 
 def _write_all(fd: int, data: bytes) -> None:
@@ -76,12 +109,25 @@ def _read_exactly(fd: int, n: int) -> bytes | None:
     return b"".join(chunks)
 
 
+def _read_to_end(fd: int) -> bytes:
+    chunks = []
+    while chunk := os.read(fd, 1 << 16):
+        chunks.append(chunk)
+    return b"".join(chunks)
+
+
 def _fork() -> int:
     with warnings.catch_warnings():
-        # Python 3.12+ warns when the process has other OS threads: here only OpenBLAS's pool
-        # (fork-safe, see the module docstring); Python threads are ruled out before forking.
+        # Python 3.12+ warns when the process has other OS threads: here only a native BLAS
+        # pool (fork-safe, see the module docstring); Python threads are ruled out before.
         warnings.simplefilter("ignore", DeprecationWarning)
         return os.fork()
+
+
+def _keep_ignored(sig: int, handler) -> None:
+    """Install ``handler`` for ``sig`` unless the signal is ignored (``nohup``)."""
+    if signal.getsignal(sig) != signal.SIG_IGN:
+        signal.signal(sig, handler)
 
 
 def _draw(module, job: Job) -> None:
@@ -109,14 +155,33 @@ def _import_for_drawing(module_name: str):
             artist.kwdoc = kwdoc
 
 
-def _child(jobs_fd: int, reply_fd: int, module_name: str) -> bool:
-    """The drawing process: import, wait for the jobs, draw them in parallel, report
-    ``b"1"``, or ``b"0"`` and what failed."""
+def _remove_matplotlib_temporary_dir() -> None:
+    """Remove the configuration directory matplotlib made with ``mkdtemp`` (it found no
+    writable one, and would remove it at exit, which ``os._exit`` skips), if it made one.
+    A stop that lands inside matplotlib's own ``__init__``, after that directory was made
+    and before the module was complete, leaves it (a run that failed early, with an
+    unwritable home)."""
+    import shutil
+    import tempfile
+
+    mpl = sys.modules.get("matplotlib")
+    try:
+        path = mpl.get_configdir() if hasattr(mpl, "get_configdir") else None
+    except Exception:  # noqa: BLE001 - only a clean-up
+        return
+    if path and os.path.dirname(os.path.abspath(path)) == os.path.abspath(
+            tempfile.gettempdir()) and os.path.basename(path).startswith("matplotlib-"):
+        shutil.rmtree(path, ignore_errors=True)
+
+
+def _child(jobs_fd: int, reply_fd: int, module_name: str) -> tuple[bool, str]:
+    """The drawing process: import, wait for the jobs, draw them in parallel; returns whether
+    every figure was drawn and what failed (the caller replies)."""
     module = _import_for_drawing(module_name)  # matplotlib, while the parent labels
     header = _read_exactly(jobs_fd, _HEADER.size)
     payload = None if header is None else _read_exactly(jobs_fd, _HEADER.unpack(header)[0])
     if payload is None:
-        return True  # the parent needs no figures after all
+        return True, ""  # the parent needs no figures after all
     jobs: list[Job] = pickle.loads(payload)
     kids: list[int] = []
 
@@ -125,27 +190,29 @@ def _child(jobs_fd: int, reply_fd: int, module_name: str) -> bool:
             with contextlib.suppress(OSError):
                 os.kill(pid, signal.SIGKILL)
                 os.waitpid(pid, 0)
+        _remove_matplotlib_temporary_dir()
         os._exit(1)
 
+    signal.signal(_STOP, stop)
     for sig in _HANGUP:
-        signal.signal(sig, stop)
+        _keep_ignored(sig, stop)
     for job in jobs[1:]:
-        signal.pthread_sigmask(signal.SIG_BLOCK, _HANGUP)  # no stop() between fork and append
+        signal.pthread_sigmask(signal.SIG_BLOCK, _CHILD_STOPS)  # no stop() before the append
         try:
             pid = _fork()
             if pid == 0:
                 code = 1
                 try:
-                    for sig in _HANGUP:
-                        signal.signal(sig, signal.SIG_DFL)
-                    signal.pthread_sigmask(signal.SIG_UNBLOCK, _HANGUP)
+                    for sig in _CHILD_STOPS:
+                        _keep_ignored(sig, signal.SIG_DFL)
+                    signal.pthread_sigmask(signal.SIG_UNBLOCK, _CHILD_STOPS)
                     _draw(module, job)
                     code = 0
                 finally:
                     os._exit(code)
             kids.append(pid)
         finally:
-            signal.pthread_sigmask(signal.SIG_UNBLOCK, _HANGUP)
+            signal.pthread_sigmask(signal.SIG_UNBLOCK, _CHILD_STOPS)
     failures = []
     try:
         _draw(module, jobs[0])
@@ -155,17 +222,70 @@ def _child(jobs_fd: int, reply_fd: int, module_name: str) -> bool:
         # wait without reaping (a zombie's pid is not reused, so stop() may still kill it),
         # then reap with stop() held back
         os.waitid(os.P_PID, pid, os.WEXITED | os.WNOWAIT)
-        signal.pthread_sigmask(signal.SIG_BLOCK, _HANGUP)
+        signal.pthread_sigmask(signal.SIG_BLOCK, _CHILD_STOPS)
         try:
             _, status = os.waitpid(pid, 0)
             kids.remove(pid)
         finally:
-            signal.pthread_sigmask(signal.SIG_UNBLOCK, _HANGUP)
+            signal.pthread_sigmask(signal.SIG_UNBLOCK, _CHILD_STOPS)
         code = os.waitstatus_to_exitcode(status)
         if code:
             failures.append(f"{job[0]}: its process ended with status {code}")
-    _write_all(reply_fd, b"0" + "; ".join(failures).encode() if failures else b"1")
-    return not failures
+    return not failures, "; ".join(failures)
+
+
+class _Stopped(BaseException):
+    """The parent asked the figure process to stop before it had jobs (a failed run)."""
+
+
+def _stopped(signum, frame):
+    raise _Stopped
+
+
+def _child_main(jobs_fd: int, reply_fd: int, module_name: str) -> int:
+    """Everything the forked child does, down to its exit status."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(_STOP, _stopped)  # until the jobs arrive: abandon the import, clean up
+    for sig in _HANGUP:
+        _keep_ignored(sig, signal.SIG_DFL)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, _SIGNALS)  # blocked by the parent for the fork
+    with contextlib.suppress(OSError):
+        os.setpgid(0, 0)  # a group of its own, so that the parent can stop it all at once
+    import tempfile
+
+    err = tempfile.TemporaryFile()
+    os.dup2(err.fileno(), 2)  # said while drawing goes to the parent with the reply
+    ok, why = False, "no reply"
+    try:
+        ok, why = _child(jobs_fd, reply_fd, module_name)
+    except _Stopped:
+        why = "stopped"
+    except BaseException as exc:  # noqa: BLE001 - reported to the parent
+        why = f"{type(exc).__name__}: {exc}"
+    finally:
+        _remove_matplotlib_temporary_dir()
+    with contextlib.suppress(Exception):
+        sys.stderr.flush()
+        err.seek(0)
+        said = err.read()
+        _write_all(reply_fd, pickle.dumps((ok, why, said)))
+    return 0 if ok else 1
+
+
+def _stop_and_reap(pid: int, wait: bool, end: float) -> None:
+    """Reap child ``pid`` (not reaped yet, so the pid is still ours): wait for it, asking it
+    to stop unless ``wait``; kill its group after ``end``. Safe to call again if interrupted."""
+    if os.waitpid(pid, os.WNOHANG)[0] == pid:
+        return
+    if not wait:
+        os.kill(pid, _STOP)
+    while os.waitpid(pid, os.WNOHANG)[0] == 0:
+        if time.monotonic() > end:
+            with contextlib.suppress(OSError):
+                os.killpg(pid, signal.SIGKILL)
+            os.waitpid(pid, 0)
+            return
+        time.sleep(0.001)
 
 
 class FigureProcess:
@@ -180,29 +300,35 @@ class FigureProcess:
     def __init__(self, module: str = "stable_transport.plotting", *, enabled: bool = True):
         self.pid: int | None = None
         self.error: str | None = None
-        """What went wrong in the figure processes, after :meth:`draw` returned False."""
+        """Why :meth:`draw` returned False (None when it has not)."""
         self._jobs_fd = self._reply_fd = -1
         if not (enabled and parallel_figures_available()):
             return
-        jobs_r, jobs_w = os.pipe()
-        reply_r, reply_w = os.pipe()
-        pid = _fork()
-        if pid == 0:  # the child
-            code = 1
+        fds: list[int] = []
+        with _signals_held():  # no signal's exception between the fork and the bookkeeping
             try:
-                signal.signal(signal.SIGINT, signal.SIG_IGN)
-                for sig in _HANGUP:
-                    signal.signal(sig, signal.SIG_DFL)
-                os.close(jobs_w)
-                os.close(reply_r)
-                code = 0 if _child(jobs_r, reply_w, module) else 1
-            except BaseException:  # noqa: BLE001 - the parent sees the missing reply
+                fds.extend(os.pipe())
+                fds.extend(os.pipe())
+                pid = _fork()
+            except OSError as exc:  # no process or pipe to be had: figures drawn in process
+                for fd in fds:
+                    os.close(fd)
+                self.error = f"no figure process ({exc})"
+                return
+            jobs_r, jobs_w, reply_r, reply_w = fds
+            if pid == 0:  # the child
                 code = 1
-            finally:
-                os._exit(code)
-        os.close(jobs_r)
-        os.close(reply_w)
-        self.pid, self._jobs_fd, self._reply_fd = pid, jobs_w, reply_r
+                try:
+                    os.close(jobs_w)
+                    os.close(reply_r)
+                    code = _child_main(jobs_r, reply_w, module)
+                finally:
+                    os._exit(code)
+            with contextlib.suppress(OSError):
+                os.setpgid(pid, pid)  # also here, so that the group exists for close()
+            os.close(jobs_r)
+            os.close(reply_w)
+            self.pid, self._jobs_fd, self._reply_fd = pid, jobs_w, reply_r
 
     @property
     def active(self) -> bool:
@@ -212,44 +338,73 @@ class FigureProcess:
     def draw(self, jobs: Sequence[Job]) -> bool:
         """Draw ``jobs`` in the child (the first there, each other one in a process of its
         own); True when every PNG was written, False when nothing was drawn or something
-        failed (then draw them in process; :attr:`error` says what failed). However it ends
+        failed (then draw them in process; :attr:`error` says why). What the figure
+        processes wrote to standard error is written to this process's. However it ends
         (also by a signal's exception), no figure process is left running."""
         if self.pid is None or not jobs:
             return False
         reply = b""
         try:
-            payload = pickle.dumps(list(jobs), protocol=pickle.HIGHEST_PROTOCOL)
+            try:
+                payload = pickle.dumps([(name, args, kwargs, os.path.abspath(path))
+                                        for name, args, kwargs, path in jobs],
+                                       protocol=pickle.HIGHEST_PROTOCOL)
+            except (pickle.PicklingError, TypeError, AttributeError) as exc:
+                self.error = f"a figure job cannot be sent ({type(exc).__name__}: {exc})"
+                return False
             _write_all(self._jobs_fd, _HEADER.pack(len(payload)) + payload)
-            os.close(self._jobs_fd)
-            self._jobs_fd = -1
-            while chunk := os.read(self._reply_fd, 4096):  # until the child closes it
-                reply += chunk
+            self._close_fd("_jobs_fd")
+            reply = _read_to_end(self._reply_fd)  # until the child (and its children) closed it
         except OSError as exc:  # the child is gone (a broken pipe)
             self.error = f"the figure process is gone ({exc})"
         finally:
             self.close(wait=bool(reply))
-        if reply[:1] == b"0":
-            self.error = reply[1:].decode(errors="replace") or "a figure failed"
-        elif not reply and self.error is None:
-            self.error = "the figure process ended without a reply"
-        return reply == b"1"
+        try:
+            ok, why, said = pickle.loads(reply)
+        except Exception:  # noqa: BLE001 - a crash mid-reply
+            self.error = self.error or "the figure process ended without a reply"
+            return False
+        if said:
+            sys.stderr.write(said.decode(errors="replace"))
+            sys.stderr.flush()
+        if not ok:
+            self.error = why or "a figure failed"
+        return bool(ok)
+
+    def _close_fd(self, name: str) -> None:
+        fd = getattr(self, name)
+        setattr(self, name, -1)  # first, so that the number is never closed twice
+        if fd >= 0:
+            with contextlib.suppress(OSError):
+                os.close(fd)
 
     def close(self, *, wait: bool = False) -> None:
         """Reap the child: after waiting for it to leave with ``wait`` (it has replied), or
-        after stopping it if it still runs (it kills its own children first)."""
-        for fd in (self._jobs_fd, self._reply_fd):
-            if fd >= 0:
-                with contextlib.suppress(OSError):
-                    os.close(fd)
-        self._jobs_fd = self._reply_fd = -1
-        pid, self.pid = self.pid, None
+        after stopping it (SIGUSR1: it kills and reaps its own children first; its whole
+        group is killed if it has not gone within ``STOP_SECONDS``). A signal meanwhile is
+        held back (in this thread), and a signal's exception raised anyway (a signal taken
+        by another thread runs its Python handler here) is raised only once the child is
+        reaped."""
+        self._close_fd("_jobs_fd")
+        self._close_fd("_reply_fd")
+        pid = self.pid
         if pid is None:
             return
-        with contextlib.suppress(ChildProcessError):
-            if wait or os.waitpid(pid, os.WNOHANG)[0] == 0:
-                if not wait:
-                    os.kill(pid, signal.SIGTERM)  # not reaped yet, so the pid is still ours
-                os.waitpid(pid, 0)
+        end = time.monotonic() + STOP_SECONDS
+        caught: BaseException | None = None
+        with _signals_held():
+            while True:
+                try:
+                    _stop_and_reap(pid, wait, end)
+                    break
+                except ChildProcessError:  # pragma: no cover - reaped elsewhere
+                    break
+                except BaseException as exc:  # noqa: BLE001 - re-raised below
+                    caught = caught or exc
+                    wait = False  # now it must stop
+        self.pid = None
+        if caught is not None:
+            raise caught
 
     def __enter__(self) -> FigureProcess:
         return self

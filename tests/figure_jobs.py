@@ -32,3 +32,21 @@ def slow_figure(pid_file: str, seconds: float = 30.0) -> str:
     Path(pid_file).write_text(str(os.getpid()))
     time.sleep(seconds)
     return "slow"
+
+
+def noisy_figure(text: str) -> str:
+    import sys
+
+    print(text, file=sys.stderr)
+    os.write(2, b"and straight to fd 2\n")
+    return text
+
+
+def busy_figure(pid_file: str, seconds: float = 30.0) -> str:
+    """Like slow_figure, but busy in long C calls (about 0.5 s each here): a signal's
+    handler runs only when the current one returns."""
+    Path(pid_file).write_text(str(os.getpid()))
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        sum(range(25_000_000))
+    return "busy"

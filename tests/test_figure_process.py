@@ -98,6 +98,7 @@ def test_an_interrupted_draw_leaves_no_figure_process(tmp_path):
 
     def interrupt(signum, frame):
         if all(p.exists() and p.read_text() for p in pids):
+            signal.setitimer(signal.ITIMER_REAL, 0)  # once
             raise KeyboardInterrupt
 
     figures = FigureProcess(JOBS)
@@ -116,6 +117,81 @@ def test_an_interrupted_draw_leaves_no_figure_process(tmp_path):
     assert not figures.active and _gone(child)
     assert all(_gone(int(p.read_text())) for p in pids)
     assert not list(tmp_path.glob("*.txt"))
+
+
+@needs_fork
+def test_a_second_ctrl_c_while_stopping_still_leaves_no_process(tmp_path):
+    """The first Ctrl-C ends draw(); the second arrives while the figure processes are being
+    stopped (they are in a long C call, so they take a moment): it is held back until they
+    are reaped, then raised, still inside draw()."""
+    pids = [tmp_path / "a.pid", tmp_path / "b.pid"]
+    raised = []
+
+    def interrupt(signum, frame):
+        raised.append(time.monotonic())
+        raise KeyboardInterrupt
+
+    figures = FigureProcess(JOBS)
+    child = figures.pid
+    old = signal.signal(signal.SIGINT, interrupt)
+    sender = threading.Thread(target=_two_interrupts, args=(pids,))
+    try:
+        sender.start()
+        with pytest.raises(KeyboardInterrupt):
+            figures.draw([("busy_figure", (str(p),), {}, str(tmp_path / f"{p.stem}.txt"))
+                          for p in pids])
+        sender.join()
+        time.sleep(0.05)  # a signal still pending would be raised here, outside draw()
+    finally:
+        sender.join()
+        signal.signal(signal.SIGINT, old)
+    assert len(raised) == 2
+    assert not figures.active and _gone(child)
+    assert all(_gone(int(p.read_text())) for p in pids)
+    assert not list(tmp_path.glob("*.txt"))
+
+
+def _two_interrupts(pids) -> None:
+    end = time.monotonic() + 60
+    while time.monotonic() < end and not all(p.exists() and p.read_text() for p in pids):
+        time.sleep(0.005)
+    os.kill(os.getpid(), signal.SIGINT)
+    time.sleep(0.05)
+    os.kill(os.getpid(), signal.SIGINT)
+
+
+@needs_fork
+def test_what_the_figure_processes_say_reaches_stderr_only_when_drawing(tmp_path, capfd):
+    with FigureProcess(JOBS) as figures:
+        assert figures.draw([("noisy_figure", ("first",), {}, str(tmp_path / "a.txt")),
+                             ("noisy_figure", ("second",), {}, str(tmp_path / "b.txt"))])
+    err = capfd.readouterr().err
+    assert sorted(err.splitlines()) == ["and straight to fd 2", "and straight to fd 2",
+                                        "first", "second"]
+    FigureProcess(JOBS).close()  # asked for nothing: says nothing
+    assert capfd.readouterr().err == ""
+
+
+@needs_fork
+def test_no_fork_or_no_pickle_means_figures_drawn_in_process(tmp_path, monkeypatch):
+    with FigureProcess(JOBS) as figures:
+        child = figures.pid
+        assert not figures.draw([("pid_figure", (lambda: 0,), {}, str(tmp_path / "a.txt"))])
+    assert figures.error.startswith("a figure job cannot be sent")
+    assert _gone(child) and not figures.active
+
+    def no_fork():
+        raise BlockingIOError(11, "Resource temporarily unavailable")
+
+    monkeypatch.setattr(figure_process.os, "fork", no_fork)
+    figures = FigureProcess(JOBS)
+    assert not figures.active and "Resource temporarily unavailable" in figures.error
+    from stable_transport import cli
+
+    out = tmp_path / "out"
+    assert cli.main(["map", str(ROOT / "scenarios" / "block_frictionless.yaml"), "--out",
+                     str(out)]) == 0  # drawn in process
+    assert sorted(p.name for p in out.iterdir()) == ["cor_map.png", "map.csv", "sphere.png"]
 
 
 @needs_fork
@@ -152,6 +228,35 @@ def _map(out: Path, cache: Path, **env) -> subprocess.CompletedProcess:
                            str(ROOT / "scenarios" / "paper_fig9.yaml"), "--out", str(out),
                            "--margin"], capture_output=True, text=True, env=environment,
                           check=True, timeout=300)
+
+
+@needs_fork
+def test_bad_input_is_one_line_even_when_matplotlib_has_something_to_say(tmp_path):
+    """With no writable home, matplotlib warns on import and makes a temporary config
+    directory. A ``map`` that fails on its input prints its one line only (as when the
+    figures are drawn in process, which is never reached), and no run leaves the temporary
+    directory behind."""
+    home, tmp = tmp_path / "home-is-a-file", tmp_path / "tmp"
+    home.write_text("")
+    tmp.mkdir()
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("MPLCONFIGDIR", "XDG_CONFIG_HOME", "XDG_CACHE_HOME")}
+    env.update(HOME=str(home), TMPDIR=str(tmp), MPLBACKEND="Agg",
+               STABLE_TRANSPORT_CACHE=str(tmp_path / "cache"),
+               PYTHONPATH=os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")])))
+    cmd = [sys.executable, "-m", "stable_transport", "map",
+           str(ROOT / "scenarios" / "paper_fig9.yaml"), "--out", str(tmp_path / "out")]
+    bad = subprocess.run(cmd + ["--resolution", "1e-3"], capture_output=True, text=True,
+                         env=env, timeout=300)
+    assert bad.returncode == 2 and len(bad.stderr.splitlines()) == 1, bad.stderr
+    good = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=300)
+    serial = subprocess.run(cmd, capture_output=True, text=True, timeout=300,
+                            env=dict(env, STABLE_TRANSPORT_SERIAL_FIGURES="1"))
+    assert good.returncode == serial.returncode == 0, good.stderr
+    assert "Matplotlib" in serial.stderr  # what it says, said once either way
+    assert good.stderr.count("Matplotlib created a temporary") == \
+        serial.stderr.count("Matplotlib created a temporary") == 1
+    assert [p.name for p in tmp.iterdir() if p.name.startswith("matplotlib-")] == []
 
 
 def test_map_figures_are_byte_identical_drawn_in_parallel_or_in_process(tmp_path):
@@ -210,6 +315,17 @@ def test_the_package_imports_nothing_heavy_until_a_name_is_used():
     assert set(stable_transport.__all__) <= set(dir(stable_transport))
     with pytest.raises(AttributeError, match="no attribute 'nope'"):
         _ = stable_transport.nope
+
+
+def test_uniqueness_can_be_patched_like_any_attribute():
+    from unittest import mock
+
+    import stable_transport
+
+    real = stable_transport.uniqueness
+    with mock.patch("stable_transport.uniqueness", lambda *args: "patched"):
+        assert stable_transport.uniqueness() == "patched"
+    assert stable_transport.uniqueness is real
 
 
 def test_uniqueness_stays_the_function_after_its_submodule_is_imported():
