@@ -42,6 +42,18 @@ def forks():
 needs_fork = pytest.mark.usefixtures("forks")
 
 
+def _env(base=None, **extra) -> dict:
+    """The environment of a child Python that imports this checkout."""
+    env = dict(os.environ if base is None else base, **extra)
+    env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")]))
+    return env
+
+
+def _python(code: str) -> str:
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          env=_env(), check=True).stdout
+
+
 def _gone(pid: int) -> bool:
     try:
         os.kill(pid, 0)
@@ -221,9 +233,7 @@ def test_where_figures_are_drawn_in_process(monkeypatch):
 
 
 def _map(out: Path, cache: Path, **env) -> subprocess.CompletedProcess:
-    environment = dict(os.environ, STABLE_TRANSPORT_CACHE=str(cache), MPLBACKEND="Agg", **env)
-    environment["PYTHONPATH"] = os.pathsep.join(filter(None, [str(ROOT),
-                                                              os.environ.get("PYTHONPATH")]))
+    environment = _env(STABLE_TRANSPORT_CACHE=str(cache), MPLBACKEND="Agg", **env)
     return subprocess.run([sys.executable, "-m", "stable_transport", "map",
                            str(ROOT / "scenarios" / "paper_fig9.yaml"), "--out", str(out),
                            "--margin"], capture_output=True, text=True, env=environment,
@@ -241,9 +251,8 @@ def test_bad_input_is_one_line_even_when_matplotlib_has_something_to_say(tmp_pat
     tmp.mkdir()
     env = {k: v for k, v in os.environ.items()
            if k not in ("MPLCONFIGDIR", "XDG_CONFIG_HOME", "XDG_CACHE_HOME")}
-    env.update(HOME=str(home), TMPDIR=str(tmp), MPLBACKEND="Agg",
-               STABLE_TRANSPORT_CACHE=str(tmp_path / "cache"),
-               PYTHONPATH=os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")])))
+    env = _env(env, HOME=str(home), TMPDIR=str(tmp), MPLBACKEND="Agg",
+               STABLE_TRANSPORT_CACHE=str(tmp_path / "cache"))
     cmd = [sys.executable, "-m", "stable_transport", "map",
            str(ROOT / "scenarios" / "paper_fig9.yaml"), "--out", str(tmp_path / "out")]
     bad = subprocess.run(cmd + ["--resolution", "1e-3"], capture_output=True, text=True,
@@ -273,8 +282,7 @@ def test_map_figures_are_byte_identical_drawn_in_parallel_or_in_process(tmp_path
 def test_sigterm_while_drawing_leaves_no_process_of_the_run(tmp_path):
     out, cache = tmp_path / "out", tmp_path / "cache"
     _map(tmp_path / "warm", cache)  # the cone is cached: the run reaches its figures fast
-    env = dict(os.environ, STABLE_TRANSPORT_CACHE=str(cache), MPLBACKEND="Agg")
-    env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")]))
+    env = _env(STABLE_TRANSPORT_CACHE=str(cache), MPLBACKEND="Agg")
     proc = subprocess.Popen([sys.executable, "-m", "stable_transport", "map",
                              str(ROOT / "scenarios" / "paper_fig9.yaml"), "--out", str(out)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
@@ -303,11 +311,7 @@ def test_the_package_imports_nothing_heavy_until_a_name_is_used():
     code = ("import sys, stable_transport, stable_transport.cli; "
             "print(sorted(k for k in ('numpy', 'matplotlib', 'scipy', 'highspy', 'shapely') "
             "if k in sys.modules))")
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [
-        str(ROOT), os.environ.get("PYTHONPATH")])))
-    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         env=env, check=True)
-    assert run.stdout.strip() == "[]"
+    assert _python(code).strip() == "[]"
     import stable_transport
 
     for name in stable_transport.__all__:
@@ -333,8 +337,4 @@ def test_uniqueness_stays_the_function_after_its_submodule_is_imported():
             "from stable_transport import uniqueness; "
             "from stable_transport.uniqueness import Uniqueness, uniqueness as f; "
             "print(st.uniqueness is f is uniqueness, callable(f), Uniqueness.__name__)")
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [
-        str(ROOT), os.environ.get("PYTHONPATH")])))
-    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         env=env, check=True)
-    assert run.stdout.split() == ["True", "True", "Uniqueness"]
+    assert _python(code).split() == ["True", "True", "Uniqueness"]
