@@ -37,14 +37,7 @@ _EXPORTS = {
 }
 _MODULE_OF = {name: module for module, names in _EXPORTS.items() for name in names}
 
-__all__ = [
-    "PUSHER", "Assembly", "Certificate", "Classification", "Contact", "Label", "ModelError",
-    "Part", "PlanningFailed", "Pusher", "Scenario", "ScenarioError", "SolverError",
-    "StableTransportError", "TranslationSet", "Uniqueness", "analyze", "certify", "classify",
-    "cor_twist", "load_scenario", "margin", "stable_translations", "translation_twist",
-    "twist_cor", "uniqueness",
-]
-assert sorted(__all__) == sorted(_MODULE_OF), "every export names its module"
+__all__ = sorted(_MODULE_OF)
 
 
 def __getattr__(name: str):
@@ -87,7 +80,7 @@ class _Package(types.ModuleType):
 sys.modules[__name__].__class__ = _Package
 
 
-if TYPE_CHECKING:
+if TYPE_CHECKING:  # the same names, for type checkers (F401 is off for this file)
     from .errors import (
         ModelError,
         PlanningFailed,

@@ -531,10 +531,7 @@ def _map_run(args: argparse.Namespace, figures) -> int:
         if not figures.draw(jobs):  # no drawing process here, or it failed: draw in process
             if figures.error and os.environ.get("STABLE_TRANSPORT_DEBUG"):
                 print(f"note: figures drawn in process: {figures.error}", file=sys.stderr)
-            from . import plotting
-
-            for function, fargs, kwargs, path in jobs:
-                plotting.save_figure(getattr(plotting, function)(*fargs, **kwargs), path)
+            figures.draw_in_process(jobs)
 
     c = m.counts()
     reg = m.settings.region

@@ -45,7 +45,6 @@ import importlib
 import os
 import pickle
 import signal
-import struct
 import sys
 import threading
 import time
@@ -65,7 +64,6 @@ _STOP = getattr(signal, "SIGUSR1", signal.SIGTERM)
 """How the parent asks its figure process to stop (never ignored there, unlike a SIGTERM the
 user chose to ignore)."""
 _CHILD_STOPS = (_STOP, *_HANGUP)
-_HEADER = struct.Struct("<Q")
 
 
 def parallel_figures_available() -> bool:
@@ -98,17 +96,6 @@ def _write_all(fd: int, data: bytes) -> None:
         view = view[os.write(fd, view):]
 
 
-def _read_exactly(fd: int, n: int) -> bytes | None:
-    chunks, left = [], n
-    while left:
-        chunk = os.read(fd, min(left, 1 << 20))
-        if not chunk:
-            return None  # end of file: the other side went away
-        chunks.append(chunk)
-        left -= len(chunk)
-    return b"".join(chunks)
-
-
 def _read_to_end(fd: int) -> bytes:
     chunks = []
     while chunk := os.read(fd, 1 << 16):
@@ -131,6 +118,7 @@ def _keep_ignored(sig: int, handler) -> None:
 
 
 def _draw(module, job: Job) -> None:
+    """``module.save_figure(module.<name>(*args, **kwargs), path)``."""
     name, args, kwargs, path = job
     module.save_figure(getattr(module, name)(*args, **kwargs), path)
 
@@ -178,9 +166,8 @@ def _child(jobs_fd: int, reply_fd: int, module_name: str) -> tuple[bool, str]:
     """The drawing process: import, wait for the jobs, draw them in parallel; returns whether
     every figure was drawn and what failed (the caller replies)."""
     module = _import_for_drawing(module_name)  # matplotlib, while the parent labels
-    header = _read_exactly(jobs_fd, _HEADER.size)
-    payload = None if header is None else _read_exactly(jobs_fd, _HEADER.unpack(header)[0])
-    if payload is None:
+    payload = _read_to_end(jobs_fd)  # the parent closes its end after the jobs
+    if not payload:
         return True, ""  # the parent needs no figures after all
     jobs: list[Job] = pickle.loads(payload)
     kids: list[int] = []
@@ -293,11 +280,13 @@ class FigureProcess:
 
     >>> with FigureProcess() as figures:                       # doctest: +SKIP
     ...     m = cor_map(assembly)                              # matplotlib imports meanwhile
-    ...     if not figures.draw([("plot_sphere", (sphere_points(m),), {}, "sphere.png")]):
-    ...         save_figure(plot_sphere(sphere_points(m)), "sphere.png")
+    ...     jobs = [("plot_sphere", (sphere_points(m),), {}, "sphere.png")]
+    ...     if not figures.draw(jobs):
+    ...         figures.draw_in_process(jobs)
     """
 
     def __init__(self, module: str = "stable_transport.plotting", *, enabled: bool = True):
+        self.module = module
         self.pid: int | None = None
         self.error: str | None = None
         """Why :meth:`draw` returned False (None when it has not)."""
@@ -352,7 +341,7 @@ class FigureProcess:
             except (pickle.PicklingError, TypeError, AttributeError) as exc:
                 self.error = f"a figure job cannot be sent ({type(exc).__name__}: {exc})"
                 return False
-            _write_all(self._jobs_fd, _HEADER.pack(len(payload)) + payload)
+            _write_all(self._jobs_fd, payload)
             self._close_fd("_jobs_fd")
             reply = _read_to_end(self._reply_fd)  # until the child (and its children) closed it
         except OSError as exc:  # the child is gone (a broken pipe)
@@ -370,6 +359,12 @@ class FigureProcess:
         if not ok:
             self.error = why or "a figure failed"
         return bool(ok)
+
+    def draw_in_process(self, jobs: Sequence[Job]) -> None:
+        """Draw ``jobs`` here, one after the other (where :meth:`draw` returned False)."""
+        module = importlib.import_module(self.module)
+        for job in jobs:
+            _draw(module, job)
 
     def _close_fd(self, name: str) -> None:
         fd = getattr(self, name)
