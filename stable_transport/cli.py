@@ -657,7 +657,13 @@ def main(argv: list[str] | None = None) -> int:
 
 def _main(argv: list[str] | None, figures) -> int:
     from .cache import notes_to
-    from .outputs import handled, hold_output_dir, raise_if_interrupted, signals_raise
+    from .outputs import (
+        handled,
+        hold_output_dir,
+        quiet_finalizers,
+        raise_if_interrupted,
+        signals_raise,
+    )
 
     parser = build_parser()
     with signals_raise():
@@ -677,6 +683,7 @@ def _main(argv: list[str] | None, figures) -> int:
             return status
         except (KeyboardInterrupt, Interrupted) as err:
             handled()
+            quiet_finalizers()
             status, message = exit_status(err)
             print(f"{parser.prog}: {message}", file=sys.stderr)
             return status

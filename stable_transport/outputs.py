@@ -208,6 +208,15 @@ def handled() -> None:
     _STATE.received = _STATE.pending = None
 
 
+def quiet_finalizers() -> None:
+    """The process is ending because of a signal, which may have struck inside a library's
+    own Python code (numba's kernel loading, for one) and left an object half-built: what its
+    finalizer says at exit ("Exception ignored in ...") is not printed, so an interrupted run
+    ends with its one line. ``STABLE_TRANSPORT_DEBUG=1`` keeps those messages."""
+    if not os.environ.get("STABLE_TRANSPORT_DEBUG"):
+        sys.unraisablehook = lambda unraisable: None
+
+
 @contextlib.contextmanager
 def signals_raise() -> Iterator[None]:
     """Inside the block SIGINT raises KeyboardInterrupt and SIGTERM / SIGHUP raise
@@ -236,7 +245,8 @@ def signals_raise() -> Iterator[None]:
     try:
         yield
     finally:
-        sys.unraisablehook = hook
+        if sys.unraisablehook is quiet:  # (quiet_finalizers may have replaced it for good)
+            sys.unraisablehook = hook
         for sig, handler in old.items():
             signal.signal(sig, handler)
 

@@ -195,3 +195,34 @@ def test_signals_are_held_back_and_never_lost():
         outputs.handled()
         assert outputs.interrupted() is None
     assert signal.getsignal(signal.SIGTERM) is not outputs._on_signal
+
+
+@pytest.mark.parametrize("debug", ["", "1"])
+def test_an_interrupted_run_ends_with_one_line_whatever_finalizers_say(debug):
+    """A signal may strike inside a library's Python code and leave an object half-built
+    (seen once: numba's kernel loading, then llvmlite's ``__del__`` at exit): what finalizers
+    say after an interruption is not printed, unless STABLE_TRANSPORT_DEBUG asks for it."""
+    code = (
+        "import signal, sys\n"
+        "from stable_transport import cli\n"
+        "from stable_transport.errors import Interrupted\n"
+        "class HalfBuilt:\n"
+        "    def __del__(self):\n"
+        "        raise AttributeError('half-built')\n"
+        "keep = HalfBuilt()\n"
+        "def interrupted(args):\n"
+        "    raise Interrupted(signal.SIGTERM)\n"
+        "cli.cmd_classify = interrupted\n"
+        f"sys.exit(cli.main(['classify', {str(SCENARIOS / 'paper_fig9.yaml')!r}, "
+        "'--translate', '0']))\n")
+    env = dict(os.environ, STABLE_TRANSPORT_DEBUG=debug,
+               PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,
+                         timeout=120)
+    assert run.returncode == 128 + signal.SIGTERM, run.stderr
+    lines = run.stderr.strip().splitlines()
+    assert lines[0] == "stable-transport: interrupted (SIGTERM)"
+    if debug:
+        assert any("half-built" in line for line in lines), lines
+    else:
+        assert lines == ["stable-transport: interrupted (SIGTERM)"]
