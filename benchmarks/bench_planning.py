@@ -38,11 +38,11 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from planners import fastgeom  # noqa: E402
-from planners import plan as pp  # noqa: E402
-from planners.collision import World, assembly_bodies  # noqa: E402
 from stable_transport import control_set as csm  # noqa: E402
 from stable_transport.errors import PlanningFailed  # noqa: E402
+from stable_transport.planners import fastgeom  # noqa: E402
+from stable_transport.planners import plan as pp  # noqa: E402
+from stable_transport.planners.collision import World, assembly_bodies  # noqa: E402
 from stable_transport.scenario import load_scenario  # noqa: E402
 
 SCENARIOS = {"open floor": "open_floor.yaml", "corridor": "corridor.yaml",

@@ -18,9 +18,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from planners.plan import plan  # noqa: E402
 from stable_transport import simulation as sim  # noqa: E402
 from stable_transport.errors import PlanningFailed  # noqa: E402
+from stable_transport.planners.plan import plan  # noqa: E402
 from stable_transport.scenario import load_scenario  # noqa: E402
 from stable_transport.trajectory import read_trajectory  # noqa: E402
 

@@ -1,7 +1,9 @@
 """``stable-transport benchmark``: OMPL planners on scenarios, recorded the way OMPL records them.
 
-Each scenario is one experiment; each (planner, run) one :class:`~planners.benchmark_db.RunRecord`
-from one call of :func:`planners.plan.plan` with seed ``seed + run`` (every planner sees the
+Each scenario is one experiment; each (planner, run) one
+:class:`~stable_transport.planners.benchmark_db.RunRecord`
+from one call of :func:`stable_transport.planners.plan.plan` with seed ``seed + run`` (every
+planner sees the
 same seeds, so runs pair up; with ``steps`` (``--steps``, else each scenario's ``planning.steps``)
 the budget is counted in propagation steps, so a run repeats exactly apart from the measured
 times; with a time limit alone a run depends on the machine's speed). Outputs (one set, through
@@ -9,9 +11,10 @@ times; with a time limit alone a run depends on the machine's speed). Outputs (o
 
 - ``<experiment>.log``: OMPL's benchmark log, one per scenario (``ompl_benchmark_statistics.py
   *.log -d x.db`` turns them into a database, also merged with other OMPL benchmarks);
-- ``benchmark.db``: the SQLite database Planner Arena opens (:mod:`planners.benchmark_db`);
+- ``benchmark.db``: the SQLite database Planner Arena opens
+(:mod:`stable_transport.planners.benchmark_db`);
 - ``summary.csv`` and ``benchmark.png``: per scenario and planner, for readers without
-  Planner Arena (:mod:`planners.benchmark_report`).
+  Planner Arena (:mod:`stable_transport.planners.benchmark_report`).
 
 Run properties: OMPL's (``time`` planning time in s, ``memory`` resident MB after the run,
 ``status``, ``solved``, ``approximate solution``, ``solution difference``, ``solution length``
@@ -82,7 +85,8 @@ class BenchmarkCase:
 
 def result_lower_bound(result) -> float | None:
     """The proven lower bound on the duration of any path for the query
-    (``PlanResult.lower_bound``, :mod:`planners.bounds`); None (NULL) when not finite."""
+    (``PlanResult.lower_bound``, :mod:`stable_transport.planners.bounds`); None (NULL) when not
+    finite."""
     lb = result.lower_bound
     return float(lb.duration) if lb is not None and math.isfinite(lb.duration) else None
 
@@ -123,7 +127,8 @@ def simulate_result(result, scenario, cache: dict) -> tuple[bool, float]:
 
 
 def planner_settings(planner: str) -> dict[str, str]:
-    """The planner's fixed settings (``plannerConfigs.settings``): :mod:`planners.plan`'s
+    """The planner's fixed settings (``plannerConfigs.settings``):
+    :mod:`stable_transport.planners.plan`'s
     documented constants."""
     from . import plan as pp  # noqa: PLC0415
 

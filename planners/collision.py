@@ -3,12 +3,14 @@
 A pose is free when every body (pusher and parts, moved rigidly) lies inside the workspace
 rectangle and off every obstacle. Swept motions do not tunnel: if no point of the bodies moves
 more than ``2 * buffer`` between two checked poses (sub-steps bounded with
-:func:`planners.kinematics.max_point_speed`), every intermediate point lies within ``buffer``
+:func:`stable_transport.planners.kinematics.max_point_speed`), every intermediate point lies within
+``buffer``
 of its position at one of the two poses (the arc it travels is at most ``2 * buffer`` long).
 So poses are checked against obstacles grown by ``buffer`` and a workspace shrunk by ``buffer``
 (Minkowski sums: the same as growing the bodies), which makes checking poses at that spacing
 conservative for the whole motion. The planner's checks (:meth:`World.motion_free`,
-:meth:`World.pose_free`) run compiled scalar kernels (:mod:`planners.fastgeom`) on the same grown
+:meth:`World.pose_free`) run compiled scalar kernels (:mod:`stable_transport.planners.fastgeom`) on
+the same grown
 polygons; the shapely versions (:meth:`World.poses_free`, :meth:`World.motion_free_shapely`:
 one prepared geometry, all moved polygons in one ``shapely.intersects`` call) are the reference
 the kernels are tested against.
@@ -107,7 +109,8 @@ class World:
 
     @property
     def packed(self) -> np.ndarray:
-        """The geometry array of the compiled kernels (:func:`planners.fastgeom.pack_world`)."""
+        """The geometry array of the compiled kernels
+        (:func:`stable_transport.planners.fastgeom.pack_world`)."""
         return self._packed
 
     def pose_free(self, x: float, y: float, theta: float) -> bool:
@@ -121,7 +124,7 @@ class World:
 
     def motion_free(self, pose, twist, duration: float) -> bool:
         """The whole motion from ``pose`` under ``twist`` for ``duration`` is free (compiled
-        kernel :func:`planners.fastgeom.motion_free`; the same test as
+        kernel :func:`stable_transport.planners.fastgeom.motion_free`; the same test as
         :meth:`motion_free_shapely`)."""
         return bool(fastgeom.motion_free(self._packed, 2 * self.buffer, float(pose[0]),
                                          float(pose[1]), float(pose[2]), float(twist[0]),

@@ -9,7 +9,8 @@ tests as scalar loops over a packed geometry array (:func:`pack_world`), built o
   grown obstacle polygon (closed sets: touching counts), i.e. ``not World.poses_free`` of the
   shapely reference; polygons intersect iff two edges meet or a vertex of one lies inside the
   other;
-- :func:`motion_free`: the swept motion of :meth:`planners.collision.World.motion_free`:
+- :func:`motion_free`: the swept motion of
+:meth:`stable_transport.planners.collision.World.motion_free`:
   the disk fast path (every body point stays within ``radius + |v| t`` of the start position of
   the origin), else the poses at ``t = k duration / n``, ``k = 1..n``, with the same sub-step
   count ``n``.

@@ -3,7 +3,7 @@
 A pose ``(x, y, theta)`` places the assembly frame on the floor. A body twist ``(vx, vy, w)``
 (velocity of the frame's origin in the frame, angular velocity) held for time ``t`` moves it by
 the closed-form exponential (:mod:`stable_transport.se2`); its scalar, compiled copy for
-OMPL's per-step propagator is :func:`planners.fastgeom.se2_step`.
+OMPL's per-step propagator is :func:`stable_transport.planners.fastgeom.se2_step`.
 """
 
 from __future__ import annotations

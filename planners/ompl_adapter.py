@@ -20,7 +20,8 @@ bounded ``RealVectorControlSpace``) that ``Problem.control`` maps onto the certi
 the state propagator (once per control: the twist is cached for the steps that follow), and OMPL
 samples the duration (a whole number of propagation steps between the minimum and maximum control
 duration). One propagation step is one call of ``Problem.propagate`` (compiled: the end pose and
-the swept collision check, :mod:`planners.fastgeom`); a colliding step yields a state outside the
+the swept collision check, :mod:`stable_transport.planners.fastgeom`); a colliding step yields a
+state outside the
 bounds, which the validity check (one comparison) rejects.
 
 Cost: the SE(2) space's subspace weights are ``1/speed_linear`` (position) and
@@ -28,8 +29,10 @@ Cost: the SE(2) space's subspace weights are ``1/speed_linear`` (position) and
 time (an upper bound of it for combined moves). Goal: a region with separate position and
 angle tolerances (a Python ``GoalSampleableRegion``, so RRT's and SST's goal bias work), widened
 by the optional ``connect`` callback to states from which a closed-form final approach reaches
-the goal (:mod:`planners.steering`); the found path's states and controls are returned with the
-approach from its last state (``Solution.link``), and :mod:`planners.optimize` shortens the
+the goal (:mod:`stable_transport.planners.steering`); the found path's states and controls are
+returned with the
+approach from its last state (``Solution.link``), and :mod:`stable_transport.planners.optimize`
+shortens the
 whole. OMPL 2.0.x has no ParamSet access from Python, so planner settings go through the setters
 it has.
 

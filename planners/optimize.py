@@ -1,7 +1,8 @@
 """Shortening a found path with exact steering (issue 8): the objective is its duration.
 
 A path is a chain of waypoint poses ``W[0] = start, ..., W[n]`` (``W[n]`` inside the goal
-region) joined by links, each a word of certified twists (:class:`planners.steering.Steering`)
+region) joined by links, each a word of certified twists
+(:class:`stable_transport.planners.steering.Steering`)
 or one of the search's own segments. Its duration, the objective, is the sum of the links'
 durations (the terminal approach included). Moves, chosen at random and accepted only when the
 duration drops:
@@ -17,7 +18,8 @@ duration drops:
 
 Every link is collision-checked segment by segment with the planner's swept check while it is
 built, and every twist comes from the certified control set, so the shortened path keeps the
-certificate (re-checked by :func:`planners.plan.certify` and the final collision re-check).
+certificate (re-checked by :func:`stable_transport.planners.plan.certify` and the final collision
+re-check).
 Loops vanish: a full turn is never faster than the shortcut around it when that is free.
 The work is counted in moves: ``stop(moves)`` is asked before each move, so a move budget gives
 the same path on any machine (the random moves come from ``numpy.random.default_rng(seed)``).

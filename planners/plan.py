@@ -14,7 +14,8 @@ Time and reproducibility (issue 8):
   says the run may differ.
 - Rounds: a search (seeded from the seed and the round number) stops at its first solution
   plus ``SEARCH_EXTRA`` (a fraction of the time limit, or of the steps), and its path is
-  shortened (:mod:`planners.optimize`) until ``ROUND_STALL`` moves in a row bring nothing;
+  shortened (:mod:`stable_transport.planners.optimize`) until ``ROUND_STALL`` moves in a row bring
+  nothing;
   rounds repeat (other homotopy classes) while less than ``ROUNDS_SHARE`` of the limit or the
   budget is used, and the best path is then polished until the limit less a reserve for the
   certificate and the files, the budget, or ``STALL_MOVES`` moves without gain.
@@ -24,9 +25,11 @@ Settings derived from the scenario (documented constants below):
 - clearance: obstacles are grown and the workspace shrunk by ``buffer = CLEARANCE_FRACTION``
   times the assembly's size; each propagation step's swept motion is checked at sub-steps
   that move no body point more than ``2 * buffer``, which covers the whole motion
-  (:mod:`planners.collision`). The CSV time step divides the propagation step (at most
+  (:mod:`stable_transport.planners.collision`). The CSV time step divides the propagation step (at
+  most
   ``MAX_DT``); every control switch falls on a row.
-- the lower bound on the duration (:mod:`planners.bounds`) is reported with its ratio.
+- the lower bound on the duration (:mod:`stable_transport.planners.bounds`) is reported with its
+ratio.
 - caching: the control set is cached on disk per assembly content
   (:func:`stable_transport.cache.cached_control_set`: ``$STABLE_TRANSPORT_CACHE``, else
   ``platformdirs.user_cache_dir("stable-transport")``, ``~/.cache/stable-transport`` on

@@ -108,8 +108,10 @@ class Steering:
     twist, duration)``: the swept collision check; ``contains(twists)``: membership in the
     certified control set (for the one-twist word); ``scale(twists)``: full-speed scaling.
 
-    With ``world`` (a :class:`planners.collision.World`) and ``control_set`` given, :meth:`steer`
-    runs the compiled kernel :func:`planners.fastgeom.steer` (same words, same checks, one
+    With ``world`` (a :class:`stable_transport.planners.collision.World`) and ``control_set``
+    given, :meth:`steer`
+    runs the compiled kernel :func:`stable_transport.planners.fastgeom.steer` (same words, same
+    checks, one
     call); otherwise the numpy version below (the reference of the tests).
     """
 

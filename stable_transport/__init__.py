@@ -9,7 +9,7 @@ the model (:class:`Part`, :class:`Pusher`, :class:`Contact`, :class:`Assembly`),
 certifies a planned path's pushes (:func:`certify`, the "certificate" line of ``plan``) and
 whether a P push is the only consistent contact mode (:func:`uniqueness`, ``unique`` in
 ``classify --json``), and the errors. Maps (:mod:`stable_transport.twist_map`), control sets
-(:mod:`stable_transport.control_set`), planning (:mod:`planners`) and simulation
+(:mod:`stable_transport.control_set`), planning (:mod:`stable_transport.planners`) and simulation
 (:mod:`stable_transport.simulation`) are imported from their modules.
 
 The names are imported when first used (PEP 562), so ``import stable_transport`` and the

@@ -3,7 +3,8 @@
 :func:`write_sim_gif` draws the physics run from a camera that follows the assembly, each
 part's drift in the pusher frame exaggerated ``k`` times (about its centroid; ``k`` printed on
 the frame), beside the drift curves with their threshold and a moving time cursor. The plan's
-``path.gif`` and ``path.html`` are in :mod:`planners.animation`, on the same machinery
+``path.gif`` and ``path.html`` are in :mod:`stable_transport.planners.animation`, on the same
+machinery
 (:func:`render_gif`).
 
 GIFs are drawn with matplotlib (Agg) and written with Pillow (no external binary). The frame

@@ -304,7 +304,7 @@ class _Stale(Exception):
     """An entry whose stored object does not match this version's classes."""
 
 
-_IMPORTABLE = ("stable_transport", "planners")
+_IMPORTABLE = ("stable_transport",)
 
 
 def _enc(v, path: str, arrays: dict):

@@ -571,7 +571,7 @@ class _Unavailable(Exception):
 
 
 def cmd_plan(args: argparse.Namespace) -> int:
-    return int(_lazy("planners.plan", "run_plan_cli", "planning")(args))
+    return int(_lazy("stable_transport.planners.plan", "run_plan_cli", "planning")(args))
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
@@ -580,11 +580,12 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def cmd_benchmark(args: argparse.Namespace) -> int:
-    return int(_lazy("planners.benchmark", "run_benchmark_cli", "benchmarking")(args))
+    return int(_lazy("stable_transport.planners.benchmark", "run_benchmark_cli",
+                     "benchmarking")(args))
 
 
 def cmd_export(args: argparse.Namespace) -> int:
-    return int(_lazy("planners.export", "run_export_cli", "export")(args))
+    return int(_lazy("stable_transport.planners.export", "run_export_cli", "export")(args))
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:

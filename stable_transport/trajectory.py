@@ -16,7 +16,8 @@ assembly 3f2a...; length cm``), so a reader can tell another scenario's file.
 the benchmarks and tests): anything it refuses is a
 :class:`~stable_transport.errors.ScenarioError` naming the file, the line or column, and what
 is wrong. This is the input/output layer (like :mod:`stable_transport.scenario`); the
-planner (:mod:`planners`) builds a :class:`Trajectory` and the simulator replays its CSV.
+planner (:mod:`stable_transport.planners`) builds a :class:`Trajectory` and the simulator replays
+its CSV.
 """
 
 from __future__ import annotations

@@ -15,11 +15,11 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from planners import animation as an
-from planners.plan import plan
 from stable_transport import animation as sa
 from stable_transport import se2
 from stable_transport.model import polygon_centroid
+from stable_transport.planners import animation as an
+from stable_transport.planners.plan import plan
 from stable_transport.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -151,7 +151,7 @@ def test_runs_repeat_with_the_same_seed(db):
                       "INNER JOIN experiments ON experiments.id = runs.experimentid "
                       "WHERE experiments.name = 'open_floor' ORDER BY runs.id").fetchall()
     assert [r[1] for r in rows] == [1, 2, 1, 2]
-    from planners.plan import plan
+    from stable_transport.planners.plan import plan
     from stable_transport.scenario import load_scenario
 
     res = plan(load_scenario(shipped_path("open_floor")), planner="rrt", time_limit=60, seed=2,
@@ -287,7 +287,9 @@ def ompl_log(tmp_path_factory) -> str:
     """A log written by OMPL's own ompl::tools::Benchmark (SST and RRT, 1 run each)."""
     import importlib
 
-    from planners import ompl_adapter as oa  # first: it disables ompl 1.7's crashing loader
+    from stable_transport.planners import (
+        ompl_adapter as oa,  # first: it disables ompl 1.7's crashing loader
+    )
 
     ob, oc, ou = oa.ob, oa.oc, oa.ou
     ot = importlib.import_module("ompl.tools")
@@ -394,8 +396,10 @@ def test_log_follows_ompl_grammar_and_rebuilds_the_db(bench, db, ompl_log):
 
 
 def test_status_values_match_ompl_enum(db):
-    from planners import ompl_adapter as oa  # first: it disables ompl 1.7's crashing loader
-    from planners.benchmark_db import STATUS, STATUS_VALUE
+    from stable_transport.planners import (
+        ompl_adapter as oa,  # first: it disables ompl 1.7's crashing loader
+    )
+    from stable_transport.planners.benchmark_db import STATUS, STATUS_VALUE
 
     names = oa.ob.PlannerStatus.StatusType.names
     assert names["EXACT_SOLUTION"].real == STATUS_VALUE["Exact solution"] == 6
@@ -422,7 +426,7 @@ def test_summary_csv_counts(bench):
 
 
 def test_dataclass_rejects_names_ompl_cannot_read():
-    from planners.benchmark_db import Experiment
+    from stable_transport.planners.benchmark_db import Experiment
 
     kw = dict(parameters={}, run_properties={"time": "REAL"}, progress_properties={},
               planners={"control_RRT": {}}, runs=(), time_limit=1.0, run_count=0,
@@ -434,7 +438,7 @@ def test_dataclass_rejects_names_ompl_cannot_read():
 
 
 def test_simulate_adds_the_physics_verdict():
-    from planners.benchmark import SIM_PROPERTIES, load_cases, run_once
+    from stable_transport.planners.benchmark import SIM_PROPERTIES, load_cases, run_once
 
     (case,) = load_cases([str(shipped_path("open_floor"))])
     rec = run_once(case, "rrt", time_limit=60, seed=1, steps=1000, simulate=True)

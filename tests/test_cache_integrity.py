@@ -376,7 +376,7 @@ def _cs_file(store, s):
 
 
 def _load_cs(s, cs_true, monkeypatch):
-    import planners.plan as plan_mod
+    import stable_transport.planners.plan as plan_mod
     from stable_transport import control_set as csm
 
     monkeypatch.setattr(csm, "build_control_set", lambda *a, **k: cs_true)  # a fast rebuild
@@ -443,7 +443,7 @@ def test_well_formed_but_wrong_control_sets_are_rejected(store, corridor_cs, mon
 def test_damaged_control_set_never_changes_a_plan_certificate(store, corridor_cs):
     """A damaged entry is rebuilt, so the certified path's labels and margins are those of a
     clean-cache run (the planner re-labels every segment in any case)."""
-    import planners.plan as plan_mod
+    import stable_transport.planners.plan as plan_mod
 
     s, _ = corridor_cs
     clean = plan_mod.plan(s, time_limit=60, seed=1, steps=1000)

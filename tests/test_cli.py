@@ -233,8 +233,8 @@ def _fake_module(monkeypatch, name: str, func: str, impl):
     mod = types.ModuleType(name)
     setattr(mod, func, impl)
     monkeypatch.setitem(sys.modules, name, mod)
-    if name == "planners.plan":
-        import planners
+    if name == "stable_transport.planners.plan":
+        import stable_transport.planners as planners
 
         monkeypatch.setattr(planners, "plan", mod, raising=False)
 
@@ -246,7 +246,7 @@ def test_plan_passes_its_arguments(monkeypatch, capsys):
         seen.update(vars(args))
         return 0
 
-    _fake_module(monkeypatch, "planners.plan", "run_plan_cli", run)
+    _fake_module(monkeypatch, "stable_transport.planners.plan", "run_plan_cli", run)
     rc, _, _ = _run(capsys, "plan", BLOCK, "--out", "o", "--planner", "rrt",
                     "--time-limit", "2.5", "--seed", "7")
     assert rc == 0
@@ -258,15 +258,16 @@ def test_plan_failure_exits_1(monkeypatch, capsys):
     def run(args):
         raise PlanningFailed("no path within 2 s", status="TIMEOUT")
 
-    _fake_module(monkeypatch, "planners.plan", "run_plan_cli", run)
+    _fake_module(monkeypatch, "stable_transport.planners.plan", "run_plan_cli", run)
     rc, _, err = _run(capsys, "plan", BLOCK, "--out", "o")
     assert rc == 1 and "no path" in err and len(err.strip().splitlines()) == 1
 
 
 def test_missing_command_module_exits_2(monkeypatch, capsys):
-    monkeypatch.setitem(sys.modules, "planners.plan", None)  # makes the import fail
+    module = "stable_transport.planners.plan"
+    monkeypatch.setitem(sys.modules, module, None)  # makes the import fail
     rc, _, err = _run(capsys, "plan", BLOCK, "--out", "o")
-    assert rc == 2 and "planners.plan" in err and len(err.strip().splitlines()) == 1
+    assert rc == 2 and module in err and len(err.strip().splitlines()) == 1
 
 
 def test_simulate_gets_radians(monkeypatch, capsys):

@@ -19,12 +19,12 @@ import shapely
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from planners import plan as plan_mod
-from planners.collision import World
-from planners.fastgeom import se2_step
-from planners.kinematics import se2_exp
 from stable_transport import control_set as csm
 from stable_transport.errors import PlanningFailed, ScenarioError
+from stable_transport.planners import plan as plan_mod
+from stable_transport.planners.collision import World
+from stable_transport.planners.fastgeom import se2_step
+from stable_transport.planners.kinematics import se2_exp
 from stable_transport.scenario import load_scenario
 from stable_transport.trajectory import CSV_COLUMNS, Trajectory, pose_error, read_csv
 
@@ -272,7 +272,7 @@ def test_straight_line_case():
 
 
 def test_sst_when_available(corridor, tmp_path):
-    from planners import ompl_adapter as oa
+    from stable_transport.planners import ompl_adapter as oa
 
     if "sst" not in oa.available_planners():
         with pytest.raises(ScenarioError, match="needs ompl 1.7"):
@@ -292,7 +292,7 @@ def test_sst_when_available(corridor, tmp_path):
 @given(st.floats(-2000, 2000), st.floats(-2000, 2000), st.floats(-3.1, 3.1),
        st.floats(-3.1, 3.1), st.sampled_from([1.0, -1.0]))
 def test_turn_push_turn_reaches_goal_exactly(gx, gy, th0, thg, sense):
-    from planners.steering import word_durations
+    from stable_transport.planners.steering import word_durations
 
     turn = np.array([150.0 * sense, 40.0 * sense, 0.3 * sense])  # COR (-133, 500) * sense
     push = np.array([20.0, 200.0, 0.0])
@@ -305,7 +305,7 @@ def test_turn_push_turn_reaches_goal_exactly(gx, gy, th0, thg, sense):
 
 
 def test_connector_rounds_to_grid_and_avoids_walls():
-    from planners.steering import make_connector
+    from stable_transport.planners.steering import make_connector
 
     w = _world(buffer=0.5)
     turn, push = np.array([0.0, -5.0, 1.0]), np.array([0.0, 10.0, 0.0])
@@ -327,7 +327,7 @@ def test_connector_rounds_to_grid_and_avoids_walls():
 def test_turn_push_turn_words_of_both_senses_reach_the_goal(senses):
     """Dubins-style words A S B (LSL, LSR, RSL, RSR): the closed-form durations are all
     non-negative and integrating the three segments lands exactly on the goal pose."""
-    from planners.steering import word_durations
+    from stable_transport.planners.steering import word_durations
 
     rng = np.random.default_rng(11)
     push = np.array([0.0, 5.0, 0.0])

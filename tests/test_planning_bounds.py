@@ -16,10 +16,10 @@ import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from planners import bounds
-from planners import plan as plan_mod
-from planners.collision import World, assembly_bodies
 from stable_transport.errors import PlanningFailed
+from stable_transport.planners import bounds
+from stable_transport.planners import plan as plan_mod
+from stable_transport.planners.collision import World, assembly_bodies
 from stable_transport.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -3,7 +3,7 @@
 Zero disagreements are required: the kernels test the same predicate as the shapely reference
 (``World.poses_free`` / ``World.motion_free_shapely``) on the same grown polygons, and the
 compiled steering (``fastgeom.steer``) returns the same word as the numpy version of
-``planners.steering.Steering``.
+``stable_transport.planners.steering.Steering``.
 """
 
 from __future__ import annotations
@@ -14,11 +14,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from planners import fastgeom
-from planners import plan as plan_mod
-from planners.collision import World, assembly_bodies
-from planners.steering import Steering
 from stable_transport import control_set as csm
+from stable_transport.planners import fastgeom
+from stable_transport.planners import plan as plan_mod
+from stable_transport.planners.collision import World, assembly_bodies
+from stable_transport.planners.steering import Steering
 from stable_transport.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]

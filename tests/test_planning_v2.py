@@ -16,12 +16,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from planners import plan as plan_mod
-from planners.collision import World, assembly_bodies
-from planners.optimize import Path as WPath
-from planners.optimize import shorten
-from planners.steering import Steering
 from stable_transport.jsonout import dumps
+from stable_transport.planners import plan as plan_mod
+from stable_transport.planners.collision import World, assembly_bodies
+from stable_transport.planners.optimize import Path as WPath
+from stable_transport.planners.optimize import shorten
+from stable_transport.planners.steering import Steering
 from stable_transport.scenario import load_scenario
 from stable_transport.trajectory import Trajectory
 
@@ -55,8 +55,8 @@ def test_time_limit_holds_in_the_cli(tmp_path):
 
 _NO_RECOMPILE = """
 import numba
-from planners import fastgeom as fg
-from planners.plan import plan
+from stable_transport.planners import fastgeom as fg
+from stable_transport.planners.plan import plan
 from stable_transport.scenario import load_scenario
 fg.warm_up()
 def sigs():

@@ -193,8 +193,8 @@ def test_no_module_switches_the_callers_matplotlib_backend():
 def test_benchmark_summary_reports_the_lower_bound_and_ratio():
     """Issue 8 asks the benchmark to report duration, lower bound and their ratio; the
     database had the bound but summary.csv and the printed table did not."""
-    from planners.benchmark_db import Experiment, RunRecord
-    from planners.benchmark_report import SUMMARY_COLUMNS, summary_rows
+    from stable_transport.planners.benchmark_db import Experiment, RunRecord
+    from stable_transport.planners.benchmark_report import SUMMARY_COLUMNS, summary_rows
 
     runs = tuple(RunRecord("control_SST", {"solved": s, "duration": d, "lower bound": 20.0,
                                            "time": 1.0})

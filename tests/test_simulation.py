@@ -209,7 +209,7 @@ def _run_trajectory(sc, times, poses, twists):
 def test_planned_trajectory_stays_assembled(tmp_path):
     """Issue 5: a trajectory from the planner (open floor, frictionless fixture: every P push
     is guaranteed) keeps the assembly together in MuJoCo."""
-    from planners.plan import plan
+    from stable_transport.planners.plan import plan
 
     sc = _scenario("open_floor")
     plan(sc, planner="kpiece1", time_limit=60, seed=1, steps=1000, out_dir=tmp_path)

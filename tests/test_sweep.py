@@ -12,10 +12,10 @@ import pytest
 import yaml
 from sweep_helpers import BLOCK_PLAN, TWO_PARTS, write_scenario
 
-from planners.plan import MAX_DT
 from stable_transport import cli
 from stable_transport.errors import ScenarioError, UsageError
 from stable_transport.outputs import hold_output_dir, output_dir_lock, output_set
+from stable_transport.planners.plan import MAX_DT
 from stable_transport.scenario import load_scenario, scenario_from_dict
 from stable_transport.sweep import evaluate, expand_variants, substitute
 from stable_transport.sweep.best import write_best

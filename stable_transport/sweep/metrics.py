@@ -96,10 +96,11 @@ def sphere_coverage(scenario: Scenario, samples: int = SPHERE_SAMPLES) -> float:
 
 def plan_duration(scenario: Scenario, *, seed: int, steps: int) -> float | None:
     """Duration of the planned path (None: no path), with ``seed`` and a budget of ``steps``
-    propagation steps (:func:`planners.plan.plan`: byte-identical results on any machine
+    propagation steps (:func:`stable_transport.planners.plan.plan`: byte-identical results on any
+    machine
     unless the scenario's time limit ends the run first). The one place the sweep calls the
     planner."""
-    from planners.plan import plan
+    from stable_transport.planners.plan import plan
 
     try:
         result = plan(scenario, seed=seed, steps=steps, out_dir=None)
@@ -183,8 +184,8 @@ def warm_up(metrics=MODEL_METRICS) -> float:
         analyze(a, np.column_stack([s[:, 0], s[:, 1], s[:, 2] / 100.0]))
         csm.build_control_set(a, speed_linear=1.0, speed_angular=1.0, memo=False)
         if "plan_duration" in metrics:
-            from planners import fastgeom, ompl_adapter  # noqa: F401
-            from planners import plan as _plan  # noqa: F401
+            from stable_transport.planners import fastgeom, ompl_adapter  # noqa: F401
+            from stable_transport.planners import plan as _plan  # noqa: F401
 
             fastgeom.warm_up()
     except Exception:  # noqa: BLE001, S110 - the variants' rows will say what is missing
