@@ -24,7 +24,14 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from . import limits
-from .errors import Interrupted, ScenarioError, StableTransportError, UsageError, exit_status
+from .errors import (
+    Interrupted,
+    ScenarioError,
+    StableTransportError,
+    UsageError,
+    exit_status,
+    one_line,
+)
 
 if TYPE_CHECKING:
     import numpy as np
@@ -696,20 +703,20 @@ def _main(argv: list[str] | None, figures) -> int:
             return 2
         except StableTransportError as err:
             status, message = exit_status(err)
-            print(message, file=sys.stderr)
+            print(one_line(message), file=sys.stderr)
             return status
         except BrokenPipeError:  # the reader went away (``... | head``): quietly, like SIGPIPE
             with contextlib.suppress(OSError, ValueError):
                 os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
             return 128 + 13
         except OSError as err:
-            print(f"{parser.prog}: {err}", file=sys.stderr)
+            print(f"{parser.prog}: {one_line(err)}", file=sys.stderr)
             return 1
         except Exception as err:  # noqa: BLE001 - a bug: one line, the traceback on request
             if os.environ.get("STABLE_TRANSPORT_DEBUG"):
                 raise
             print(f"{parser.prog}: internal error ({type(err).__name__}: "
-                  f"{' '.join(str(err).split())[:300]}); please report it "
+                  f"{one_line(' '.join(str(err).split())[:300])}); please report it "
                   "(STABLE_TRANSPORT_DEBUG=1 shows the traceback)", file=sys.stderr)
             return 1
 

@@ -3,6 +3,23 @@
 from __future__ import annotations
 
 
+def quoted(text) -> str:
+    """A file name, key or value for a one-line message: as it is when every character is
+    printable, else as a Python string literal (``'a\\nb.yaml'``), so a newline cannot split
+    the line and an escape sequence (``\\x1b[2J``) never reaches the terminal."""
+    text = str(text)
+    return text if text.isprintable() else repr(text)
+
+
+def one_line(text) -> str:
+    """``text`` with every non-printable character (newline, tab, escape) written as its
+    escape: what the command line prints is one line and sends no control sequence."""
+    text = str(text)
+    if text.isprintable():
+        return text
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
+
+
 class StableTransportError(Exception):
     """Base class of every error this package raises on purpose."""
 
@@ -18,7 +35,8 @@ class ScenarioError(StableTransportError, ValueError):
         self.file = file
         self.key = key
         self.message = message
-        where = ": ".join(x for x in (file, key) if x)
+        where = ": ".join(quoted(x) for x in (file, key) if x)
+        message = one_line(message)
         super().__init__(f"{where}: {message}" if where else message)
 
 
@@ -32,7 +50,8 @@ class UsageError(StableTransportError, ValueError):
     def __init__(self, message: str, *, argument: str | None = None):
         self.argument = argument
         self.message = message
-        super().__init__(f"{argument}: {message}" if argument else message)
+        message = one_line(message)
+        super().__init__(f"{quoted(argument)}: {message}" if argument else message)
 
 
 class ModelError(StableTransportError, ValueError):

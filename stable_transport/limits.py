@@ -16,7 +16,12 @@ MAX_SCENARIO_BYTES = 1_000_000
 scenarios are below 5 kB."""
 
 MAX_YAML_DEPTH = 32
-"""Deepest nesting of YAML mappings and lists (a scenario needs 5)."""
+"""Deepest nesting of YAML mappings and lists, aliases expanded (a scenario needs 5)."""
+
+MAX_YAML_NODES = 1_000_000
+"""Most YAML nodes (scalars, lists, mappings) of a scenario with its aliases expanded: every
+value, however it is built from anchors, is at most this large. A 1 MB file without aliases
+has at most ~500,000 nodes, so only an alias bomb reaches it."""
 
 MAX_CACHE_BYTES = 512 * 2**20
 """Largest cache entry read (bytes); a bigger file in the cache is skipped, never loaded."""

@@ -211,15 +211,28 @@ def _read_text(path: Path, file: str) -> str:
 
 
 def _parse_yaml(text: str, file: str):
-    """Parse YAML with the duplicate-key-checking loader, after checking the nesting depth."""
+    """Parse YAML with the duplicate-key-checking loader: the nesting depth is checked on the
+    event stream, then the composed node graph is checked with its aliases expanded (size and
+    depth, :func:`_check_graph`) before any Python object is built."""
     try:
-        _check_depth(text, file)
-        return yaml.load(text, Loader=_Loader)  # noqa: S506 (a SafeLoader subclass)
+        aliases = _check_depth(text, file)
+        loader = _Loader(text)
+        try:
+            node = loader.get_single_node()
+            if node is None:
+                return None
+            if aliases:  # without aliases the event stream's depth and the size limit suffice
+                _check_graph(node, file)
+            return loader.construct_document(node)
+        finally:
+            loader.dispose()
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
         what = " ".join(x for x in (exc.context, exc.problem) if x)
-        raise ScenarioError(f"YAML syntax error{where}: {what}; fix the YAML", file=file) from None
+        kind = "YAML error" if isinstance(exc, yaml.constructor.ConstructorError) else \
+            "YAML syntax error"
+        raise ScenarioError(f"{kind}{where}: {what}; fix the YAML", file=file) from None
     except yaml.YAMLError as exc:
         raise ScenarioError(f"YAML error: {' '.join(str(exc).split())}", file=file) from None
     except RecursionError:  # a safety net: _check_depth should have refused it
@@ -227,14 +240,17 @@ def _parse_yaml(text: str, file: str):
                             file=file) from None
 
 
-def _check_depth(text: str, file: str) -> None:
+def _check_depth(text: str, file: str) -> bool:
     """Refuse YAML nested deeper than MAX_YAML_DEPTH before composing it (composition is
-    recursive). The event stream is flat, so this cannot overflow any stack."""
-    depth, limit = 0, limits.MAX_YAML_DEPTH
+    recursive). The event stream is flat, so this cannot overflow any stack. Returns whether
+    the text has aliases (then :func:`_check_graph` checks it expanded)."""
+    depth, limit, aliases = 0, limits.MAX_YAML_DEPTH, False
     starts = (yaml.MappingStartEvent, yaml.SequenceStartEvent)
     ends = (yaml.MappingEndEvent, yaml.SequenceEndEvent)
     for event in yaml.parse(text, Loader=_Loader):
-        if isinstance(event, starts):
+        if isinstance(event, yaml.AliasEvent):
+            aliases = True
+        elif isinstance(event, starts):
             depth += 1
             if depth > limit:
                 line = event.start_mark.line + 1 if event.start_mark else "?"
@@ -243,6 +259,87 @@ def _check_depth(text: str, file: str) -> None:
                                     file=file)
         elif isinstance(event, ends):
             depth -= 1
+    return aliases
+
+
+def _check_graph(root, file: str) -> None:
+    """Refuse a composed YAML document whose aliases, expanded, would make it larger than
+    ``limits.MAX_YAML_NODES`` nodes or deeper than ``limits.MAX_YAML_DEPTH`` levels, or that
+    refers to itself. Anchored nodes are shared in the graph, so this costs one visit per
+    distinct node (iterative: no stack to overflow); the expanded size and depth of each node
+    are memoized: size(n) = 1 + sum of its children's, depth(n) = 1 + the deepest child's. A
+    billion-laughs document is refused here, before anything (a sweep's hash, a message
+    quoting a value) could walk it expanded."""
+    size_limit, depth_limit = limits.MAX_YAML_NODES, limits.MAX_YAML_DEPTH
+    scalar, mapping = yaml.ScalarNode, yaml.MappingNode
+    if isinstance(root, scalar):
+        return
+    done: dict[int, tuple[int, int]] = {}
+    open_ids: set[int] = set()
+    stack = [(root, False)]
+    while stack:
+        node, children_done = stack.pop()
+        nid = id(node)
+        kids = ([x for pair in node.value for x in pair] if isinstance(node, mapping)
+                else node.value)
+        if not children_done:
+            if nid in done:
+                continue
+            if nid in open_ids:
+                raise _graph_error(file, root, node, "an alias refers to a node that contains it "
+                                               "(a recursive structure); remove the alias")
+            open_ids.add(nid)
+            stack.append((node, True))
+            stack.extend((k, False) for k in kids
+                         if not isinstance(k, scalar) and id(k) not in done)
+            continue
+        open_ids.discard(nid)
+        size = depth = 1
+        for k in kids:
+            if isinstance(k, scalar):
+                size += 1
+            else:
+                ks, kd = done[id(k)]
+                size += ks
+                depth = max(depth, kd + 1)
+        if size > size_limit:
+            raise _graph_error(file, root, node, "with its aliases expanded this YAML value has "
+                               f"more than {size_limit} nodes (limits.MAX_YAML_NODES: an alias "
+                               "bomb?); write the values out or use fewer aliases")
+        if depth > depth_limit:
+            raise _graph_error(file, root, node, "with its aliases expanded the YAML is nested "
+                               f"more than {depth_limit} levels deep (limits.MAX_YAML_DEPTH; a "
+                               "scenario needs 5); flatten it")
+        done[nid] = (size, depth)
+
+
+def _graph_error(file: str, root, node, message: str) -> ScenarioError:
+    """The error at ``node``, keyed by its first key path from ``root`` (e.g.
+    ``sweep.vary[0].values[3]``) and its line."""
+    mark = node.start_mark
+    where = f"at line {mark.line + 1}: " if mark is not None else ""
+    return ScenarioError(where + message, file=file, key=_node_key(root, node))
+
+
+def _node_key(root, target) -> str | None:
+    """The first key path from ``root`` to ``target`` in a composed YAML graph (each distinct
+    node visited once, iteratively)."""
+    seen: set[int] = set()
+    stack: list[tuple[object, str]] = [(root, "")]
+    while stack:
+        node, key = stack.pop()
+        if node is target:
+            return key or None
+        if id(node) in seen or isinstance(node, yaml.ScalarNode):
+            continue
+        seen.add(id(node))
+        if isinstance(node, yaml.MappingNode):
+            kids = [(v, _join(key, str(k.value) if isinstance(k, yaml.ScalarNode) else "?"))
+                    for k, v in node.value]
+        else:
+            kids = [(v, f"{key}[{i}]") for i, v in enumerate(node.value)]
+        stack.extend(reversed(kids))
+    return None
 
 
 def scenario_from_dict(data, *, file: str = "<dict>") -> Scenario:
@@ -290,6 +387,28 @@ _Loader.add_implicit_resolver(
     "tag:yaml.org,2002:float",
     re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][-+]?[0-9]+$"),
     list("-+0123456789."))
+
+
+MAX_INT_LITERAL = 1000
+"""Most digits of an integer literal (decimal, hex, octal, binary or sexagesimal): longer ones
+are refused where they are read, before Python converts them (a 5,000-digit decimal exceeds
+Python's int conversion limit; a hex literal of any length converts, but its value cannot
+be printed). Shorter ones too large for a float are refused with their key path."""
+
+
+def _construct_int(loader, node):
+    text = str(node.value).lstrip("+-").lower()
+    if text[:2] in ("0x", "0o", "0b"):
+        text = text[2:]
+    digits = sum(c.isalnum() for c in text)
+    if digits > MAX_INT_LITERAL:
+        raise yaml.constructor.ConstructorError(
+            None, None, f"an integer literal of {digits} digits (at most {MAX_INT_LITERAL}); "
+                        "write a number below 1e300", node.start_mark)
+    return loader.construct_yaml_int(node)
+
+
+_Loader.add_constructor("tag:yaml.org,2002:int", _construct_int)
 
 
 def _construct_mapping(loader, node, deep=False):
@@ -340,7 +459,7 @@ class _Reader:
         try:
             x = float(value)
         except OverflowError:  # an integer of hundreds of digits
-            raise self.error(key, f"is too large ({len(str(abs(value)))} digits); write a "
+            raise self.error(key, f"is too large ({_digits(value)} digits); write a "
                                   "number below 1e300") from None
         if not math.isfinite(x):
             raise self.error(key, f"must be a finite number, got {value}")
@@ -400,6 +519,15 @@ class _Reader:
         return b
 
 
+def _digits(n: int) -> str:
+    """How many decimal digits ``n`` has, without converting a huge one to text (Python
+    refuses to above 4300 digits)."""
+    bits = abs(int(n)).bit_length()
+    if bits < 10_000:
+        return str(len(str(abs(int(n)))))
+    return f"about {int(bits * math.log10(2)) + 1}"
+
+
 def _join(key: str, sub: str) -> str:
     return f"{key}.{sub}" if key else sub
 
@@ -414,7 +542,7 @@ def _kind(v) -> str:
     if isinstance(v, (list, tuple)):
         return f"a list of {len(v)} items"
     if isinstance(v, str):
-        return f"text {v!r}"
+        return f"text {v!r}" if len(v) <= 60 else f"text {v[:50]!r}... ({len(v)} characters)"
     return f"{type(v).__name__} {v!r}"
 
 
