@@ -89,7 +89,14 @@ def _add_twist_options(p: argparse.ArgumentParser, *, trajectory: bool = False) 
                    help="the twist itself: velocity of the assembly frame origin and w (rad)")
     if trajectory:
         g.add_argument("--trajectory", metavar="CSV", help="a trajectory CSV from 'plan'")
+        _add_force_option(p)
     p.add_argument("--sense", choices=sorted(SENSES), help="rotation sense for --cor")
+
+
+def _add_force_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--force", action="store_true",
+                   help="use a trajectory CSV that has no metadata line (nothing then says "
+                        "which assembly it was planned for)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -213,6 +220,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="output file (tum, json) or bag directory (ros2-bag)")
     p.add_argument("--frame", default="map", metavar="NAME",
                    help="frame_id of the poses (default map)")
+    _add_force_option(p)
     p.set_defaults(run=cmd_export, out_is_dir=False)
 
     p = sub.add_parser("sweep", help="evaluate many variants of a scenario on Dask",
@@ -663,6 +671,15 @@ def main(argv: list[str] | None = None) -> int:
             figures.close()
 
 
+def _trajectory_force(args: argparse.Namespace):
+    """``--force``: trajectory CSVs without their metadata line are read (for this run)."""
+    if not getattr(args, "force", False):
+        return contextlib.nullcontext()
+    from .trajectory import forced
+
+    return forced()
+
+
 def _main(argv: list[str] | None, figures) -> int:
     from .cache import notes_to
     from .outputs import (
@@ -685,7 +702,7 @@ def _main(argv: list[str] | None, figures) -> int:
             _check_out(sub, args)
             out = _output_dir(args)
             with (hold_output_dir(out) if out is not None else contextlib.nullcontext()), \
-                    notes_to(_note_printer()):
+                    notes_to(_note_printer()), _trajectory_force(args):
                 status = args.run(args)
             raise_if_interrupted()  # a signal whose exception a finalizer swallowed
             return status

@@ -22,8 +22,12 @@ its CSV.
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import io
 import math
+import os
+import stat
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -228,13 +232,67 @@ def _metadata(path: str, line: str) -> tuple[str | None, str | None]:
     return h, (unit if unit and unit != "-" else None)
 
 
-def read_trajectory(path, *, assembly=None, units=None) -> TrajectoryFile:
+_FORCE = contextvars.ContextVar("stable_transport_trajectory_force", default=False)
+
+
+@contextlib.contextmanager
+def forced(on: bool = True):
+    """Inside the block :func:`read_trajectory` accepts a file without its metadata line for
+    an assembly (the CLI's ``--force``)."""
+    token = _FORCE.set(bool(on))
+    try:
+        yield
+    finally:
+        _FORCE.reset(token)
+
+
+def read_bounded(path: str, limit: int, what: str = "trajectory CSV") -> bytes:
+    """The bytes of a *regular* file of at most ``limit`` bytes, read without blocking: a FIFO
+    (even one nobody writes to), a device (``/dev/zero``, ``/dev/urandom``), a directory or a
+    socket is refused before any byte is read, and never more than ``limit + 1`` bytes are read
+    (a file growing while it is read is refused too). Raises ``ScenarioError``."""
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
+    except OSError as e:
+        _fail(path, f"cannot read the {what}: {e.strerror or e}")
+    try:
+        st = os.fstat(fd)
+        if not stat.S_ISREG(st.st_mode):
+            kind = ("a directory" if stat.S_ISDIR(st.st_mode) else
+                    "a FIFO (named pipe)" if stat.S_ISFIFO(st.st_mode) else
+                    "a device" if stat.S_ISCHR(st.st_mode) or stat.S_ISBLK(st.st_mode) else
+                    "a socket" if stat.S_ISSOCK(st.st_mode) else "not a regular file")
+            _fail(path, f"is {kind}, not a regular file; give the {what} file itself")
+        if st.st_size > limit:
+            _fail(path, f"{st.st_size} bytes is more than the {limit} a {what} may have")
+        chunks, total = [], 0
+        while total <= limit:
+            b = os.read(fd, min(limit + 1 - total, 1 << 20))
+            if not b:
+                break
+            chunks.append(b)
+            total += len(b)
+        if total > limit:
+            _fail(path, f"more than {limit} bytes (it grew while being read); a {what} may "
+                  f"have at most {limit}")
+        return b"".join(chunks)
+    except OSError as e:
+        _fail(path, f"cannot read the {what}: {e.strerror or e}")
+    finally:
+        os.close(fd)
+
+
+def read_trajectory(path, *, assembly=None, units=None, force: bool | None = None
+                    ) -> TrajectoryFile:
     """Read and validate a trajectory CSV (the one reader every caller uses).
 
     Refused, each as one ``ScenarioError`` line naming the file and the row or column: a file
-    that cannot be read, is larger than ``MAX_CSV_BYTES`` or is not UTF-8; a metadata line of
-    another format version, or (when ``assembly``/``units`` are given) of another assembly or
-    length unit; no header, a missing required column (``t, x, y, theta, vx, vy, w``), an
+    that cannot be read, is not a regular file (a FIFO, ``/dev/zero``: never waited on, never
+    read, :func:`read_bounded`), is larger than ``MAX_CSV_BYTES`` or is not UTF-8; a metadata
+    line of another format version, or (when ``assembly``/``units`` are given) of another
+    assembly or length unit, or no metadata line at all when ``assembly`` is given (unless
+    ``force``, default: inside :func:`forced`, the CLI's ``--force``); no header, a missing
+    required column (``t, x, y, theta, vx, vy, w``), an
     unknown or repeated column; fewer than two rows, a row with the wrong number of fields
     (truncation), a value that is not a number, NaN or infinity (``cor_x, cor_y`` are NaN
     exactly for translations; ``margin`` may be infinite), a magnitude above ``MAX_ABS``, a
@@ -244,14 +302,7 @@ def read_trajectory(path, *, assembly=None, units=None) -> TrajectoryFile:
     xi_k)`` to 1e-6 relative), which catches edited or corrupted numbers.
     """
     path = str(path)
-    try:
-        p = Path(path)
-        size = p.stat().st_size
-        if size > MAX_CSV_BYTES:
-            _fail(path, f"{size} bytes is more than the {MAX_CSV_BYTES} a trajectory CSV may have")
-        raw = p.read_bytes()
-    except OSError as e:
-        _fail(path, f"cannot read the trajectory: {e.strerror or e}")
+    raw = read_bounded(path, MAX_CSV_BYTES)
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as e:
@@ -319,6 +370,11 @@ def read_trajectory(path, *, assembly=None, units=None) -> TrajectoryFile:
         cols[name] = arr
     _check_numbers(path, cols, head_line)
     _check_kinematics(path, cols, head_line)
+    if assembly is not None and file_hash is None and not (_FORCE.get() if force is None
+                                                           else force):
+        _fail(path, "has no metadata line ('# stable-transport trajectory 1; assembly ...'), "
+              "so nothing says which assembly it was planned for; plan it again, or give "
+              "--force to use it anyway")
     if assembly is not None and file_hash is not None:
         mine = assembly_key(assembly)[:16]
         if file_hash != mine:

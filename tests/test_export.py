@@ -141,12 +141,16 @@ def test_units_are_converted(planned, tmp_path, capsys):
     assert main(["export", str(planned), "--scenario", str(mm), "--format", "tum",
                  "--out", str(out)]) == 2
     _one_line_error(capsys, "lengths are in cm")
-    # ... while a file without the metadata line is read in the scenario's unit
+    # ... while a file without the metadata line is refused (issue 20 Medium-11) or, with
+    # --force, read in the scenario's unit
     bare = tmp_path / "bare.csv"
     bare.write_text("".join(ln for ln in planned.read_text().splitlines(keepends=True)
                             if not ln.startswith("#")))
     assert main(["export", str(bare), "--scenario", str(mm), "--format", "tum",
-                 "--out", str(out)]) == 0
+                 "--out", str(out)]) == 2
+    _one_line_error(capsys, "no metadata line", "--force")
+    assert main(["export", str(bare), "--scenario", str(mm), "--format", "tum",
+                 "--out", str(out), "--force"]) == 0
     row = [float(v) for v in out.read_text().splitlines()[1].split()]
     assert row[1:3] == pytest.approx([0.017, 0.017])  # 17 mm, not 17 cm
 
@@ -200,7 +204,7 @@ def test_twist_the_classifier_rejects_is_refused(tmp_path, capsys):
     assert str(analyze(sc.assembly, pull).labels[0]) != "P"
     traj = Trajectory(start=np.zeros(3), twists=pull, durations=np.array([1.0]),
                       labels=np.array(["P"]), margins=np.array([1.0]), dt=0.25)
-    csv = traj.write_csv(tmp_path / "pull.csv")
+    csv = traj.write_csv(tmp_path / "pull.csv", assembly=sc.assembly, units=sc.units)
     assert main(["export", str(csv), "--scenario", str(ROOT / "scenarios" / "experiment.yaml"),
                  "--format", "tum", "--out", str(tmp_path / "x.tum")]) == 2
     _one_line_error(capsys, "pull.csv", "classifier")
