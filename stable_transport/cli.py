@@ -659,16 +659,63 @@ def _early_figure_process(argv: list[str] | None):
     return FigureProcess()
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Run the command line; returns the exit status (0 ok, 1 failure, 2 bad input, 130/143
-    interrupted). A bad argument raises ``SystemExit(2)`` after one line on stderr."""
-    one_blas_thread()
-    figures = _early_figure_process(argv)
+def main(argv: list[str] | None = None, *, early: type | None = None) -> int:
+    """Run the command line; returns the exit status (0 ok, 1 failure, 2 bad input, 130/143/129
+    interrupted). A bad argument raises ``SystemExit(2)`` after one line on stderr.
+
+    The signal handlers (:func:`stable_transport.outputs.signals_raise`, standard library only)
+    are installed first, before numpy, the classifier or any command module is imported: Ctrl-C
+    during start-up is the one line ``interrupted`` (it was a KeyboardInterrupt traceback), and
+    SIGTERM or SIGHUP there no longer end the run silently. ``early`` is the exception class
+    of the entry point's handlers (:mod:`stable_transport._start`), which may still fire
+    before these are in place."""
     try:
-        return _main(argv, figures)
-    finally:
-        if figures is not None:
-            figures.close()
+        from .outputs import signals_raise
+
+        with signals_raise():
+            try:
+                one_blas_thread()
+                figures = _early_figure_process(argv)
+                try:
+                    return _main(argv, figures)
+                finally:
+                    if figures is not None:
+                        figures.close()
+            except (KeyboardInterrupt, Interrupted) as err:
+                return _report_interrupted(err)
+    except (KeyboardInterrupt, Interrupted) as err:  # while the handlers were swapped
+        return _report_interrupted(err)
+    except BaseException as err:
+        if early is not None and isinstance(err, early):
+            return _report_interrupted(_as_interruption(err.signum))
+        raise
+
+
+def _as_interruption(signum: int) -> BaseException:
+    import signal
+
+    return KeyboardInterrupt() if signum == signal.SIGINT else Interrupted(signum)
+
+
+def _report_interrupted(err: BaseException, prog: str = "stable-transport") -> int:
+    """The one line of an interrupted run (module docstring) and its exit status."""
+    from .outputs import handled, quiet_finalizers
+
+    handled()
+    quiet_finalizers()
+    status, message = exit_status(err)
+    print(f"{prog}: {message}", file=sys.stderr)
+    return status
+
+
+def _signal_behind() -> BaseException | None:
+    """The interruption behind an error, if a signal arrived during the run: a library may
+    turn the signal's exception into its own (``import mujoco`` interrupted by SIGHUP raises
+    ``ImportError: initialization failed``). Such an error is reported as the interruption."""
+    from .outputs import interrupted
+
+    signum = interrupted()
+    return None if signum is None else _as_interruption(signum)
 
 
 def _trajectory_force(args: argparse.Namespace):
@@ -681,61 +728,66 @@ def _trajectory_force(args: argparse.Namespace):
 
 
 def _main(argv: list[str] | None, figures) -> int:
-    from .cache import notes_to
-    from .outputs import (
-        handled,
-        hold_output_dir,
-        quiet_finalizers,
-        raise_if_interrupted,
-        signals_raise,
-    )
+    prog = "stable-transport"
+    try:
+        from .cache import notes_to
+        from .outputs import hold_output_dir, raise_if_interrupted
 
-    parser = build_parser()
-    with signals_raise():
-        prog = parser.prog
-        try:
-            args = parser.parse_args(argv)
-            args.figure_process = figures
-            sub = parser.commands[args.command]
-            prog = sub.prog
-            _check_args(sub, args)
-            _check_out(sub, args)
-            out = _output_dir(args)
-            with (hold_output_dir(out) if out is not None else contextlib.nullcontext()), \
-                    notes_to(_note_printer()), _trajectory_force(args):
-                status = args.run(args)
-            raise_if_interrupted()  # a signal whose exception a finalizer swallowed
-            return status
-        except (KeyboardInterrupt, Interrupted) as err:
-            handled()
-            quiet_finalizers()
-            status, message = exit_status(err)
-            print(f"{parser.prog}: {message}", file=sys.stderr)
-            return status
-        except _Unavailable as err:
-            print(str(err), file=sys.stderr)
-            return 2
-        except UsageError as err:
-            print(f"{prog}: {err}", file=sys.stderr)
-            return 2
-        except StableTransportError as err:
-            status, message = exit_status(err)
-            print(one_line(message), file=sys.stderr)
-            return status
-        except BrokenPipeError:  # the reader went away (``... | head``): quietly, like SIGPIPE
-            with contextlib.suppress(OSError, ValueError):
-                os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-            return 128 + 13
-        except OSError as err:
-            print(f"{parser.prog}: {one_line(err)}", file=sys.stderr)
-            return 1
-        except Exception as err:  # noqa: BLE001 - a bug: one line, the traceback on request
-            if os.environ.get("STABLE_TRANSPORT_DEBUG"):
-                raise
-            print(f"{parser.prog}: internal error ({type(err).__name__}: "
-                  f"{one_line(' '.join(str(err).split())[:300])}); please report it "
-                  "(STABLE_TRANSPORT_DEBUG=1 shows the traceback)", file=sys.stderr)
-            return 1
+        parser = build_parser()
+        args = parser.parse_args(argv)
+        args.figure_process = figures
+        sub = parser.commands[args.command]
+        prog = sub.prog
+        _check_args(sub, args)
+        _check_out(sub, args)
+        out = _output_dir(args)
+        with (hold_output_dir(out) if out is not None else contextlib.nullcontext()), \
+                notes_to(_note_printer()), _trajectory_force(args):
+            status = args.run(args)
+        raise_if_interrupted()  # a signal whose exception a finalizer swallowed
+        return status
+    except (KeyboardInterrupt, Interrupted) as err:
+        return _report_interrupted(err)
+    except SystemExit:
+        behind = _signal_behind()
+        if behind is not None:
+            return _report_interrupted(behind)
+        raise
+    except BaseException as err:  # noqa: BLE001 - reported below, in one line
+        behind = _signal_behind()
+        if behind is not None:
+            return _report_interrupted(behind)
+        if not isinstance(err, Exception):
+            raise
+        return _report_error(err, prog)
+
+
+def _report_error(err: Exception, prog: str) -> int:
+    """One line for an error (exit 2 for bad input, 1 otherwise); the traceback of an internal
+    error only with ``STABLE_TRANSPORT_DEBUG=1``."""
+    if isinstance(err, _Unavailable):
+        print(one_line(err), file=sys.stderr)
+        return 2
+    if isinstance(err, UsageError):
+        print(f"{prog}: {err}", file=sys.stderr)
+        return 2
+    if isinstance(err, StableTransportError):
+        status, message = exit_status(err)
+        print(one_line(message), file=sys.stderr)
+        return status
+    if isinstance(err, BrokenPipeError):  # the reader went away (``... | head``): like SIGPIPE
+        with contextlib.suppress(OSError, ValueError):
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 128 + 13
+    if isinstance(err, OSError):
+        print(f"stable-transport: {one_line(err)}", file=sys.stderr)
+        return 1
+    if os.environ.get("STABLE_TRANSPORT_DEBUG"):
+        raise err
+    print(f"stable-transport: internal error ({type(err).__name__}: "
+          f"{one_line(' '.join(str(err).split())[:300])}); please report it "
+          "(STABLE_TRANSPORT_DEBUG=1 shows the traceback)", file=sys.stderr)
+    return 1
 
 
 if __name__ == "__main__":

@@ -226,3 +226,138 @@ def test_an_interrupted_run_ends_with_one_line_whatever_finalizers_say(debug):
         assert any("half-built" in line for line in lines), lines
     else:
         assert lines == ["stable-transport: interrupted (SIGTERM)"]
+
+
+# --- issue 20: signals during start-up (Medium-3, Medium-4) and at random times ---------------
+
+def _console(argv, cache: Path) -> subprocess.Popen:
+    """The installed ``stable-transport`` script (its entry point is what runs first)."""
+    exe = Path(sys.executable).with_name("stable-transport")
+    env = dict(os.environ, STABLE_TRANSPORT_CACHE=str(cache), MPLBACKEND="Agg")
+    env.pop("STABLE_TRANSPORT_DEBUG", None)
+    cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "stable_transport"]
+    return subprocess.Popen([*cmd, *map(str, argv)], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, env=env)
+
+
+def _caught(pid: int) -> int:
+    """The mask of signals the process has handlers for (``SigCgt`` in /proc), 0 if gone."""
+    try:
+        text = Path(f"/proc/{pid}/status").read_text()
+    except OSError:
+        return 0
+    line = next((ln for ln in text.splitlines() if ln.startswith("SigCgt:")), "SigCgt: 0")
+    return int(line.split()[1], 16)
+
+
+def _maps(pid: int) -> str:
+    try:
+        return Path(f"/proc/{pid}/maps").read_text()
+    except OSError:
+        return ""
+
+
+def _bit(sig) -> int:
+    return 1 << (int(sig) - 1)
+
+
+_HANDLED = _bit(signal.SIGTERM) | _bit(signal.SIGHUP)
+LINUX = pytest.mark.skipif(not Path("/proc/self/status").exists(), reason="needs /proc")
+
+
+def _until_handlers(proc: subprocess.Popen, check_order: bool = False) -> bool:
+    """Poll until the process handles SIGTERM and SIGHUP (True) or ends (False). With
+    ``check_order``: fail if numpy's extension was mapped while they were not handled yet (the
+    maps are read before the mask, so a numpy seen there was loaded before the handlers)."""
+    while proc.poll() is None:
+        maps = _maps(proc.pid) if check_order else ""
+        mask = _caught(proc.pid)
+        if mask & _HANDLED == _HANDLED:
+            return True
+        assert "_multiarray_umath" not in maps, (
+            "numpy was imported before the SIGTERM/SIGHUP handlers were installed")
+        time.sleep(0.0005)
+    return False
+
+
+@LINUX
+def test_handlers_are_installed_before_heavy_imports(tmp_path):
+    """Medium-3: SIGTERM or SIGHUP in the first ~0.5 s ended the run silently, Ctrl-C printed a
+    KeyboardInterrupt traceback: the handlers went in after numpy and the classifier were
+    imported. They come first now; a signal right after they are in (while the libraries are
+    still being imported) ends the run with the one line."""
+    for sig in (signal.SIGTERM, signal.SIGHUP, signal.SIGINT):
+        proc = _console(["classify", SCENARIOS / "paper_fig9.yaml", "--translate", "90"],
+                        tmp_path / "cache")
+        try:
+            assert _until_handlers(proc, check_order=True), proc.communicate()
+            proc.send_signal(sig)
+        finally:
+            rc, out, err = _finish(proc)
+        if rc == 0:  # finished before the signal landed (a very fast machine)
+            assert out.strip() in ("P", "I", "U") and err == "", (out, err)
+            continue
+        assert rc == 128 + sig, (sig, rc, err)
+        assert err.strip().splitlines() == [f"stable-transport: interrupted{_name(sig)}"], err
+
+
+def test_a_signal_turned_into_another_error_is_reported_as_the_interruption():
+    """Medium-4: SIGHUP during ``import mujoco`` came back as ``ImportError: initialization
+    failed`` (the library converts the handler's exception): "internal error", exit 1. An error
+    after a signal is reported as that signal now."""
+    code = (
+        "import os, signal, sys\n"
+        "from stable_transport import cli\n"
+        "def simulate(args):\n"
+        "    try:\n"
+        "        os.kill(os.getpid(), signal.SIGHUP)\n"
+        "        for _ in range(10**7):\n"
+        "            pass\n"
+        "    except BaseException:\n"
+        "        raise ImportError('initialization failed') from None\n"
+        "cli.cmd_simulate = simulate\n"
+        f"sys.exit(cli.main(['simulate', {str(SCENARIOS / 'open_floor.yaml')!r}, "
+        "'--translate', '0']))\n")
+    env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    env.pop("STABLE_TRANSPORT_DEBUG", None)
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,
+                         timeout=120)
+    assert run.returncode == 128 + signal.SIGHUP, run.stderr
+    assert run.stderr.strip().splitlines() == ["stable-transport: interrupted (SIGHUP)"]
+
+
+@LINUX
+@pytest.mark.parametrize("seed", range(6))
+def test_signals_at_random_times(seed, tmp_path):
+    """The harness: a random signal at a random moment of a random command's run, from just
+    after start-up on. Whatever the moment: the one line and 128 + the signal, or a normal
+    end; never a traceback, an internal error or a silent death; no staging left behind."""
+    import random
+
+    rng = random.Random(seed)
+    sig = rng.choice([signal.SIGINT, signal.SIGTERM, signal.SIGHUP])
+    out = tmp_path / "out"
+    command = rng.choice([
+        ["classify", SCENARIOS / "paper_fig9.yaml", "--translate", "90"],
+        ["map", SCENARIOS / "block_friction.yaml", "--out", out, "--resolution", "200"],
+        ["plan", SCENARIOS / "open_floor.yaml", "--out", out, "--steps", "500", "--seed", "1"],
+    ])
+    proc = _console(command, tmp_path / "cache")
+    try:
+        handled = _until_handlers(proc)
+        if handled:
+            delay = rng.uniform(0, 1.5)
+            end = time.monotonic() + delay
+            while proc.poll() is None and time.monotonic() < end:
+                time.sleep(0.001)
+            if proc.poll() is None:
+                proc.send_signal(sig)
+    finally:
+        rc, stdout, err = _finish(proc)
+    assert rc >= 0, f"killed by signal {-rc} without a word: {err}"
+    assert "Traceback" not in err and "internal error" not in err, err
+    if rc != 0:
+        assert rc == 128 + sig, (rc, err)
+        assert err.strip().splitlines() == [f"stable-transport: interrupted{_name(sig)}"], err
+    if out.exists():
+        assert not [p.name for p in out.iterdir() if p.name.startswith(".staging-")]

@@ -1,0 +1,49 @@
+"""The ``stable-transport`` entry point: signal handlers first, then everything else.
+
+Only the interpreter's own start-up (``site``) runs before this module; its first act is to
+turn SIGINT, SIGTERM and SIGHUP into exceptions (standard library only), so a signal while
+the command line and its libraries are imported ends the run with the one line
+``stable-transport: interrupted`` and exit status 128 + the signal number, not a
+KeyboardInterrupt traceback or a silent death. :func:`stable_transport.cli.main` then installs
+the run's own handlers (:func:`stable_transport.outputs.signals_raise`). Signals ignored by the
+caller (``nohup``) stay ignored.
+"""
+
+from __future__ import annotations
+
+import signal
+import sys
+
+_SIGNALS = tuple(getattr(signal, n) for n in ("SIGINT", "SIGTERM", "SIGHUP")
+                 if hasattr(signal, n))
+
+
+class _Early(BaseException):
+    def __init__(self, signum: int):
+        super().__init__(signum)
+        self.signum = signum
+
+
+def _raise(signum, frame):
+    raise _Early(signum)
+
+
+def main() -> int:
+    """Install the early handlers, import the command line and run it."""
+    for sig in _SIGNALS:
+        if signal.getsignal(sig) is not signal.SIG_IGN:
+            signal.signal(sig, _raise)
+    try:
+        try:
+            from .cli import main as run
+
+            return run(early=_Early)
+        except (_Early, KeyboardInterrupt) as err:
+            signum = getattr(err, "signum", signal.SIGINT)
+            name = "" if signum == signal.SIGINT else f" ({signal.Signals(signum).name})"
+            print(f"stable-transport: interrupted{name}", file=sys.stderr)
+            return 128 + signum
+    finally:  # the run has reported: a signal from now on ends the process the default way
+        for sig in _SIGNALS:
+            if signal.getsignal(sig) is _raise:
+                signal.signal(sig, signal.SIG_DFL)
