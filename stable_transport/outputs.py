@@ -28,6 +28,7 @@ import fcntl
 import os
 import shutil
 import signal
+import stat
 import sys
 import tempfile
 import threading
@@ -88,9 +89,19 @@ def prepare_output_dir(path, *, argument: str = "--out") -> Path:
     return p
 
 
-_HELD: dict[tuple[int, str], bool] = {}
-"""Output directories this process holds for a whole run ((pid, real path) -> an output set is
-being written): the one ``output_set`` inside :func:`hold_output_dir` uses the run's lock."""
+class _Hold:
+    """A directory this process has locked: the open descriptor that holds the ``flock``, and
+    whether an output set is being written into it now."""
+
+    def __init__(self, fd: int):
+        self.fd = fd
+        self.busy = False
+
+
+_HELD: dict[tuple[int, str], _Hold] = {}
+"""Output directories this process holds for a whole run ((pid, real path) -> its hold): the
+one ``output_set`` inside :func:`hold_output_dir` uses the run's lock, after checking that the
+name still leads to the locked directory (:func:`_check_same`)."""
 
 
 def _refused(directory: Path, argument: str) -> UsageError:
@@ -98,8 +109,24 @@ def _refused(directory: Path, argument: str) -> UsageError:
                       "to finish or choose another directory", argument=argument)
 
 
+def _check_same(directory: Path, fd: int, argument: str) -> None:
+    """The name ``directory`` still leads to the directory locked through ``fd``: a directory
+    renamed away and recreated (perhaps locked by another run) mid-run is refused, so a run
+    writes only into what it locked, never into a name (issue 20 Medium-12)."""
+    try:
+        st = os.stat(directory)
+    except OSError:
+        st = None
+    mine = os.fstat(fd)
+    if st is None or (st.st_dev, st.st_ino) != (mine.st_dev, mine.st_ino):
+        raise UsageError(f"{directory} was moved or replaced during the run (it is not the "
+                         "directory this run locked); nothing was written into it; run again",
+                         argument=argument)
+
+
 @contextlib.contextmanager
-def _flock(directory: Path, argument: str) -> Iterator[None]:
+def _flock(directory: Path, argument: str) -> Iterator[int]:
+    """Lock ``directory`` (``flock`` on the directory itself); yields the locked descriptor."""
     fd = os.open(directory, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0)
                  | getattr(os, "O_CLOEXEC", 0))
     try:
@@ -107,27 +134,29 @@ def _flock(directory: Path, argument: str) -> Iterator[None]:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
             raise _refused(directory, argument) from None
-        yield
+        yield fd
     finally:
         os.close(fd)  # releases the lock
 
 
 @contextlib.contextmanager
-def _locked(directory: Path, argument: str) -> Iterator[None]:
+def _locked(directory: Path, argument: str) -> Iterator[int]:
     """The directory's lock for one output set: the run's (see :func:`hold_output_dir`) or a
-    new ``flock``."""
+    new ``flock``. Yields the locked descriptor."""
     held = (os.getpid(), os.path.realpath(directory))
-    if held not in _HELD:
-        with _flock(directory, argument):
-            yield
+    hold = _HELD.get(held)
+    if hold is None:
+        with _flock(directory, argument) as fd:
+            yield fd
         return
-    if _HELD[held]:
+    _check_same(directory, hold.fd, argument)
+    if hold.busy:
         raise _refused(directory, argument)
-    _HELD[held] = True
+    hold.busy = True
     try:
-        yield
+        yield hold.fd
     finally:
-        _HELD[held] = False
+        hold.busy = False
 
 
 @contextlib.contextmanager
@@ -135,15 +164,20 @@ def hold_output_dir(path, *, argument: str = "--out") -> Iterator[Path]:
     """Create and lock the output directory for a whole run (the CLI wraps every command that
     has ``--out`` in this): a second run into the same directory is refused at once with a
     :class:`~stable_transport.errors.UsageError`, not after its work. A directory this created
-    is removed again if the run left it empty (a bad scenario leaves no trace)."""
+    is removed again if the run left it empty (a bad scenario leaves no trace). The lock is on
+    the directory itself: if its name is moved away and recreated mid-run, the run's output
+    set is refused instead of written into the new directory."""
     existed = os.path.lexists(path)
     out = prepare_output_dir(path, argument=argument)
     held = (os.getpid(), os.path.realpath(out))
     if held in _HELD:
         raise _refused(out, argument)
+    ident = None
     try:
-        with _flock(out, argument):
-            _HELD[held] = False
+        with _flock(out, argument) as fd:
+            st = os.fstat(fd)
+            ident = (st.st_dev, st.st_ino)
+            _HELD[held] = _Hold(fd)
             try:
                 yield out
             finally:
@@ -151,7 +185,9 @@ def hold_output_dir(path, *, argument: str = "--out") -> Iterator[Path]:
     finally:
         if not existed:
             with contextlib.suppress(OSError):
-                out.rmdir()  # only if still empty
+                st = os.stat(out)
+                if ident is None or (st.st_dev, st.st_ino) == ident:  # ours, not a new one
+                    out.rmdir()  # only if still empty
 
 
 def output_dir_lock(path, *, argument: str = "--out"):
@@ -316,30 +352,36 @@ def output_set(path, names: Iterable[str], *, argument: str = "--out") -> Iterat
         if not n or Path(n).name != n or n.startswith(_STAGE_PREFIX):
             raise ValueError(f"output names are plain file names, got {n!r}")
     out = prepare_output_dir(path, argument=argument)
-    with _locked(out, argument):
+    with _locked(out, argument) as locked_fd:
         stage = None
         try:
             with signals_blocked():  # no signal between creating the stage and owning it
                 for old in out.glob(_STAGE_PREFIX + "*"):  # left by a killed run
                     shutil.rmtree(old, ignore_errors=True)
                 stage = Path(tempfile.mkdtemp(prefix=_STAGE_PREFIX, dir=out))
+            _check_same(out, locked_fd, argument)  # the stage is in the locked directory
             yield stage
-            produced = sorted(p.name for p in stage.iterdir())
+            _check_same(out, locked_fd, argument)  # (the stage was written through the name)
+            produced = sorted(os.listdir(os.path.join(out, stage.name)))
             extra = sorted(set(produced) - set(names))
             if extra:
                 raise ValueError(f"undeclared output files {extra}; declared: {list(names)}")
             raise_if_interrupted()  # a signal swallowed on the way: stop before moving in
             with signals_blocked():
-                for n in names:
-                    target = out / n
+                _check_same(out, locked_fd, argument)
+                for n in names:  # into the locked directory itself, whatever its name now
                     if n in produced:
-                        os.replace(stage / n, target)
-                    elif target.is_file() or target.is_symlink():
-                        target.unlink()
+                        os.replace(os.path.join(stage.name, n), n, src_dir_fd=locked_fd,
+                                   dst_dir_fd=locked_fd)
+                    else:
+                        with contextlib.suppress(FileNotFoundError):
+                            st = os.lstat(n, dir_fd=locked_fd)
+                            if not stat.S_ISDIR(st.st_mode):
+                                os.unlink(n, dir_fd=locked_fd)
         finally:
-            if stage is not None:
+            if stage is not None:  # removed from the locked directory, whatever its name
                 try:
                     with signals_blocked():  # a signal now must not leave half a stage behind
-                        shutil.rmtree(stage, ignore_errors=True)
+                        shutil.rmtree(stage.name, dir_fd=locked_fd, ignore_errors=True)
                 finally:  # a signal landed just before the block: remove it anyway
-                    shutil.rmtree(stage, ignore_errors=True)
+                    shutil.rmtree(stage.name, dir_fd=locked_fd, ignore_errors=True)

@@ -1,0 +1,67 @@
+"""``--out`` renamed and recreated mid-run (issue 20 Medium-12): run A locked its directory,
+the name was moved away and a new directory (locked by run B) made under it; A wrote into B's
+directory and both reported success. The lock is on the directory, and an output set goes
+only into the directory that was locked: A is refused, B's directory untouched."""
+
+from __future__ import annotations
+
+import fcntl
+import os
+
+import pytest
+
+from stable_transport.errors import UsageError
+from stable_transport.outputs import hold_output_dir, output_set
+
+
+def test_output_set_refuses_a_recreated_out(tmp_path):
+    out = tmp_path / "out"
+    with hold_output_dir(out):  # run A's hold, for its whole run
+        (out / "a.txt").write_text("A's old file\n")
+        os.rename(out, tmp_path / "moved")  # mid-run: the name moved away ...
+        out.mkdir()  # ... and a new directory made under it, locked by run B
+        fd = os.open(out, os.O_RDONLY | os.O_DIRECTORY)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            with pytest.raises(UsageError, match="moved or replaced"):
+                with output_set(out, ("a.txt", "b.txt")) as stage:
+                    (stage / "a.txt").write_text("A's new file\n")
+            assert sorted(p.name for p in out.iterdir()) == []  # B's directory untouched
+        finally:
+            os.close(fd)
+    assert (tmp_path / "moved" / "a.txt").read_text() == "A's old file\n"
+    assert out.is_dir()  # B's (empty) directory is not removed by A's clean-up
+
+
+def test_output_set_refuses_an_out_moved_away(tmp_path):
+    out = tmp_path / "out"
+    with hold_output_dir(out):
+        os.rename(out, tmp_path / "moved")
+        with pytest.raises(UsageError, match="moved or replaced"):
+            with output_set(out, ("a.txt",)) as stage:
+                (stage / "a.txt").write_text("new\n")
+    assert list((tmp_path / "moved").iterdir()) == []
+
+
+def test_moved_mid_set_writes_into_the_locked_directory_or_nothing(tmp_path):
+    """The name changes while the set is staged: the move-in is refused (nothing lands in the
+    new directory under the name), and the stage is removed."""
+    out = tmp_path / "out"
+    with hold_output_dir(out):
+        with pytest.raises(UsageError, match="moved or replaced"):
+            with output_set(out, ("a.txt",)) as stage:
+                (stage / "a.txt").write_text("new\n")
+                os.rename(out, tmp_path / "moved")
+                out.mkdir()
+        assert list(out.iterdir()) == []
+        assert [p.name for p in (tmp_path / "moved").iterdir()] == []
+
+
+def test_an_unmoved_out_still_gets_its_set(tmp_path):
+    out = tmp_path / "out"
+    with hold_output_dir(out):
+        (out / "b.txt").write_text("stale\n")
+        with output_set(out, ("a.txt", "b.txt")) as stage:
+            (stage / "a.txt").write_text("new\n")
+    assert sorted(p.name for p in out.iterdir()) == ["a.txt"]
+    assert (out / "a.txt").read_text() == "new\n"
