@@ -35,7 +35,7 @@ import threading
 from collections.abc import Iterable, Iterator
 from pathlib import Path
 
-from .errors import Interrupted, UsageError
+from .errors import Interrupted, UsageError, quoted
 
 _STAGE_PREFIX = ".staging-"
 
@@ -122,6 +122,21 @@ def _check_same(directory: Path, fd: int, argument: str) -> None:
         raise UsageError(f"{directory} was moved or replaced during the run (it is not the "
                          "directory this run locked); nothing was written into it; run again",
                          argument=argument)
+
+
+def _check_targets(directory: Path, names, fd: int, argument: str) -> None:
+    """Every file about to be moved in can replace what is at its name: a directory there
+    (``path.gif`` made a directory) would fail its rename after the others had been moved in,
+    a mixed set (issue 20 Medium-5); refused before any is moved."""
+    for n in names:
+        try:
+            st = os.lstat(n, dir_fd=fd)
+        except FileNotFoundError:
+            continue
+        if stat.S_ISDIR(st.st_mode):
+            raise UsageError(f"{quoted(str(directory / n))} is a directory where the output file "
+                             f"{quoted(n)} goes; remove or rename it (nothing was written)",
+                             argument=argument)
 
 
 @contextlib.contextmanager
@@ -369,6 +384,7 @@ def output_set(path, names: Iterable[str], *, argument: str = "--out") -> Iterat
             raise_if_interrupted()  # a signal swallowed on the way: stop before moving in
             with signals_blocked():
                 _check_same(out, locked_fd, argument)
+                _check_targets(out, produced, locked_fd, argument)  # all or nothing moves in
                 for n in names:  # into the locked directory itself, whatever its name now
                     if n in produced:
                         os.replace(os.path.join(stage.name, n), n, src_dir_fd=locked_fd,

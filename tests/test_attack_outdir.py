@@ -65,3 +65,39 @@ def test_an_unmoved_out_still_gets_its_set(tmp_path):
             (stage / "a.txt").write_text("new\n")
     assert sorted(p.name for p in out.iterdir()) == ["a.txt"]
     assert (out / "a.txt").read_text() == "new\n"
+
+
+def test_a_directory_at_an_output_name_moves_nothing_in(tmp_path):
+    """Medium-5 at the output set: a directory where one produced file goes refuses the whole
+    set before any file is moved in (it used to fail on that rename, after the others)."""
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "a.txt").write_text("old a\n")
+    (out / "b.gif").mkdir()
+    with pytest.raises(UsageError, match=r"b\.gif is a directory"):
+        with output_set(out, ("a.txt", "b.gif", "c.html")) as stage:
+            (stage / "a.txt").write_text("new a\n")
+            (stage / "b.gif").write_text("new b\n")
+    assert sorted(p.name for p in out.iterdir()) == ["a.txt", "b.gif"]
+    assert (out / "a.txt").read_text() == "old a\n"
+
+
+def test_plan_animate_with_path_gif_a_directory_leaves_the_old_set(tmp_path, capsys):
+    """Medium-5: ``plan --animate`` with ``path.gif`` a directory exited 1 and left new
+    ``trajectory.csv`` and ``path.png`` beside the old ``path.html``."""
+    from conftest import shipped_path
+
+    from stable_transport.cli import main
+
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "path.html").write_text("old html\n")
+    (out / "trajectory.csv").write_text("old csv\n")
+    (out / "path.gif").mkdir()
+    rc = main(["plan", str(shipped_path("open_floor")), "--out", str(out), "--seed", "1",
+               "--steps", "1000", "--time-limit", "60", "--animate", "--planner", "rrt"])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2, err
+    assert len(err.splitlines()) == 1 and "path.gif is a directory" in err, err
+    assert sorted(p.name for p in out.iterdir()) == ["path.gif", "path.html", "trajectory.csv"]
+    assert (out / "trajectory.csv").read_text() == "old csv\n"
