@@ -674,6 +674,7 @@ def main(argv: list[str] | None = None, *, early: type | None = None) -> int:
 
         with signals_raise():
             try:
+                _printable_streams()
                 one_blas_thread()
                 figures = _early_figure_process(argv)
                 try:
@@ -689,6 +690,17 @@ def main(argv: list[str] | None = None, *, early: type | None = None) -> int:
         if early is not None and isinstance(err, early):
             return _report_interrupted(_as_interruption(err.signum))
         raise
+
+
+def _printable_streams() -> None:
+    """A character the terminal's encoding cannot show (``PYTHONIOENCODING=ascii`` and a
+    scenario named ``blöck``) is written as an escape (``\\xf6``) instead of failing the run
+    after its files are written (issue 20 Low-3)."""
+    for stream in (sys.stdout, sys.stderr):
+        reconfigure = getattr(stream, "reconfigure", None)
+        if reconfigure is not None and getattr(stream, "errors", "strict") == "strict":
+            with contextlib.suppress(ValueError, OSError):
+                reconfigure(errors="backslashreplace")
 
 
 def _as_interruption(signum: int) -> BaseException:
