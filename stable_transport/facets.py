@@ -39,7 +39,13 @@ from math import gcd, lcm
 
 import numpy as np
 
+from . import limits
 from .errors import SolverError
+
+try:
+    import resource
+except ImportError:  # pragma: no cover - not POSIX
+    resource = None
 
 FLOAT_TOL = 1e-9
 """Tolerance of the float consistency check (normalized units; generators have unit length)."""
@@ -160,6 +166,21 @@ def _kill_all() -> None:
         _kill(p)
 
 
+def _limit_memory(pid: int) -> None:
+    """Cap the worker's address space at ``limits.MAX_FACET_MEMORY`` (issue 20 High-7), set
+    from outside (``prlimit``: no ``preexec_fn``, which is unsafe in threaded callers such as
+    Dask workers) before it is sent its input. Where ``prlimit`` is missing, the time limit
+    alone bounds it."""
+    prlimit = getattr(resource, "prlimit", None) if resource is not None else None
+    if prlimit is None:
+        return
+    cap = int(limits.MAX_FACET_MEMORY)
+    try:
+        prlimit(pid, resource.RLIMIT_AS, (cap, cap))
+    except (OSError, ValueError):  # pragma: no cover - gone already, or a lower hard limit
+        pass
+
+
 def _run_worker(payload: dict, time_limit: float) -> dict | None:
     """Run the worker on ``payload``; None when it did not answer within ``time_limit``."""
     popen = {"start_new_session": True} if os.name == "posix" else {}
@@ -168,6 +189,7 @@ def _run_worker(payload: dict, time_limit: float) -> dict | None:
                             **popen)
     with _LIVE_LOCK:
         _LIVE.add(proc)
+    _limit_memory(proc.pid)
     try:
         timeout = None if not np.isfinite(time_limit) else max(time_limit, 1e-3)
         out, _ = proc.communicate(json.dumps(payload).encode(), timeout=timeout)

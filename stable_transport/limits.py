@@ -23,6 +23,12 @@ MAX_YAML_NODES = 1_000_000
 value, however it is built from anchors, is at most this large. A 1 MB file without aliases
 has at most ~500,000 nodes, so only an alias bomb reaches it."""
 
+MAX_FACET_MEMORY = 2 * 2**30
+"""Address space (bytes) the facet engine's worker process may use (``RLIMIT_AS``, set on it
+from outside right after it starts). Normaliz's double description grew ~400 MB/s on a row of
+100 blocks until its 60 s time limit; at this limit it fails, and the cone is labelled by
+linear programs as after a timeout (docs/limits.md, "What the limits cost")."""
+
 MAX_CACHE_BYTES = 512 * 2**20
 """Largest cache entry read (bytes); a bigger file in the cache is skipped, never loaded."""
 
