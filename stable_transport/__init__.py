@@ -23,7 +23,9 @@ from __future__ import annotations
 import importlib
 import sys
 import types
-from typing import TYPE_CHECKING
+
+TYPE_CHECKING = False  # (typing.TYPE_CHECKING without importing typing: the entry point,
+# stable_transport._start, installs its signal handlers right after this module runs)
 
 _EXPORTS = {
     "errors": ("ModelError", "PlanningFailed", "ScenarioError", "SolverError",

@@ -11,11 +11,11 @@ caller (``nohup``) stay ignored.
 
 from __future__ import annotations
 
-import signal
+import _signal  # the built-in module: no import cost (``signal`` imports enum)
 import sys
 
-_SIGNALS = tuple(getattr(signal, n) for n in ("SIGINT", "SIGTERM", "SIGHUP")
-                 if hasattr(signal, n))
+_SIGNALS = tuple(getattr(_signal, n) for n in ("SIGINT", "SIGTERM", "SIGHUP")
+                 if hasattr(_signal, n))
 
 
 class _Early(BaseException):
@@ -31,19 +31,21 @@ def _raise(signum, frame):
 def main() -> int:
     """Install the early handlers, import the command line and run it."""
     for sig in _SIGNALS:
-        if signal.getsignal(sig) is not signal.SIG_IGN:
-            signal.signal(sig, _raise)
+        if _signal.getsignal(sig) is not _signal.SIG_IGN:
+            _signal.signal(sig, _raise)
     try:
         try:
             from .cli import main as run
 
             return run(early=_Early)
         except (_Early, KeyboardInterrupt) as err:
+            import signal
+
             signum = getattr(err, "signum", signal.SIGINT)
             name = "" if signum == signal.SIGINT else f" ({signal.Signals(signum).name})"
             print(f"stable-transport: interrupted{name}", file=sys.stderr)
             return 128 + signum
     finally:  # the run has reported: a signal from now on ends the process the default way
         for sig in _SIGNALS:
-            if signal.getsignal(sig) is _raise:
-                signal.signal(sig, signal.SIG_DFL)
+            if _signal.getsignal(sig) is _raise:
+                _signal.signal(sig, _signal.SIG_DFL)
