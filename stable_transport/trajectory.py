@@ -292,14 +292,14 @@ def read_trajectory(path, *, assembly=None, units=None, force: bool | None = Non
     line of another format version, or (when ``assembly``/``units`` are given) of another
     assembly or length unit, or no metadata line at all when ``assembly`` is given (unless
     ``force``, default: inside :func:`forced`, the CLI's ``--force``); no header, a missing
-    required column (``t, x, y, theta, vx, vy, w``), an
-    unknown or repeated column; fewer than two rows, a row with the wrong number of fields
-    (truncation), a value that is not a number, NaN or infinity (``cor_x, cor_y`` are NaN
-    exactly for translations; ``margin`` may be infinite), a magnitude above ``MAX_ABS``, a
-    label other than P/I/U, a segment index that is not a whole number or jumps, times that do
-    not increase strictly, a COR that does not match its twist, and a pose that does not follow
-    from the previous row's pose and twist (``pose_{k+1} = pose_k o exp((t_{k+1} - t_k)
-    xi_k)`` to 1e-6 relative), which catches edited or corrupted numbers.
+    required column (``t, x, y, theta, vx, vy, w``), an unknown or repeated column; fewer than
+    two rows, a row with the wrong number of fields (truncation), a value that is not a number,
+    NaN or infinity (``cor_x, cor_y`` are NaN exactly for translations; ``margin`` may be
+    infinite), a magnitude above ``MAX_ABS``, a label other than P/I/U, a segment index that is
+    not a whole number or jumps, times that do not increase strictly, a COR that does not match
+    its twist, and a pose that does not follow from the previous row's pose and twist
+    (``pose_{k+1} = pose_k o exp((t_{k+1} - t_k) xi_k)`` to 1e-6 relative), which catches edited
+    or corrupted numbers.
     """
     path = str(path)
     raw = read_bounded(path, MAX_CSV_BYTES)
