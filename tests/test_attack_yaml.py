@@ -224,3 +224,45 @@ def test_expanded_limits_match_brute_force(doc, size_limit, depth_limit):
             assert sc._parse_yaml(doc, "x.yaml") == data
     finally:
         limits.MAX_YAML_NODES, limits.MAX_YAML_DEPTH = old
+
+
+@st.composite
+def alias_bombs(draw):
+    """Anchors a0..a{n-1}, each listing the previous one ``fan`` times (or a mapping of it),
+    used at a random key of a good scenario: from harmless to a billion laughs."""
+    n = draw(st.integers(1, 9))
+    fan = draw(st.integers(1, 12))
+    anchors = ["&a0 [" + ", ".join(["1"] * fan) + "]"]
+    for i in range(1, n):
+        if draw(st.booleans()):
+            anchors.append(f"&a{i} [" + ", ".join([f"*a{i - 1}"] * fan) + "]")
+        else:
+            anchors.append(f"&a{i} {{" + ", ".join(f"k{j}: *a{i - 1}" for j in range(fan)) + "}")
+    where = draw(st.sampled_from(["description", "sweep", "mass", "polygon", "gravity"]))
+    return anchors, where, n - 1
+
+
+@settings(max_examples=40, deadline=None,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
+@given(bomb=alias_bombs())
+def test_alias_bombs_at_any_key_are_one_line(tmp_path, capsys, bomb):
+    """Fuzz: whatever the bomb and wherever it is used, ``classify`` answers or refuses in one
+    line (exit 2), never a traceback, never a hang."""
+    anchors, where, last = bomb
+    text = GOOD.replace("parts:\n", "parts:\n" + "".join(f"  - {a}\n" for a in anchors))
+    if where == "description":
+        text += f"description: *a{last}\n"
+    elif where == "sweep":
+        text += SWEEP.format(values=f"[0.1, *a{last}]")
+    elif where == "mass":
+        text = text.replace("mass: 1.0", f"mass: *a{last}")
+    elif where == "polygon":
+        text = text.replace("polygon: [[0, 0], [400, 0], [400, 100], [0, 100]]",
+                            f"polygon: *a{last}")
+    else:
+        text = text.replace("gravity: 9810", f"gravity: *a{last}")
+    p = _write(tmp_path, text)
+    rc, out, err = run(capsys, p)
+    assert rc == 2, (rc, out, err)  # the anchors sit in the parts list: never a valid part
+    assert "Traceback" not in err and "internal error" not in err, err
+    assert len(err.strip().splitlines()) == 1 and len(err) < 600, err
