@@ -340,7 +340,8 @@ def test_signals_at_random_times(seed, tmp_path):
     command = rng.choice([
         ["classify", SCENARIOS / "paper_fig9.yaml", "--translate", "90"],
         ["map", SCENARIOS / "block_friction.yaml", "--out", out, "--resolution", "200"],
-        ["plan", SCENARIOS / "open_floor.yaml", "--out", out, "--steps", "500", "--seed", "1"],
+        ["plan", SCENARIOS / "open_floor.yaml", "--out", out, "--planner", "rrt", "--steps",
+         "1000", "--seed", "1", "--time-limit", "60"],
     ])
     proc = _console(command, tmp_path / "cache")
     try:
@@ -356,7 +357,9 @@ def test_signals_at_random_times(seed, tmp_path):
         rc, stdout, err = _finish(proc)
     assert rc >= 0, f"killed by signal {-rc} without a word: {err}"
     assert "Traceback" not in err and "internal error" not in err, err
-    if rc != 0:
+    if rc == 0:
+        assert stdout.strip(), err  # a normal end says what it did
+    else:
         assert rc == 128 + sig, (rc, err)
         assert err.strip().splitlines() == [f"stable-transport: interrupted{_name(sig)}"], err
     if out.exists():
