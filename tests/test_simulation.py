@@ -94,7 +94,12 @@ def test_trajectory_csv_of_two_p_segments_stays_assembled(tmp_path, capsys):
     p2 = sim.compose(p1, sim.se2_exp(v2, 1.0))
     rows = [(0.0, *p0, *v1), (1.0, *p1, *v2), (2.0, *p2, *v2)]
     csv_path = tmp_path / "traj.csv"
-    csv_path.write_text("t,x,y,theta,vx,vy,w,label\n"
+    from stable_transport.scenario import load_scenario
+    from stable_transport.trajectory import csv_metadata
+
+    sc = load_scenario(scen)  # the metadata line: without it the CSV is refused (issue 20)
+    csv_path.write_text(csv_metadata(sc.assembly, sc.units) + "\n"
+                        "t,x,y,theta,vx,vy,w,label\n"
                         + "".join(",".join(f"{v:.10g}" for v in r) + ",P\n" for r in rows))
     out_dir = tmp_path / "out"
     rc = sim.run_simulate_cli(args(scen, trajectory=str(csv_path), out=str(out_dir)))
