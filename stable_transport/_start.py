@@ -12,6 +12,7 @@ caller (``nohup``) stay ignored.
 from __future__ import annotations
 
 import _signal  # the built-in module: no import cost (``signal`` imports enum)
+import os
 import sys
 
 _SIGNALS = tuple(getattr(_signal, n) for n in ("SIGINT", "SIGTERM", "SIGHUP")
@@ -24,12 +25,23 @@ class _Early(BaseException):
         self.signum = signum
 
 
+_DONE = False  # the run has reported: a signal now only ends the process
+
+
 def _raise(signum, frame):
+    if _DONE:  # after the run (its output is complete): end now, as the signal asks
+        for stream in (sys.stdout, sys.stderr):
+            try:
+                stream.flush()
+            except (OSError, ValueError, AttributeError):
+                pass
+        os._exit(128 + signum)
     raise _Early(signum)
 
 
 def main() -> int:
     """Install the early handlers, import the command line and run it."""
+    global _DONE
     for sig in _SIGNALS:
         if _signal.getsignal(sig) is not _signal.SIG_IGN:
             _signal.signal(sig, _raise)
@@ -45,7 +57,5 @@ def main() -> int:
             name = "" if signum == signal.SIGINT else f" ({signal.Signals(signum).name})"
             print(f"stable-transport: interrupted{name}", file=sys.stderr)
             return 128 + signum
-    finally:  # the run has reported: a signal from now on ends the process the default way
-        for sig in _SIGNALS:
-            if _signal.getsignal(sig) is _raise:
-                _signal.signal(sig, _signal.SIG_DFL)
+    finally:  # the run has reported: a signal from now on ends the process (exit 128 + n),
+        _DONE = True  # with the handlers kept (no traceback from interpreter shutdown)

@@ -361,6 +361,9 @@ def test_signals_at_random_times(seed, tmp_path):
         assert stdout.strip(), err  # a normal end says what it did
     else:
         assert rc == 128 + sig, (rc, err)
-        assert err.strip().splitlines() == [f"stable-transport: interrupted{_name(sig)}"], err
+        if err == "":  # the signal came after the run had reported (interpreter shutdown)
+            assert stdout.strip(), "ended by the signal without a word"
+        else:
+            assert err.strip().splitlines() == [f"stable-transport: interrupted{_name(sig)}"], err
     if out.exists():
         assert not [p.name for p in out.iterdir() if p.name.startswith(".staging-")]
