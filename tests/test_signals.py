@@ -367,3 +367,20 @@ def test_signals_at_random_times(seed, tmp_path):
             assert err.strip().splitlines() == [f"stable-transport: interrupted{_name(sig)}"], err
     if out.exists():
         assert not [p.name for p in out.iterdir() if p.name.startswith(".staging-")]
+
+
+def test_a_signal_after_the_run_has_reported_ends_with_its_status():
+    """After the command has printed its answer, the entry point's handler stays installed:
+    a signal during interpreter shutdown ends the process with 128 + n and the output
+    flushed, not with Python's default (a traceback or a silent death)."""
+    code = ("import os, signal\n"
+            "import stable_transport._start as start\n"
+            "start._DONE = True\n"
+            "signal.signal(signal.SIGTERM, start._raise)\n"
+            "print('answer')\n"
+            "os.kill(os.getpid(), signal.SIGTERM)\n"
+            "print('never')\n")
+    env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,
+                         timeout=120)
+    assert (run.returncode, run.stdout, run.stderr) == (143, "answer\n", "")
