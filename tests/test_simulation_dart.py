@@ -63,3 +63,26 @@ def test_frictionless_pushes_agree_with_mujoco():
     for twist, expect in zip(tw, (True, False), strict=True):
         (om, _), (od, _) = _both(asm, sc.units, twist, cfg)
         assert om.assembled is expect and od.assembled is expect, (twist, om, od)
+
+
+def test_per_pair_friction_is_the_scenarios_part_part_mu():
+    """Issue 18: the stacked pair with part-part mu 0.2 and pusher mu 0.5, translated at 110 deg
+    (label I, margin -0.151): the top block is carried by the bottom one only and slides off it
+    at Coulomb's rate -cos a - 0.2 sin a = 0.154 per unit pushed, in both engines. DART used to
+    give every body the largest mu of its contacts (0.5 between the parts: no slip, held)."""
+    from stable_transport.labels import margin
+    from stable_transport.simulation.dart import pair_frictions
+
+    sc = load_scenario(Path(__file__).resolve().parents[1] / "scenarios"
+                       / "stacked_pair_friction.yaml")
+    a = math.radians(110.0)
+    tw = translation_twist(a)
+    assert classify(sc.assembly, tw).tolist() == ["I"]
+    assert float(margin(sc.assembly, tw)[0]) == pytest.approx(-0.151, abs=5e-4)
+    assert pair_frictions(sc.assembly) == {(PUSHER, 0): 0.5, (PUSHER, 1): 0.5, (0, 1): 0.2}
+    coulomb = -math.cos(a) - 0.2 * math.sin(a)
+    for out, res in _both(sc.assembly, sc.units, tw[0]):
+        slip = res.relative[:, 1, 0] - res.relative[:, 0, 0]
+        pushed = np.linalg.norm(res.pusher[-1, :2] - res.pusher[0, :2])
+        assert not out.assembled and out.failure == "parts separated"
+        assert slip[-1] / pushed == pytest.approx(coulomb, rel=0.02)

@@ -10,10 +10,13 @@ smooth Coulomb force applied as joint forces; here it is explicit, so its regula
 is raised to ``mu_s g dt`` when that is larger (stable explicit damping), and DART runs at
 ``DART_TIMESTEP``.
 
-Limits: pieces must be rectangles (boxes; DART's mesh shapes need files); DART combines the
-two bodies' friction coefficients by their minimum, so each part gets the largest ``mu`` of its
-contacts and the pusher the largest of the pusher contacts (exact when the scenario has one
-``mu`` per body pair class, as all shipped scenarios do). Measured on this machine: wheel 18.7
+Friction per body pair: DART gives a contact the minimum of its two shapes' coefficients
+(no contact-surface handler in ``dartpy``). So every body whose pairs have different ``mu`` (the
+stacked pair: part-part 0.2, pusher 0.5) carries one copy of its boxes per coefficient, each on
+a welded child body, and the world's body-pair collision filter keeps, for every pair, only the
+two copies with that pair's coefficient (:func:`pair_frictions`, the same rule as the MuJoCo
+``<pair>`` elements). Limits: pieces must be rectangles (boxes; DART's mesh shapes need files).
+Measured on this machine: wheel 18.7
 MB, installed 71 MB, ``import dartpy`` 0.2 s (Drake: 42 MB wheel, 171 MB installed, 0.6 s).
 """
 
@@ -88,13 +91,7 @@ def _boxes(poly: np.ndarray, what: str):
     return out
 
 
-def _body(dart, world, name: str, boxes, h: float, z0: float, mass: float, inertia: float,
-          cm, mu: float):
-    sk = dart.dynamics.Skeleton(name)
-    jp = dart.dynamics.PlanarJointProperties()
-    jp.mName = f"{name}_joint"
-    joint, body = sk.createPlanarJointAndBodyNodePair(None, jp)
-    joint.setXYPlane()
+def _shapes(dart, body, name: str, boxes, h: float, z0: float, mu: float) -> None:
     for k, (c, half, ang) in enumerate(boxes):
         sn = body.createShapeNode(dart.dynamics.BoxShape([2 * half[0], 2 * half[1], h]))
         sn.setName(f"{name}_s{k}")
@@ -106,11 +103,72 @@ def _body(dart, world, name: str, boxes, h: float, z0: float, mass: float, inert
         dyn = sn.createDynamicsAspect()
         dyn.setFrictionCoeff(mu)
         dyn.setRestitutionCoeff(0.0)
+
+
+def _body(dart, world, name: str, boxes, h: float, z0: float, mass: float, inertia: float,
+          cm, mus: list[float]):
+    """A planar skeleton; its collision shapes carry each friction coefficient of ``mus``:
+    on the root body when there is one, else one copy per coefficient on a welded child body
+    (mass 1e-9 of the part's) so a body-pair filter can pick, per pair, the copy with the
+    pair's coefficient. Returns (skeleton, joint, {mu: body node})."""
+    sk = dart.dynamics.Skeleton(name)
+    jp = dart.dynamics.PlanarJointProperties()
+    jp.mName = f"{name}_joint"
+    joint, body = sk.createPlanarJointAndBodyNodePair(None, jp)
+    joint.setXYPlane()
+    carriers = {}
+    if len(mus) == 1:
+        _shapes(dart, body, name, boxes, h, z0, mus[0])
+        carriers[mus[0]] = body
+    else:
+        for g, mu in enumerate(mus):
+            _, child = sk.createWeldJointAndBodyNodePair(body)
+            child.setName(f"{name}_mu{g}")
+            child.setMass(1e-9 * mass)
+            child.setLocalCOM([cm[0], cm[1], 0.0])
+            child.setMomentOfInertia(1e-9 * inertia, 1e-9 * inertia, 1e-9 * inertia, 0, 0, 0)
+            _shapes(dart, child, f"{name}_mu{g}", boxes, h, z0, mu)
+            carriers[mu] = child
     body.setMass(mass)
     body.setLocalCOM([cm[0], cm[1], 0.0])
     body.setMomentOfInertia(inertia, inertia, inertia, 0.0, 0.0, 0.0)
     world.addSkeleton(sk)
-    return sk, joint, body
+    return sk, joint, carriers
+
+
+def pair_frictions(asm, mu_override: float | None = None) -> dict[tuple[int, int], float]:
+    """Friction coefficient of every body pair (a, b), a < b (PUSHER = -1 first): the largest
+    ``mu`` of the scenario's contacts between them, the scenario's largest ``mu`` for pairs
+    without a listed contact (as the MuJoCo model, build.py), or ``mu_override``."""
+    mus = [c.mu for c in asm.contacts]
+    default = max(mus) if mus else 0.0
+    out = {}
+    bodies = [PUSHER, *range(asm.n_parts)]
+    for ia, a in enumerate(bodies):
+        for b in bodies[ia + 1:]:
+            listed = [c.mu for c in asm.contacts if {c.part, c.other} == {a, b}]
+            out[(a, b)] = (mu_override if mu_override is not None
+                           else max(listed) if listed else default)
+    return out
+
+
+def _filter_pairs(world, carriers: dict[int, dict[float, object]],
+                  mu: dict[tuple[int, int], float]) -> int:
+    """Blacklist every pair of carrier bodies except, for each body pair, the two copies with
+    that pair's coefficient (DART takes the minimum of the two shapes' coefficients, so the
+    contact gets exactly the pair's mu). Returns the number of blacklisted pairs."""
+    filt = world.getConstraintSolver().getCollisionOption().collisionFilter
+    n = 0
+    owners = sorted(carriers)
+    for ia, a in enumerate(owners):
+        for b in owners[ia + 1:]:
+            want = mu[(a, b)]
+            for ma, ba in carriers[a].items():
+                for mb, bb in carriers[b].items():
+                    if not (ma == want and mb == want):
+                        filt.addBodyNodePairToBlackList(ba, bb)
+                        n += 1
+    return n
 
 
 def simulate(sm: SimModel, motion: Motion) -> SimResult:
@@ -127,31 +185,36 @@ def simulate(sm: SimModel, motion: Motion) -> SimResult:
     solver = world.getConstraintSolver()
     solver.setCollisionDetector(dart.collision.DARTCollisionDetector())
     n = asm.n_parts
-    mu_part = [max([c.mu for c in asm.contacts if c.part == i or c.other == i], default=0.0)
-               for i in range(n)]
-    mu_pusher = max([c.mu for c in asm.contacts if c.other == PUSHER], default=0.0)
-    if cfg.mu_override is not None:
-        mu_part, mu_pusher = [cfg.mu_override] * n, cfg.mu_override
+    mu = pair_frictions(asm, cfg.mu_override)
+
+    def mus_of(body: int) -> list[float]:
+        return sorted({v for k, v in mu.items() if body in k})
+
     parts = []
+    carriers = {}
     for i, (p, poly) in enumerate(zip(asm.parts, sm.polygons_si, strict=True)):
         m = p.mass * sm.mass_scale
         r = p.support_radius * ls
-        parts.append(_body(dart, world, f"part{i}", _boxes(poly, f"part {p.name!r}"), h, h / 2,
-                           m, m * r * r / 2, np.asarray(p.cm) * ls, mu_part[i]))
+        sk, joint, carriers[i] = _body(dart, world, f"part{i}", _boxes(poly, f"part {p.name!r}"),
+                                       h, h / 2, m, m * r * r / 2, np.asarray(p.cm) * ls,
+                                       mus_of(i))
+        parts.append((sk, joint))
     pm = cfg.pusher_mass_ratio * sum(p.mass for p in asm.parts) * sm.mass_scale
-    psk, pj, _ = _body(dart, world, "pusher",
-                       _boxes(np.asarray(asm.pusher.polygon) * ls, "the pusher"), 1.2 * h,
-                       0.7 * h, pm, pm * sm.size ** 2, (0.0, 0.0), mu_pusher)
+    psk, pj, carriers[PUSHER] = _body(dart, world, "pusher",
+                                      _boxes(np.asarray(asm.pusher.polygon) * ls, "the pusher"),
+                                      1.2 * h, 0.7 * h, pm, pm * sm.size ** 2, (0.0, 0.0),
+                                      mus_of(PUSHER))
+    _filter_pairs(world, carriers, mu)
     pj.setActuatorType(dart.dynamics.ActuatorType.VELOCITY)
 
     fr = sm.friction
     eps = max(fr.eps, max(p.mu_support for p in asm.parts) * GRAVITY_SI * dt) if fr else 0.0
 
     def poses() -> np.ndarray:
-        return np.array([sk.getPositions() for sk, _, _ in parts])
+        return np.array([sk.getPositions() for sk, _ in parts])
 
     def vels() -> np.ndarray:
-        return np.array([sk.getVelocities() for sk, _, _ in parts])
+        return np.array([sk.getVelocities() for sk, _ in parts])
 
     def apply_support() -> None:
         if fr is None:
@@ -160,7 +223,7 @@ def simulate(sm: SimModel, motion: Motion) -> SimResult:
         v = fr.point_velocities(P, V)
         c = fr.f / np.sqrt(np.einsum("ij,ij->i", v, v) + eps ** 2)
         q = fr.joint_forces(P, -c[:, None] * v, n)
-        for i, (sk, _, _) in enumerate(parts):
+        for i, (sk, _) in enumerate(parts):
             sk.setForces(q[i])
 
     def set_pusher(pose, vel) -> None:
@@ -169,7 +232,7 @@ def simulate(sm: SimModel, motion: Motion) -> SimResult:
         psk.setCommands(vel)
 
     p0 = motion.pose0
-    for sk, _, _ in parts:
+    for sk, _ in parts:
         sk.setPositions(p0)
     set_pusher(p0, np.zeros(3))
     start = poses()
