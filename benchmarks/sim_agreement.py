@@ -5,13 +5,15 @@ For each ``scenarios/*.yaml`` and seed: seeded random candidate twists (CORs uni
 labelled by :func:`stable_transport.labels.classify`; the first ``--per-label`` P and I twists
 are pushed in MuJoCo with each support model (``coulomb``: Coulomb support friction over a
 uniform pressure distribution, the default; ``contact``: the former floor contact), default
-protocol (the fastest point travels 2 assembly sizes; "held" = every part within 2 % of the
-assembly size and 2 degrees of its start pose in the pusher frame). P pushes also get the
+protocol (the fastest point travels 2 assembly sizes) and the one verdict of
+:func:`stable_transport.simulation.assess` ("held" = every part within 2 % of the assembly size
+and 2 degrees of its start pose in the pusher frame, and slipping at most 1 mm per metre
+pushed; "sliding" and "broken" count as not held). P pushes also get the
 uniqueness verdict (uniqueness.py); P pushes that broke are re-run with hard contacts (DART,
 when ``dartpy`` is installed) to tell simulator artefacts from real non-unique solutions.
 
-Then the single block on a mu = 0.5 fence: the largest held translation angle (slip under
-1 mm per metre pushed, bisected to 0.05 deg) and the slip rates beyond, against Coulomb's
+Then the single block on a mu = 0.5 fence: the largest translation angle whose verdict is
+"held" (bisected to 0.05 deg) and the verdict's slip rates beyond, against Coulomb's
 ``sin(a) - mu cos(a)``.
 
 Targets: P held >= 99 % (frictionless) and >= 95 % (frictional); I broken >= 95 %; the block
@@ -61,12 +63,16 @@ def fence_block(mu: float = 0.5) -> Assembly:
                                        Contact(0, PUSHER, (0, 20), (1, 0), mu)])
 
 
-def slip_rate(sm, deg: float) -> float:
-    """Slip along the fence per distance pushed (last two thirds of a 2-size push)."""
-    res = sim.simulate(sm, sim.twist_motion(sm, translation_twist(math.radians(deg))[0]))
-    rel = res.relative[:, 0]
-    h = len(rel) // 3
-    return float(-(rel[-1, 1] - rel[h, 1]) / np.linalg.norm(res.pusher[-1, :2] - res.pusher[h, :2]))
+def block_push(sm, deg: float, engine=None):
+    """The verdict of a 2-size translation at ``deg`` (MuJoCo, or ``engine.simulate``)."""
+    run = engine.simulate if engine is not None else sim.simulate
+    res = run(sm, sim.twist_motion(sm, translation_twist(math.radians(deg))[0]))
+    return sim.assess(res, sm.assembly, sm.config)
+
+
+def slip_rate(sm, deg: float, engine=None) -> float:
+    """The verdict's slip rate (length per length pushed) of that push."""
+    return block_push(sm, deg, engine).slip_rate
 
 
 def block_report(models, dart_ok: bool) -> list[str]:
@@ -85,7 +91,7 @@ def block_report(models, dart_ok: bool) -> list[str]:
         lo, hi = 20.0, 30.0
         while hi - lo > 0.05:
             mid = 0.5 * (lo + hi)
-            lo, hi = (mid, hi) if slip_rate(sm, mid) < 1e-3 else (lo, mid)
+            lo, hi = (mid, hi) if block_push(sm, mid).assembled else (lo, mid)
         rates = [1e3 * slip_rate(sm, a) for a in angles]
         ok_hold = abs(lo - cone) <= 0.5
         ok_rate = all(abs(r - c) <= 0.05 * c for r, c in zip(rates, coul, strict=True))
@@ -101,15 +107,9 @@ def block_report(models, dart_ok: bool) -> list[str]:
         cfg = replace(sim.DEFAULT_CONFIG, stop_factor=0)
         sm = sim.build_model(fence_block(mu), {"length": "mm", "mass": "kg"}, cfg)
 
-        def dslip(a):
-            res = dart.simulate(sm, sim.twist_motion(sm, translation_twist(math.radians(a))[0]))
-            rel = res.relative[:, 0]
-            h = len(rel) // 3
-            return float(-(rel[-1, 1] - rel[h, 1])
-                         / np.linalg.norm(res.pusher[-1, :2] - res.pusher[h, :2]))
-
-        rates = [1e3 * dslip(a) for a in angles]
-        lines.append(f"{'dart':>8} {'(26.5 ok)' if dslip(26.5) < 1e-3 else '(26.5 slid)':>10} "
+        rates = [1e3 * slip_rate(sm, a, dart) for a in angles]
+        held = block_push(sm, 26.5, dart).assembled
+        lines.append(f"{'dart':>8} {'(26.5 ok)' if held else '(26.5 slid)':>10} "
                      f"{'':>6} " + " ".join(f"{r:>8.2f}" for r in rates))
     lines.append(f"block target (coulomb): {'met' if met else 'MISSED'}")
     return lines

@@ -321,3 +321,77 @@ def test_cli_floor_support_and_engine_options(tmp_path, capsys, monkeypatch):
     assert main(["simulate", str(scen), "--translate", "0", "--engine", "dart"]) == 2
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1 and "pip install" in err and "[dart]" in err
+
+
+# ------------------------------------------------------------------------------ one verdict
+
+
+def _fence06(tmp_path):
+    from scenario_texts import BLOCK_ON_FENCE
+
+    from stable_transport.scenario import load_scenario
+
+    path = tmp_path / "fence06.yaml"
+    path.write_text(BLOCK_ON_FENCE.replace("contact_mu: 0.5", "contact_mu: 0.6"))
+    return path, load_scenario(path)
+
+
+def test_slow_sliding_past_the_cone_edge_is_not_held(tmp_path, capsys):
+    """Issue 18: the 400 x 100 block on a mu 0.6 fence pushed at 58.8 deg (31.2 deg from the
+    fence normal, 0.24 deg past the cone edge; label I, margin -0.004) slides at Coulomb's
+    rate sin - mu cos = 4.81 mm/m, about 4 mm over the protocol's 2 sizes: under the 2 % drift
+    threshold, so it used to be reported held. The verdict sees the rate: sliding."""
+    from stable_transport.cli import main
+    from stable_transport.labels import margin
+
+    path, sc = _fence06(tmp_path)
+    tw = translation_twist(math.radians(58.8))
+    assert classify(sc.assembly, tw).tolist() == ["I"]
+    assert float(margin(sc.assembly, tw)[0]) == pytest.approx(-0.004, abs=5e-4)
+    out, _ = sim.check_push(sc.assembly, tw[0], units=sc.units)
+    a = math.radians(90 - 58.8)
+    coulomb = math.sin(a) - 0.6 * math.cos(a)
+    assert out.max_drift < out.drift_threshold  # the drift alone would call it held
+    assert out.slip_rate == pytest.approx(coulomb, rel=0.05)
+    assert out.verdict == "sliding" and not out.assembled
+    assert out.failure == "slid along the pusher"
+    assert main(["simulate", str(path), "--translate", "58.8", "--json"]) == 0
+    rep = json.loads(capsys.readouterr().out)
+    assert rep["verdict"] == "sliding" and rep["assembled"] is False
+    assert rep["slip_rate_mm_per_m"] == pytest.approx(1e3 * coulomb, rel=0.05)
+    assert rep["units"]["slip_rate_mm_per_m"].startswith("mm per m")
+
+
+def test_inside_the_cone_the_verdict_is_held_with_a_small_rate(tmp_path):
+    """The same block 1 deg inside the cone (60 deg: 30 deg from the normal, cone 30.96): held,
+    slip rate far under the 1 mm/m limit (engine creep only)."""
+    _, sc = _fence06(tmp_path)
+    out, _ = sim.check_push(sc.assembly, translation_twist(math.radians(60.0))[0],
+                            units=sc.units, config=replace(sim.DEFAULT_CONFIG, travel_ratio=1.0))
+    assert out.verdict == "held" and out.assembled
+    assert out.slip_rate < 0.2 * out.slip_rate_limit
+
+
+def test_every_number_of_simulate_json_names_its_unit(tmp_path, capsys):
+    """Issue 19 item 4: every number of ``simulate --json`` has its unit in ``units`` (angles
+    in degrees say so in the name as well)."""
+    from stable_transport.cli import main
+
+    scen = tmp_path / "fence.yaml"
+    scen.write_text(FENCE_YAML)
+    assert main(["simulate", str(scen), "--translate", "0", "--duration", "0.5", "--json",
+                 "--out", str(tmp_path / "out")]) == 0
+    rep = json.loads(capsys.readouterr().out)
+
+    def numbers(d, units):
+        for k, v in d.items():
+            if isinstance(v, dict) and k != "units":
+                yield from numbers(v, units.get(k, {}))
+            elif isinstance(v, (int, float)) and not isinstance(v, bool):
+                yield k, units.get(k)
+
+    missing = [k for k, u in numbers(rep, rep["units"]) if not u]
+    assert missing == []
+    assert rep["units"]["max_drift"] == "mm" and rep["length_unit"] == "mm"
+    assert rep["max_drift_angle_deg"] == rep["max_drift_angle"]
+    assert rep["units"]["push_time_s"] == "s"

@@ -100,6 +100,54 @@ def motion_from_args(sm: SimModel, args, trajectory=None) -> Motion:
     return replace(motion, description=f"{motion.description} ({kind})")
 
 
+def simulate_report(scenario, args, result, outcome, engine: str, config: SimConfig,
+                    units: dict) -> dict:
+    """The ``--json`` object: the verdict and its figures (:meth:`Outcome.summary`), the run's
+    settings; every number's unit is in ``units`` (fixed units also in the key's name).
+    ``length_unit`` is the scenario's; ``push_time`` is the former name of ``push_time_s``."""
+    lu = units.get("length", "m")
+    summary = outcome.summary()
+    field_units = outcome.field_units(lu)
+    report = {"scenario": scenario.name, "file": str(args.scenario),
+              "motion": result.description, **summary,
+              "length_unit": lu, "engine": engine, "floor": config.floor,
+              "support": config.support if config.floor == "coulomb" else None,
+              "support_seed": config.support_seed if config.floor == "coulomb" else None,
+              "push_time_s": float(result.times[-1]), "steps": result.steps,
+              "stopped_early": result.stopped_early, "settle_shift": result.settle_shift,
+              "assembly_size": result.size, "push_time": float(result.times[-1])}
+    report["units"] = {**field_units, "push_time_s": "s", "push_time": "s",
+                       "steps": "engine steps", "support_seed": "seed (no unit)",
+                       "settle_shift": lu, "assembly_size": lu}
+    return report
+
+
+def print_summary(args, report: dict, result, outcome, engine: str, config: SimConfig,
+                  gif=None) -> None:
+    """The human-readable summary: the verdict, its rate and drift, each with its unit."""
+    unit = report["length_unit"]
+    state = {"held": "held (stayed assembled)", "broken": f"broke ({outcome.failure})",
+             "sliding": f"sliding ({outcome.failure}; breaks if pushed further)"}[outcome.verdict]
+    support = f", {config.support} support" if config.floor == "coulomb" else ""
+    print(f"{args.scenario}: {result.description}: {state} [{engine}, {config.floor} "
+          f"floor{support}]")
+    rate = ("not measured (push too short)" if outcome.slip_rate is None
+            else f"{1e3 * outcome.slip_rate:.3g} mm/m")
+    print(f"  slip rate {rate} (limit {1e3 * outcome.slip_rate_limit:g} mm/m) over the last "
+          f"{100 * config.rate_window:g} % of {outcome.distance_pushed:.4g} {unit} pushed")
+    print(f"  max drift {outcome.max_drift:.4g} {unit}, final drift "
+          f"{outcome.final_drift:.4g} {unit} (threshold {outcome.drift_threshold:.4g} {unit}); "
+          "max drift angle "
+          f"{outcome.max_drift_angle:.3g} deg (threshold {outcome.drift_angle_threshold:g} deg)")
+    print(f"  pushed {report['push_time_s']:.3g} s in {result.steps} steps"
+          f"{' (stopped early)' if result.stopped_early else ''}; max penetration "
+          f"{outcome.max_penetration:.3g} {unit}")
+    if gif is not None:
+        out = Path(report["out"])
+        print(f"  wrote {out / 'poses.csv'}, {out / 'poses.png'}, {out / 'model.xml'} and "
+              f"{out / 'sim.gif'} ({gif.frames} frames, {gif.bytes / 1024:.0f} KiB)")
+
+
 def run_simulate_cli(args) -> int:
     """Push a scenario's assembly in MuJoCo (or DART) and report.
 
@@ -152,14 +200,7 @@ def run_simulate_cli(args) -> int:
     else:
         result = simulate(sm, motion)
     outcome = assess(result, scenario.assembly, config)
-    report = {"scenario": scenario.name, "file": str(args.scenario),
-              "motion": result.description, **outcome.summary(),
-              "units": units.get("length", "m"), "engine": engine, "floor": config.floor,
-              "support": config.support if config.floor == "coulomb" else None,
-              "support_seed": config.support_seed if config.floor == "coulomb" else None,
-              "push_time": float(result.times[-1]), "steps": result.steps,
-              "stopped_early": result.stopped_early, "settle_shift": result.settle_shift,
-              "assembly_size": result.size}
+    report = simulate_report(scenario, args, result, outcome, engine, config, units)
     out = getattr(args, "out", None)
     if out is not None:
         from ..outputs import output_set
@@ -178,24 +219,14 @@ def run_simulate_cli(args) -> int:
                                 title=result.description)
         report["out"] = str(out)
         report["animation"] = {"frames": gif.frames, "bytes": gif.bytes}
+        report["units"]["animation"] = {"frames": "frames", "bytes": "bytes"}
     if getattr(args, "json", False):
         print(dumps(report))
     else:
-        unit = report["units"]
-        state = "stayed assembled" if outcome.assembled else f"broke ({outcome.failure})"
-        support = f", {config.support} support" if config.floor == "coulomb" else ""
-        print(f"{args.scenario}: {result.description}: {state} [{engine}, {config.floor} "
-              f"floor{support}]")
-        print(f"  max drift {outcome.max_drift:.4g} {unit} (threshold "
-              f"{outcome.drift_threshold:.4g}), max drift angle {outcome.max_drift_angle:.3g} deg"
-              f" (threshold {outcome.drift_angle_threshold:g})")
-        print(f"  pushed {report['push_time']:.3g} s in {result.steps} steps"
-              f"{' (stopped early)' if result.stopped_early else ''}; max penetration "
-              f"{outcome.max_penetration:.3g} {unit}")
-        if out is not None:
-            print(f"  wrote {out / 'poses.csv'}, {out / 'poses.png'}, {out / 'model.xml'} and "
-                  f"{out / 'sim.gif'} ({gif.frames} frames, {gif.bytes / 1024:.0f} KiB)")
+        print_summary(args, report, result, outcome, engine, config,
+                      gif if out is not None else None)
     return 0
 
 
-__all__ = ["DART_HINT", "config_from_args", "motion_from_args", "run_simulate_cli"]
+__all__ = ["DART_HINT", "config_from_args", "motion_from_args", "print_summary",
+           "run_simulate_cli", "simulate_report"]

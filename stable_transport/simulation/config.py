@@ -74,6 +74,13 @@ class SimConfig:
     """Drift threshold: a part may move this fraction of the assembly size in the pusher frame."""
     drift_angle_deg: float = 2.0
     """Drift threshold on a part's orientation in the pusher frame (degrees)."""
+    slip_rate_limit: float = 1e-3
+    """Verdict threshold on the slip rate: a part whose pose in the pusher frame keeps moving
+    faster than this length per length pushed (1e-3 = 1 mm per metre) is *sliding*, whatever
+    its drift so far (docs/physics.md, "One verdict")."""
+    rate_window: float = 0.5
+    """The slip rate is the least-squares slope of the vertex drift against the distance pushed
+    over this last fraction of the push (after the start ramp)."""
     stop_factor: float = 3.0
     """Stop early once the drift exceeds this multiple of a threshold (0: never)."""
     record_dt: float = 0.02
@@ -112,6 +119,8 @@ class SimConfig:
         if self.support not in SUPPORTS:
             raise ValueError(f"support must be one of {', '.join(SUPPORTS)}, "
                              f"got {self.support!r}")
+        if not (self.slip_rate_limit > 0 and 0 < self.rate_window <= 1):
+            raise ValueError("need slip_rate_limit > 0 and 0 < rate_window <= 1")
         if not (self.regularization_ratio > 0 and self.support_grid >= 1):
             raise ValueError("need regularization_ratio > 0 and support_grid >= 1")
 

@@ -65,8 +65,9 @@ def plot_poses(result: SimResult, assembly: Assembly, outcome: Outcome, path: st
     bx.axhline(outcome.drift_threshold, color="r", ls=":", label="threshold")
     bx.set_xlabel("time since push start (s)")
     bx.set_ylabel("vertex drift in pusher frame")
-    state = "assembled" if outcome.assembled else f"broke: {outcome.failure}"
-    bx.set_title(f"{state}; max drift {outcome.max_drift:.3g}, "
+    state = "held" if outcome.assembled else f"{outcome.verdict}: {outcome.failure}"
+    rate = "" if outcome.slip_rate is None else f"slip {1e3 * outcome.slip_rate:.3g} mm/m, "
+    bx.set_title(f"{state}; {rate}max drift {outcome.max_drift:.3g}, "
                  f"{outcome.max_drift_angle:.2f} deg", fontsize=9)
     bx.legend(loc="best", fontsize=8)
     fig.tight_layout()
