@@ -168,6 +168,20 @@ def build_parser() -> argparse.ArgumentParser:
                    help="seed of the dipod/tripod angle and the random weights (default 0)")
     p.add_argument("--engine", choices=("mujoco", "dart"), default="mujoco",
                    help="mujoco (default) or dart: hard contacts, boxed LCP (optional extra)")
+    p.add_argument("--perturb", type=int, metavar="N",
+                   help="perturbation robustness: push N times from random displaced and "
+                        "rotated starts (no overlap) and report the fractions returned / "
+                        "displaced but assembled / broken (docs/physics.md)")
+    p.add_argument("--perturb-size", type=float, nargs=2, metavar=("LENGTH", "DEG"),
+                   help="largest start displacement (scenario length unit) and rotation "
+                        "(degrees) of each part (default: 2 %% of the assembly size and 2 deg)")
+    p.add_argument("--seed", type=_seed, default=0, metavar="N",
+                   help="seed of the perturbations (default 0)")
+    p.add_argument("--workers", type=int, metavar="N",
+                   help="worker processes for --perturb (default: Dask processes when the "
+                        "estimated work pays for them, else in process; 0: in process)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="run --perturb on an existing Dask scheduler")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(run=cmd_simulate)
 

@@ -11,13 +11,16 @@ imports it. One job per module:
 * :mod:`.motion` -- the pusher's motion along a twist or a planned trajectory;
 * :mod:`.run` -- stepping and recording; :mod:`.assess` -- drift and failure modes;
 * :mod:`.report` -- poses CSV and figure; :mod:`.cli` -- ``stable-transport simulate``;
+* :mod:`.perturb` -- perturbation robustness (Section VIII): seeded displaced starts, returned /
+  displaced / broken, settling distance; one Dask run when it pays;
 * :mod:`.dart` -- the optional hard-contact cross-check (DART, boxed LCP; ``pip install
   stable-transport[dart]``).
 
 Default protocol (:class:`SimConfig`): 2 ms steps; the fastest point of the assembly moves at
 0.25 assembly sizes per second after 0.3 s of settling and a 0.2 s smooth start, until it has
 travelled 2 assembly sizes; "stayed assembled" = every part within 2 % of the assembly size and
-2 degrees of its settled pose in the pusher frame. See docs/physics.md for the measurements.
+2 degrees of its settled pose in the pusher frame, and slipping at most 1 mm per metre pushed
+(:mod:`.assess`: held / sliding / broken). See docs/physics.md for the measurements.
 """
 
 from ..se2 import compose, relative
@@ -40,6 +43,7 @@ from .config import (
     engine_scales,
 )
 from .motion import Motion, max_point_speed, trajectory_motion, twist_motion
+from .perturb import MotionSpec, PerturbationStudy, perturbation_study, sample_perturbations
 from .report import SIM_FILES, plot_poses, write_poses_csv
 from .run import SimResult, simulate
 from .support import PressureDistribution, SupportFriction, pressure_distribution
@@ -54,7 +58,8 @@ def run_simulate_cli(args) -> int:
 
 __all__ = [
     "CONTACT_FLOOR", "DEFAULT_CONFIG", "ENGINES", "FLOORS", "LENGTH_UNITS", "MASS_UNITS",
-    "MAX_SIM_TIME", "MAX_STEPS", "QUICK",
+    "MAX_SIM_TIME", "MAX_STEPS", "QUICK", "MotionSpec", "PerturbationStudy",
+    "perturbation_study", "sample_perturbations",
     "SIM_FILES", "SUPPORTS", "Motion", "Outcome", "PressureDistribution", "SimConfig",
     "SimModel", "SimResult", "SupportFriction", "assembly_size", "assess",
     "build_model", "check_push", "compose", "convex_pieces", "engine_scales", "is_convex",

@@ -100,6 +100,95 @@ def motion_from_args(sm: SimModel, args, trajectory=None) -> Motion:
     return replace(motion, description=f"{motion.description} ({kind})")
 
 
+MAX_PERTURB = 10_000
+"""Most perturbed runs of one ``simulate --perturb``."""
+
+
+def perturb_from_args(args, sm: SimModel, traj=None):
+    """(MotionSpec, n, length, angle in radians) of ``--perturb N [--perturb-size L DEG]``."""
+    from .perturb import MotionSpec
+
+    n = args.perturb
+    if not (isinstance(n, int) and 1 <= n <= MAX_PERTURB):
+        raise UsageError(f"must be a whole number from 1 to {MAX_PERTURB}, got {n!r}",
+                         argument="--perturb")
+    size = getattr(args, "perturb_size", None)
+    if size is None:
+        length, deg = sm.config.drift_ratio * sm.size / sm.length_scale, 2.0
+    else:
+        length, deg = (float(v) for v in size)
+    if not (math.isfinite(length) and math.isfinite(deg) and length >= 0 and 0 <= deg <= 90
+            and (length > 0 or deg > 0)):
+        raise UsageError(f"needs a length >= 0 and an angle from 0 to 90 degrees, not both "
+                         f"zero; got {length:g} {deg:g}", argument="--perturb-size")
+    workers = getattr(args, "workers", None)
+    if workers is not None and workers < 0:
+        raise UsageError(f"must be 0 or more, got {workers}", argument="--workers")
+    duration = getattr(args, "duration", None)
+    if _motion_kind(args) == "trajectory":
+        spec = MotionSpec(times=tuple(map(float, traj.times)),
+                          poses=tuple(map(tuple, np.asarray(traj.poses, dtype=float).tolist())),
+                          twists=tuple(map(tuple, np.asarray(traj.twists, dtype=float).tolist())),
+                          duration=duration)
+    else:
+        spec = MotionSpec(twist=tuple(float(v) for v in _twist_from_args(args, _motion_kind(args))),
+                          duration=duration)
+    return spec, n, length, math.radians(deg)
+
+
+def run_perturb(args, scenario, units, config, engine, sm, motion, spec, n, length, angle) -> int:
+    """``simulate --perturb``: the nominal push, then the perturbation study (perturb.py)."""
+    from .perturb import perturbation_study, write_perturb_csv
+
+    if engine == "dart":
+        from .dart import simulate as run
+    else:
+        run = simulate
+    nominal = assess(run(sm, motion), scenario.assembly, config)
+    study = perturbation_study(scenario.assembly, units, spec, n, length, angle,
+                               seed=int(getattr(args, "seed", 0) or 0), config=config,
+                               engine=engine, workers=getattr(args, "workers", None),
+                               scheduler=getattr(args, "scheduler", None))
+    lu = units.get("length", "m")
+    summ = study.summary()
+    report = {"scenario": scenario.name, "file": str(args.scenario), "motion": motion.description,
+              "engine": engine, "length_unit": lu,
+              "nominal": {"verdict": nominal.verdict, "failure": nominal.failure,
+                          "slip_rate_mm_per_m": (None if nominal.slip_rate is None
+                                                 else 1e3 * nominal.slip_rate),
+                          "max_drift": nominal.max_drift},
+              "perturbation": summ,
+              "units": {"nominal": {"slip_rate_mm_per_m": "mm per m pushed",
+                                    "max_drift": lu},
+                        "perturbation": study.field_units(lu)}}
+    out = getattr(args, "out", None)
+    if out is not None:
+        from ..outputs import output_set
+
+        with output_set(Path(out), SIM_FILES) as stage:
+            write_perturb_csv(study, scenario.assembly, stage / "perturb.csv")
+        report["out"] = str(out)
+    if getattr(args, "json", False):
+        print(dumps(report))
+        return 0
+    c = study.counts()
+    print(f"{args.scenario}: {motion.description}: {n} perturbations within {length:.4g} {lu} "
+          f"and {math.degrees(angle):g} deg (seed {study.seed}) [{engine}]")
+    print(f"  nominal push: {nominal.verdict}"
+          + (f" ({nominal.failure})" if nominal.failure else ""))
+    print("  " + ", ".join(f"{k} {c[k]}/{n} = {100 * c[k] / n:.0f} %"
+                           for k in ("returned", "displaced", "broken")))
+    if summ["settling_distance_median"] is not None:
+        print(f"  settling distance (not broken): median {summ['settling_distance_median']:.4g} "
+              f"{lu} ({summ['settling_distance_median_sizes']:.3g} assembly sizes), max "
+              f"{summ['settling_distance_max']:.4g} {lu}; back at nominal = within "
+              f"{summ['return_tolerance']:.3g} {lu}")
+    where = "in process" if study.workers == 0 else f"{study.workers} Dask worker processes"
+    print(f"  {study.wall_time:.1f} s wall, {where}"
+          + (f"; wrote {Path(out) / 'perturb.csv'}" if out is not None else ""))
+    return 0
+
+
 def simulate_report(scenario, args, result, outcome, engine: str, config: SimConfig,
                     units: dict) -> dict:
     """The ``--json`` object: the verdict and its figures (:meth:`Outcome.summary`), the run's
@@ -195,6 +284,14 @@ def run_simulate_cli(args) -> int:
             err = ScenarioError(err.message, file=str(args.trajectory))
         print(str(err), file=sys.stderr)
         return 2
+    if getattr(args, "perturb", None) is not None:
+        try:
+            spec, n, length, angle = perturb_from_args(args, sm, traj)
+        except UsageError as err:
+            print(str(err), file=sys.stderr)
+            return 2
+        return run_perturb(args, scenario, units, config, engine, sm, motion, spec, n, length,
+                           angle)
     if engine == "dart":
         result = dart.simulate(sm, motion)
     else:

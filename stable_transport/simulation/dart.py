@@ -32,7 +32,7 @@ from ..model import PUSHER
 from .build import SimModel, _rectangle, convex_pieces
 from .config import GRAVITY_SI
 from .motion import Motion
-from .run import SimResult, _vertex_shift, drifted, recorded
+from .run import SimResult, _vertex_shift, drifted, recorded, start_poses
 
 DART_TIMESTEP = 5e-4
 """DART's time step (s): explicit support friction needs a smaller step than MuJoCo's 2 ms."""
@@ -171,8 +171,9 @@ def _filter_pairs(world, carriers: dict[int, dict[float, object]],
     return n
 
 
-def simulate(sm: SimModel, motion: Motion) -> SimResult:
-    """Settle, then push along ``motion`` in DART; recorded like :func:`run.simulate`."""
+def simulate(sm: SimModel, motion: Motion, start: np.ndarray | None = None) -> SimResult:
+    """Settle, then push along ``motion`` in DART; recorded like :func:`run.simulate`
+    (``start``: the parts' initial poses in the assembly frame, as there)."""
     import dartpy as dart
 
     cfg, asm = sm.config, sm.assembly
@@ -232,8 +233,8 @@ def simulate(sm: SimModel, motion: Motion) -> SimResult:
         psk.setCommands(vel)
 
     p0 = motion.pose0
-    for sk, _ in parts:
-        sk.setPositions(p0)
+    for (sk, _), q in zip(parts, start_poses(sm, p0, start), strict=True):
+        sk.setPositions(q)
     set_pusher(p0, np.zeros(3))
     start = poses()
     for _ in range(int(round(cfg.settle_time / dt))):

@@ -12,7 +12,7 @@ from ..model import Assembly
 from .assess import Outcome
 from .run import SimResult
 
-SIM_FILES = ("poses.csv", "poses.png", "model.xml", "sim.gif")
+SIM_FILES = ("poses.csv", "poses.png", "model.xml", "sim.gif", "perturb.csv")
 """Every file ``simulate --out`` may write (one set: see :mod:`stable_transport.outputs`)."""
 
 

@@ -126,13 +126,26 @@ def recorded(sm: SimModel, motion: Motion, times, pusher, parts, touching, *, pe
                      description=motion.description)
 
 
-def simulate(sm: SimModel, motion: Motion) -> SimResult:
-    """Settle, then push along ``motion``; record poses every ``record_dt``."""
+def start_poses(sm: SimModel, p0: np.ndarray, start: np.ndarray | None) -> np.ndarray:
+    """(n, 3) world poses (SI) of the parts at the start: the nominal placement (the pusher's
+    pose ``p0``), or ``start`` (n, 3), each part's pose in the assembly frame in scenario
+    units (identity = nominal), composed with ``p0``."""
+    n = sm.assembly.n_parts
+    if start is None:
+        return np.tile(p0, (n, 1))
+    q = np.array(start, dtype=float).reshape(n, 3)
+    q[:, :2] *= sm.length_scale
+    return se2.compose(p0, q)
+
+
+def simulate(sm: SimModel, motion: Motion, start: np.ndarray | None = None) -> SimResult:
+    """Settle, then push along ``motion``; record poses every ``record_dt``. ``start``: the
+    parts' initial poses in the assembly frame (scenario units; default nominal)."""
     cfg, m = sm.config, sm.model
     d = mujoco.MjData(m)
     p0 = motion.pose0
-    for a in sm.part_qpos:
-        d.qpos[a:a + 3] = p0  # the body sits at z = h/2 already; its foot's z joint at 0
+    for a, q in zip(sm.part_qpos, start_poses(sm, p0, start), strict=True):
+        d.qpos[a:a + 3] = q  # the body sits at z = h/2 already; its foot's z joint at 0
     _set_pusher(d, sm, p0, np.zeros(3))
     mujoco.mj_forward(m, d)
     n = sm.assembly.n_parts
