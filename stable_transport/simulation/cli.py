@@ -301,9 +301,16 @@ def run_simulate_cli(args) -> int:
     out = getattr(args, "out", None)
     if out is not None:
         from ..outputs import output_set
+        from .executed import executed_files, executed_names
 
         out = Path(out)
-        with output_set(out, SIM_FILES) as stage:
+        with output_set(out, SIM_FILES + executed_names(scenario.assembly.n_parts)) as stage:
+            if motion.clock is not None:  # a planned trajectory: planned versus executed
+                files = executed_files(result, motion, scenario.assembly, traj.times,
+                                       traj.poses)
+                for name, tr in files.items():
+                    tr.write_csv(stage / name, assembly=scenario.assembly, units=units)
+                report["executed"] = executed_names(scenario.assembly.n_parts)
             write_poses_csv(result, stage / "poses.csv", outcome)
             plot_poses(result, scenario.assembly, outcome, stage / "poses.png")
             (stage / "model.xml").write_text(sm.xml)

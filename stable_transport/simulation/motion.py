@@ -65,6 +65,9 @@ class Motion:
     duration: float
     pose0: np.ndarray
     description: str
+    clock: Callable[[np.ndarray], np.ndarray] | None = field(default=None, repr=False)
+    """Planned trajectories: push times (K,) to the plan's own times (the replay is slowed
+    and ramped), so executed poses can be stamped and compared with the plan."""
 
 
 def twist_motion(sm: SimModel, twist, *, duration: float | None = None,
@@ -141,7 +144,11 @@ def trajectory_motion(sm: SimModel, times, poses, twists, *, duration: float | N
         vel = _world_velocity(out, X[k], np.where(done, 0.0, rate * slow))
         return out, vel
 
+    def clock(tt: np.ndarray) -> np.ndarray:
+        return np.minimum(t[0] + _ramp_progress(tt, ramp)[0] * slow, t[-1])
+
     return Motion(sample=sample, duration=float(total), pose0=P[0].copy(),
-                  description=f"trajectory of {len(t)} rows (time x{1 / slow:.3g})")
+                  description=f"trajectory of {len(t)} rows (time x{1 / slow:.3g})",
+                  clock=clock)
 
 

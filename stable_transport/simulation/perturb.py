@@ -210,6 +210,11 @@ class PerturbationStudy:
                 "settling_distance_median_sizes": (float(np.median(settle)) / self.size
                                                    if len(settle) else None),
                 "return_tolerance": RETURN_RATIO * self.size,
+                "final_deviation_median": float(np.median(
+                    [r["final_deviation"] for r in self.rows])),
+                "final_deviation_max_assembled": max(
+                    (r["final_deviation"] for r in self.rows if r["outcome"] != "broken"),
+                    default=None),
                 "workers": self.workers, "wall_time_s": self.wall_time}
 
     @staticmethod
@@ -220,6 +225,7 @@ class PerturbationStudy:
                 **{f"{k}_count": "runs" for k in OUTCOMES},
                 "settling_distance_median": lu, "settling_distance_max": lu,
                 "settling_distance_median_sizes": "assembly sizes", "return_tolerance": lu,
+                "final_deviation_median": lu, "final_deviation_max_assembled": lu,
                 "workers": "worker processes (0: in process)", "wall_time_s": "s"}
 
 
