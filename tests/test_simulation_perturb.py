@@ -120,3 +120,15 @@ def test_dask_run_gives_the_rows_of_the_in_process_run():
                                config=cfg, workers=2)
     assert there.workers == 2 and here.workers == 0
     assert there.rows == here.rows
+
+
+def test_twist_robustness_reports_fractions_per_twist():
+    """The certificate / map figure: per twist, fractions from the same seeded starts; a push
+    into the corner returns, a pull away breaks (as in the single studies above)."""
+    from stable_transport.simulation.perturb import twist_robustness
+
+    tw = translation_twist(np.radians([45.0, 225.0]))
+    cfg = replace(CFG, travel_ratio=0.4)
+    fr = twist_robustness(corner(), UNITS, tw, 2, length=3.0, angle=0.0, seed=1, config=cfg,
+                          workers=0)
+    np.testing.assert_array_equal(fr, [[1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])

@@ -261,6 +261,61 @@ def perturbation_study(assembly: Assembly, units: dict | None, spec: MotionSpec,
                              wall_time=time.perf_counter() - t0, size=assembly_size(assembly))
 
 
+def _run_twists(assembly, units, config, twists, starts, engine, return_ratio):
+    """A task of :func:`twist_robustness`: every start of ``starts`` (m, n, 3) for every
+    twist of ``twists`` (k, 3); rows grouped by twist."""
+    sm = build_model(assembly, units, config)
+    run = simulate
+    if engine == "dart":
+        from .dart import simulate as run
+    return [[judge(run(sm, twist_motion(sm, tw), q), assembly, config, return_ratio)
+             for q in starts] for tw in twists]
+
+
+def twist_robustness(assembly: Assembly, units: dict | None, twists, n: int = 8, *,
+                     length: float | None = None, angle: float = math.radians(2.0),
+                     seed: int = 0, config: SimConfig = DEFAULT_CONFIG, engine: str = "mujoco",
+                     workers: int | None = None, scheduler: str | None = None) -> np.ndarray:
+    """Perturbation robustness of many twists at once (the figure a planner's certificate or a
+    map layer reports): for each twist (k, 3), ``n`` perturbed pushes of the default protocol
+    from the *same* seeded starts (size ``length``, default 2 % of the assembly size, and
+    ``angle`` radians). Returns (k, 3) fractions returned / displaced / broken
+    (:data:`OUTCOMES`). One Dask run (tasks of a few twists each) when the estimated work
+    pays for it (:func:`choose_workers`), else in this process."""
+    tw = np.atleast_2d(np.asarray(twists, dtype=float))
+    config = replace(config, stop_factor=0.0)
+    if length is None:
+        length = config.drift_ratio * assembly_size(assembly)
+    starts = sample_perturbations(assembly, n, length, angle, seed)
+    est = estimate_seconds(assembly, units, config, MotionSpec(twist=tuple(tw[0])), n,
+                           engine) * len(tw)
+    w = choose_workers(est, workers) if scheduler is None else max(1, workers or 1)
+    if w <= 1 and scheduler is None:
+        rows = _run_twists(assembly, units, config, tw, starts, engine, RETURN_RATIO)
+    else:
+        from ..sweep.engine import dask_client
+
+        groups = [g for g in np.array_split(np.arange(len(tw)), min(len(tw), 4 * w)) if len(g)]
+        with dask_client(scheduler, None if scheduler else w, metrics=()) as client:
+            futures = [client.submit(_run_twists, assembly, units, config, tw[g], starts,
+                                     engine, RETURN_RATIO, pure=False) for g in groups]
+            rows = [r for f in futures for r in f.result()]
+    return np.array([[sum(r["outcome"] == k for r in per) / n for k in OUTCOMES]
+                     for per in rows])
+
+
+def trajectory_robustness(assembly: Assembly, units: dict | None, trajectory, n: int = 8,
+                          **kw) -> dict:
+    """The perturbation figure of a planned :class:`~stable_transport.trajectory.Trajectory`'s
+    certificate: :func:`twist_robustness` of its distinct segment twists, and the worst one.
+    ``{"twists": (k, 3), "fractions": (k, 3), "worst_assembled": fraction, "n": n}``;
+    "assembled" = returned or displaced (not broken)."""
+    tw = np.unique(np.asarray(trajectory.twists, dtype=float), axis=0)
+    fr = twist_robustness(assembly, units, tw, n, **kw)
+    return {"twists": tw, "fractions": fr, "worst_assembled": float((1 - fr[:, 2]).min()),
+            "n": int(n)}
+
+
 def write_perturb_csv(study: PerturbationStudy, assembly: Assembly, path) -> None:
     """One row per perturbation: index, each part's start dx, dy (scenario units), dtheta
     (degrees) in the assembly frame, outcome, deviations, slip rate (mm/m), settling distance."""
@@ -290,4 +345,5 @@ def write_perturb_csv(study: PerturbationStudy, assembly: Assembly, path) -> Non
 
 __all__ = ["OUTCOMES", "RETURN_RATIO", "MotionSpec", "PerturbationStudy", "choose_workers",
            "deviation", "estimate_seconds", "judge", "perturbation_study", "run_chunk",
-           "sample_perturbations", "write_perturb_csv"]
+           "sample_perturbations", "trajectory_robustness", "twist_robustness",
+           "write_perturb_csv"]
