@@ -103,6 +103,7 @@ def test_simulate_perturb_cli_is_deterministic_and_names_units(tmp_path, capsys)
         outs.append(json.loads(capsys.readouterr().out))
     a, b = ((tmp_path / f"o{k}" / "perturb.csv").read_bytes() for k in range(2))
     assert a == b
+    assert (tmp_path / "o0" / "perturb.png").stat().st_size > 1000
     p = outs[0]["perturbation"]
     assert p["perturbations"] == 2 and p["perturb_angle_deg"] == pytest.approx(3.0)
     assert sum(p[f"{k}_count"] for k in ("returned", "displaced", "broken")) == 2

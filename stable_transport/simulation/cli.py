@@ -22,7 +22,7 @@ from .assess import assess
 from .build import SimModel, build_model
 from .config import CONTACT_FLOOR, DEFAULT_CONFIG, ENGINES, FLOORS, SUPPORTS, SimConfig
 from .motion import Motion, check_duration, trajectory_motion, twist_motion
-from .report import SIM_FILES, plot_poses, write_poses_csv
+from .report import SIM_FILES, plot_perturbation, plot_poses, write_poses_csv
 from .run import simulate
 
 DART_HINT = ("--engine dart needs the optional DART engine: pip install "
@@ -167,6 +167,8 @@ def run_perturb(args, scenario, units, config, engine, sm, motion, spec, n, leng
 
         with output_set(Path(out), SIM_FILES) as stage:
             write_perturb_csv(study, scenario.assembly, stage / "perturb.csv")
+            plot_perturbation(study, scenario.assembly, stage / "perturb.png", unit=lu,
+                              title=f"{scenario.name}: {motion.description}")
         report["out"] = str(out)
     if getattr(args, "json", False):
         print(dumps(report))
@@ -185,7 +187,8 @@ def run_perturb(args, scenario, units, config, engine, sm, motion, spec, n, leng
               f"{summ['return_tolerance']:.3g} {lu}")
     where = "in process" if study.workers == 0 else f"{study.workers} Dask worker processes"
     print(f"  {study.wall_time:.1f} s wall, {where}"
-          + (f"; wrote {Path(out) / 'perturb.csv'}" if out is not None else ""))
+          + (f"; wrote {Path(out) / 'perturb.csv'} and {Path(out) / 'perturb.png'}"
+             if out is not None else ""))
     return 0
 
 

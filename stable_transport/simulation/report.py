@@ -12,7 +12,8 @@ from ..model import Assembly
 from .assess import Outcome
 from .run import SimResult
 
-SIM_FILES = ("poses.csv", "poses.png", "model.xml", "sim.gif", "perturb.csv")
+SIM_FILES = ("poses.csv", "poses.png", "model.xml", "sim.gif", "perturb.csv",
+             "perturb.png")
 """Every file ``simulate --out`` may write (one set: see :mod:`stable_transport.outputs`)."""
 
 
@@ -70,5 +71,42 @@ def plot_poses(result: SimResult, assembly: Assembly, outcome: Outcome, path: st
     bx.set_title(f"{state}; {rate}max drift {outcome.max_drift:.3g}, "
                  f"{outcome.max_drift_angle:.2f} deg", fontsize=9)
     bx.legend(loc="best", fontsize=8)
+    fig.tight_layout()
+    save_figure(fig, path, dpi=110)
+
+
+def plot_perturbation(study, assembly: Assembly, path: str | Path, *, unit: str = "",
+                      title: str = "") -> None:
+    """Two panels of a perturbation study: each run's deviation from the nominal placement at
+    the start and at the end (log-log, coloured by outcome, the return tolerance dotted), and
+    the settling distances of the runs that did not break."""
+    from ..plotting import new_figure, save_figure
+
+    fig = new_figure(figsize=(10, 4.2))
+    ax, bx = fig.subplots(1, 2)
+    colors = {"returned": "tab:green", "displaced": "tab:orange", "broken": "tab:red"}
+    tol = study.summary()["return_tolerance"]
+    floor = tol * 1e-3
+    for k, c in colors.items():
+        rows = [r for r in study.rows if r["outcome"] == k]
+        if rows:
+            ax.scatter([max(r["initial_deviation"], floor) for r in rows],
+                       [max(r["final_deviation"], floor) for r in rows], s=18, color=c,
+                       label=f"{k} {len(rows)}/{len(study.rows)}")
+    ax.axhline(tol, color="0.3", ls=":", lw=0.8, label="back at nominal")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel(f"deviation from nominal at the start ({unit})")
+    ax.set_ylabel(f"deviation from nominal at the end ({unit})")
+    ax.legend(loc="best", fontsize=8)
+    ax.set_title(title, fontsize=9)
+    settle = [r["settling_distance"] for r in study.rows if r["settling_distance"] is not None]
+    if settle:
+        bx.hist(np.asarray(settle) / study.size, bins=min(20, max(5, len(settle) // 2)),
+                color="tab:blue")
+    bx.set_xlabel("settling distance (assembly sizes pushed)")
+    bx.set_ylabel("runs")
+    bx.set_title(f"{len(study.rows)} perturbations within {study.length:.3g} {unit} and "
+                 f"{np.degrees(study.angle):.3g} deg (seed {study.seed})", fontsize=9)
     fig.tight_layout()
     save_figure(fig, path, dpi=110)
