@@ -168,7 +168,7 @@ def run_perturb(args, scenario, units, config, engine, sm, motion, spec, n, leng
         with output_set(Path(out), SIM_FILES) as stage:
             write_perturb_csv(study, scenario.assembly, stage / "perturb.csv")
             plot_perturbation(study, scenario.assembly, stage / "perturb.png", unit=lu,
-                              title=f"{scenario.name}: {motion.description}")
+                              title=f"{scenario.name}\n{motion.description}")
         report["out"] = str(out)
     if getattr(args, "json", False):
         print(dumps(report))
