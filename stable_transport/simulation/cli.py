@@ -138,7 +138,7 @@ def perturb_from_args(args, sm: SimModel, traj=None):
 
 def run_perturb(args, scenario, units, config, engine, sm, motion, spec, n, length, angle) -> int:
     """``simulate --perturb``: the nominal push, then the perturbation study (perturb.py)."""
-    from .perturb import perturbation_study, write_perturb_csv
+    from .perturb import SHORT_PUSH, perturbation_study, write_perturb_csv
 
     if engine == "dart":
         from .dart import simulate as run
@@ -185,6 +185,10 @@ def run_perturb(args, scenario, units, config, engine, sm, motion, spec, n, leng
               f"{lu} ({summ['settling_distance_median_sizes']:.3g} assembly sizes), max "
               f"{summ['settling_distance_max']:.4g} {lu}; back at nominal = within "
               f"{summ['return_tolerance']:.3g} {lu}")
+    if summ["distance_pushed_sizes"] < SHORT_PUSH:
+        print(f"  note: pushed only {summ['distance_pushed_sizes']:.2g} assembly sizes; parts "
+              "still settling in the second half of the push count as broken (drop "
+              "--duration for the 2-size protocol)")
     where = "in process" if study.workers == 0 else f"{study.workers} Dask worker processes"
     print(f"  {study.wall_time:.1f} s wall, {where}"
           + (f"; wrote {Path(out) / 'perturb.csv'} and {Path(out) / 'perturb.png'}"
