@@ -20,10 +20,12 @@ surfaces as usual.
 
 The figure processes behave as if the figures were drawn in process:
 
-* Their standard error goes to a temporary file, handed to the parent with the reply and
-  written to the parent's standard error by :meth:`~FigureProcess.draw` (what matplotlib says
-  on import, such as a cache-directory warning, appears only when figures are drawn, as it
-  would in process; a run that fails earlier prints its one line only).
+* Their standard error goes to temporary files, one per process (``sys.stderr`` too, whatever
+  the parent had made of it), handed to the parent with the reply and written to the
+  parent's standard error by :meth:`~FigureProcess.draw` one process after the other, in
+  whole lines: two figures that write at the same time never mix within a line. What
+  matplotlib says on import, such as a cache-directory warning, appears only when figures
+  are drawn, as it would in process; a run that fails earlier prints its one line only.
 * They leave with ``os._exit`` (never running the parent's ``finally`` blocks, ``atexit``
   handlers or buffered output), after removing the temporary configuration directory that
   matplotlib makes (and would remove at exit) when the user's is not writable.
@@ -32,7 +34,9 @@ The figure processes behave as if the figures were drawn in process:
   SIGTERM or SIGHUP the child kills and reaps its own children first. A signal the user
   ignores (``nohup``) stays ignored. The parent blocks SIGINT, SIGTERM and SIGHUP while it
   forks and while it stops and reaps its child (a second Ctrl-C is delivered just after), and
-  kills the whole group if the child has not gone within ``STOP_SECONDS``; so when
+  kills the whole group if the child has not gone within ``STOP_SECONDS`` (and then waits
+  until no process of the group is still running: the child's children, orphaned, may be
+  left as zombies for init to reap, which do nothing); so when
   :meth:`~FigureProcess.draw` or :meth:`~FigureProcess.close` returns or raises, no figure
   process is running, and none writes into a staging directory after the parent has removed
   it (``outputs.output_set``).
@@ -103,6 +107,26 @@ def _read_to_end(fd: int) -> bytes:
     return b"".join(chunks)
 
 
+def _stderr_to(fd: int) -> None:
+    """Standard error (fd 2 and ``sys.stderr``, whatever the parent had made of it, such as a
+    capturing test runner's object) written to ``fd``, line-buffered."""
+    with contextlib.suppress(Exception):
+        sys.stderr.flush()
+    os.dup2(fd, 2)
+    sys.stderr = open(2, "w", buffering=1, closefd=False, errors="backslashreplace")  # noqa: SIM115
+
+
+def _flush_stderr() -> None:
+    with contextlib.suppress(Exception):
+        sys.stderr.flush()
+
+
+def _whole_lines(said: bytes) -> bytes:
+    """``said`` ending with a newline (unless empty), so that the next process's output
+    starts a line of its own."""
+    return said if not said or said.endswith(b"\n") else said + b"\n"
+
+
 def _fork() -> int:
     with warnings.catch_warnings():
         # Python 3.12+ warns when the process has other OS threads: here only a native BLAS
@@ -162,9 +186,13 @@ def _remove_matplotlib_temporary_dir() -> None:
         shutil.rmtree(path, ignore_errors=True)
 
 
-def _child(jobs_fd: int, reply_fd: int, module_name: str) -> tuple[bool, str]:
+def _child(jobs_fd: int, reply_fd: int, module_name: str,
+           said: list) -> tuple[bool, str]:
     """The drawing process: import, wait for the jobs, draw them in parallel; returns whether
-    every figure was drawn and what failed (the caller replies)."""
+    every figure was drawn and what failed (the caller replies). The standard error of each
+    process drawing another job is appended to ``said`` (one file each, read once reaped)."""
+    import tempfile
+
     module = _import_for_drawing(module_name)  # matplotlib, while the parent labels
     payload = _read_to_end(jobs_fd)  # the parent closes its end after the jobs
     if not payload:
@@ -183,7 +211,11 @@ def _child(jobs_fd: int, reply_fd: int, module_name: str) -> tuple[bool, str]:
     signal.signal(_STOP, stop)
     for sig in _HANGUP:
         _keep_ignored(sig, stop)
+    errs = []
     for job in jobs[1:]:
+        err = tempfile.TemporaryFile()  # this figure's standard error, a file of its own
+        errs.append(err)
+        _flush_stderr()  # nothing buffered is written twice
         signal.pthread_sigmask(signal.SIG_BLOCK, _CHILD_STOPS)  # no stop() before the append
         try:
             pid = _fork()
@@ -193,9 +225,11 @@ def _child(jobs_fd: int, reply_fd: int, module_name: str) -> tuple[bool, str]:
                     for sig in _CHILD_STOPS:
                         _keep_ignored(sig, signal.SIG_DFL)
                     signal.pthread_sigmask(signal.SIG_UNBLOCK, _CHILD_STOPS)
+                    _stderr_to(err.fileno())
                     _draw(module, job)
                     code = 0
                 finally:
+                    _flush_stderr()
                     os._exit(code)
             kids.append(pid)
         finally:
@@ -205,7 +239,7 @@ def _child(jobs_fd: int, reply_fd: int, module_name: str) -> tuple[bool, str]:
         _draw(module, jobs[0])
     except Exception as exc:  # noqa: BLE001 - reported; the parent draws again in process
         failures.append(f"{jobs[0][0]}: {type(exc).__name__}: {exc}")
-    for job, pid in zip(jobs[1:], list(kids), strict=True):
+    for job, pid, err in zip(jobs[1:], list(kids), errs, strict=True):
         # wait without reaping (a zombie's pid is not reused, so stop() may still kill it),
         # then reap with stop() held back
         os.waitid(os.P_PID, pid, os.WEXITED | os.WNOWAIT)
@@ -218,6 +252,9 @@ def _child(jobs_fd: int, reply_fd: int, module_name: str) -> tuple[bool, str]:
         code = os.waitstatus_to_exitcode(status)
         if code:
             failures.append(f"{job[0]}: its process ended with status {code}")
+        err.seek(0)
+        said.append(err.read())
+        err.close()
     return not failures, "; ".join(failures)
 
 
@@ -241,10 +278,11 @@ def _child_main(jobs_fd: int, reply_fd: int, module_name: str) -> int:
     import tempfile
 
     err = tempfile.TemporaryFile()
-    os.dup2(err.fileno(), 2)  # said while drawing goes to the parent with the reply
+    _stderr_to(err.fileno())  # said while drawing goes to the parent with the reply
     ok, why = False, "no reply"
+    others: list[bytes] = []
     try:
-        ok, why = _child(jobs_fd, reply_fd, module_name)
+        ok, why = _child(jobs_fd, reply_fd, module_name, others)
     except _Stopped:
         why = "stopped"
     except BaseException as exc:  # noqa: BLE001 - reported to the parent
@@ -254,14 +292,36 @@ def _child_main(jobs_fd: int, reply_fd: int, module_name: str) -> int:
     with contextlib.suppress(Exception):
         sys.stderr.flush()
         err.seek(0)
-        said = err.read()
+        said = [err.read(), *others]  # one process's output after the other's
         _write_all(reply_fd, pickle.dumps((ok, why, said)))
     return 0 if ok else 1
 
 
+def _running_in_group(pgid: int) -> list[int]:
+    """Processes of group ``pgid`` that are still running (zombies and dead ones excepted;
+    Linux's /proc, empty where there is none)."""
+    running = []
+    try:
+        entries = os.listdir("/proc")
+    except OSError:  # pragma: no cover - Linux has it
+        return running
+    for entry in entries:
+        if not entry.isdigit():
+            continue
+        try:
+            with open(f"/proc/{entry}/stat", "rb") as f:
+                fields = f.read().rsplit(b")", 1)[1].split()
+        except (OSError, IndexError):  # ended meanwhile
+            continue
+        if len(fields) > 2 and int(fields[2]) == pgid and fields[0] not in (b"Z", b"X"):
+            running.append(int(entry))
+    return running
+
+
 def _stop_and_reap(pid: int, wait: bool, end: float) -> None:
     """Reap child ``pid`` (not reaped yet, so the pid is still ours): wait for it, asking it
-    to stop unless ``wait``; kill its group after ``end``. Safe to call again if interrupted."""
+    to stop unless ``wait``; kill its group after ``end``, and then wait (at most another
+    ``STOP_SECONDS``) until nothing of the group runs. Safe to call again if interrupted."""
     if os.waitpid(pid, os.WNOHANG)[0] == pid:
         return
     if not wait:
@@ -271,6 +331,11 @@ def _stop_and_reap(pid: int, wait: bool, end: float) -> None:
             with contextlib.suppress(OSError):
                 os.killpg(pid, signal.SIGKILL)
             os.waitpid(pid, 0)
+            # the child's own children were killed with it and, orphaned, are reaped by init
+            # (zombies meanwhile): wait until the kernel has ended them all
+            last = time.monotonic() + STOP_SECONDS
+            while _running_in_group(pid) and time.monotonic() < last:
+                time.sleep(0.001)
             return
         time.sleep(0.001)
 
@@ -353,9 +418,10 @@ class FigureProcess:
         except Exception:  # noqa: BLE001 - a crash mid-reply
             self.error = self.error or "the figure process ended without a reply"
             return False
-        if said:
-            sys.stderr.write(said.decode(errors="replace"))
-            sys.stderr.flush()
+        for chunk in said if isinstance(said, list) else [said]:
+            if chunk:  # one process's output whole, in whole lines
+                sys.stderr.write(_whole_lines(chunk).decode(errors="replace"))
+                sys.stderr.flush()
         if not ok:
             self.error = why or "a figure failed"
         return bool(ok)

@@ -50,3 +50,18 @@ def busy_figure(pid_file: str, seconds: float = 30.0) -> str:
     while time.monotonic() < end:
         sum(range(25_000_000))
     return "busy"
+
+
+def half_line_figure(text: str, mine: str, other: str) -> str:
+    """Writes half of ``text`` to standard error, marks ``mine``, waits (at most a minute) for
+    ``other``, then writes the rest of the line, without a newline at the end."""
+    import sys
+
+    sys.stderr.write(text[:2])
+    sys.stderr.flush()
+    Path(mine).write_text("")
+    end = time.monotonic() + 60
+    while not Path(other).exists() and time.monotonic() < end:
+        time.sleep(0.001)
+    sys.stderr.write(text[2:])
+    return text

@@ -55,11 +55,17 @@ def _python(code: str) -> str:
 
 
 def _gone(pid: int) -> bool:
+    """Whether ``pid`` runs no more: ended, or a zombie (killed, waiting to be reaped; an
+    orphan's zombie waits for init, however late that comes on a busy machine)."""
     try:
         os.kill(pid, 0)
     except ProcessLookupError:
         return True
-    return False
+    try:
+        with open(f"/proc/{pid}/stat", "rb") as f:
+            return f.read().rsplit(b")", 1)[1].split()[0] in (b"Z", b"X")
+    except (OSError, IndexError):
+        return True  # ended meanwhile
 
 
 @needs_fork
@@ -182,6 +188,20 @@ def test_what_the_figure_processes_say_reaches_stderr_only_when_drawing(tmp_path
                                         "first", "second"]
     FigureProcess(JOBS).close()  # asked for nothing: says nothing
     assert capfd.readouterr().err == ""
+
+
+@needs_fork
+def test_two_figures_writing_at_once_never_mix_within_a_line(tmp_path, capfd):
+    """Each figure writes half a line, waits until the other has written its half, then ends
+    its line: forwarded line by line, one process's output after the other's, never
+    ``fisecrst``."""
+    marks = [str(tmp_path / "a.mark"), str(tmp_path / "b.mark")]
+    with FigureProcess(JOBS) as figures:
+        assert figures.draw([("half_line_figure", ("first", marks[0], marks[1]), {},
+                              str(tmp_path / "a.txt")),
+                             ("half_line_figure", ("second", marks[1], marks[0]), {},
+                              str(tmp_path / "b.txt"))]), figures.error
+    assert sorted(capfd.readouterr().err.splitlines()) == ["first", "second"]
 
 
 @needs_fork
