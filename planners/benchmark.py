@@ -23,9 +23,21 @@ distance of the pusher and parts to an obstacle or wall at the trajectory's rows
 segments``, ``correct solution``, ``graph states``, ``graph motions``) and ours
 (``duration`` travel time in s, ``lower bound``, ``certified``, ``min margin``, ``first solution
 time``, ``propagations``, ``control switches``, ``random seed``, and with ``--simulate``
-``simulated assembled`` and ``simulated max drift``). SST's anytime cost (the path duration)
-goes into the ``progress`` table as ``best cost``. ``graph states`` and ``graph motions`` are
-NULL: the planner does not report its graph size.
+``simulated assembled`` and ``simulated max drift``). ``graph states`` and ``graph motions``
+are the planner's graph size after the solve (OMPL's ``PlannerData``), when the planner
+reports it (``PlanResult.graph_states`` / ``graph_motions``), NULL otherwise.
+
+Progress: SST's anytime cost (the path duration) goes into the ``progress`` table as ``best
+cost``, sampled at a fixed interval (``PROGRESS_INTERVAL``, OMPL's ``timeBetweenUpdates``)
+from the start of planning to its end, NULL before the first solution (OMPL's ``inf``), as
+``ompl::tools::Benchmark``'s sampling thread records it: Planner Arena's smoothed curve then
+follows the step function (it never dips below the proven bound).
+
+The scenario's numbers (parts, obstacles, workspace, tolerances, speeds, margin;
+:func:`scenario_parameters`) are written into the experiment's ``setup`` text, not as
+experiment parameters (extra ``experiments`` columns): Planner Arena 1.0's Progress tab
+filters its progress rows on every experiment parameter it has not selected
+(``ColumnNotFoundError``), so a database with parameters cannot show progress there.
 """
 
 from __future__ import annotations
@@ -68,6 +80,9 @@ SQL joins of ``runs`` and ``experiments`` need no qualified names."""
 SIM_PROPERTIES = {"simulated assembled": "BOOLEAN", "simulated max drift": "REAL"}
 PROGRESS_PROPERTIES = {"best cost": "REAL", "time": "REAL"}
 """SST's progress property in OMPL (``best cost REAL``; here the path duration) and the time."""
+PROGRESS_INTERVAL = 0.05
+"""Seconds between progress samples: ``ompl::tools::Benchmark::Request::timeBetweenUpdates``'s
+default."""
 ANYTIME = ("sst",)
 """Planners whose cost improves until the time limit: they get progress samples."""
 
@@ -100,6 +115,45 @@ def result_cost_progress(result) -> list[tuple[float, float]]:
     if not v or v[-1][1] != end[1]:
         v.append(end)
     return v
+
+
+def fixed_interval_progress(curve, end: float, interval: float = PROGRESS_INTERVAL,
+                            ) -> list[tuple[float, float | None]]:
+    """``[(t, best cost at t), ...]`` at ``t = interval, 2 interval, ...`` up to ``end`` and at
+    ``end`` itself, from the improvements ``curve`` (``[(time, cost), ...]``, any order): the
+    least cost found by then, None before the first (what OMPL's sampling thread reads from
+    the planner's ``best cost`` property every ``timeBetweenUpdates``)."""
+    pts = sorted((float(t), float(c)) for t, c in curve)
+    end = float(end)
+    n = int(math.floor(end / interval + 1e-9)) if end > 0 and math.isfinite(end) else 0
+    times = [k * interval for k in range(1, n + 1)]
+    if not times or end - times[-1] > 1e-9:
+        times.append(max(end, 0.0))
+    out, best, j = [], math.inf, 0
+    for t in times:
+        while j < len(pts) and pts[j][0] <= t + 1e-12:
+            best = min(best, pts[j][1])
+            j += 1
+        out.append((t, best if math.isfinite(best) else None))
+    return out
+
+
+def result_progress(result) -> list[tuple[float, float | None]]:
+    """The run's progress samples: the planner's own fixed-interval samples
+    (``PlanResult.progress_samples``, ``(time, best duration or None)``) when it takes them,
+    else :func:`fixed_interval_progress` of its improvements (:func:`result_cost_progress`)
+    to the end of planning."""
+    own = getattr(result, "progress_samples", None)
+    if own:
+        return [(float(t), None if c is None or not math.isfinite(float(c)) else float(c))
+                for t, c in own]
+    return fixed_interval_progress(result_cost_progress(result), float(result.planning_time))
+
+
+def _graph_size(result, name: str) -> int | None:
+    """``PlanResult.graph_states`` / ``graph_motions`` (an int, or None: not reported)."""
+    value = getattr(result, name, None)
+    return None if value is None else int(value)
 
 
 def failure_status(err: PlanningFailed) -> int:
@@ -204,7 +258,8 @@ def run_once(case: BenchmarkCase, planner: str, *, time_limit: float | None, see
                  "approximate solution": status == STATUS_VALUE["Approximate solution"],
                  "certified": False if err.status == "certificate" else None,
                  "random seed": seed}
-        progress = ({"time": wall, "best cost": None},) if planner in ANYTIME else ()
+        progress = tuple({"time": t, "best cost": None} for t, _ in
+                         fixed_interval_progress((), wall)) if planner in ANYTIME else ()
         return RunRecord(OMPL_NAMES[planner], props, progress)
     traj = result.trajectory
     props = {
@@ -214,7 +269,8 @@ def run_once(case: BenchmarkCase, planner: str, *, time_limit: float | None, see
         "solution length": traj.length,
         "solution clearance": trajectory_clearance(traj, case.scenario),
         "solution segments": traj.n_segments, "correct solution": True,
-        "graph states": None, "graph motions": None,  # the planner does not report them
+        "graph states": _graph_size(result, "graph_states"),
+        "graph motions": _graph_size(result, "graph_motions"),
         "duration": traj.duration, "lower bound": result_lower_bound(result),
         "certified": traj.certified, "min margin": traj.min_margin,
         "first solution time": result.first_solution_time,
@@ -225,7 +281,7 @@ def run_once(case: BenchmarkCase, planner: str, *, time_limit: float | None, see
         ok, drift = simulate_result(result, case.scenario, {} if sim_cache is None
                                     else sim_cache)
         props.update({"simulated assembled": ok, "simulated max drift": drift})
-    progress = tuple({"time": t, "best cost": c} for t, c in result_cost_progress(result)) \
+    progress = tuple({"time": t, "best cost": c} for t, c in result_progress(result)) \
         if planner in ANYTIME else ()
     return RunRecord(OMPL_NAMES[planner], props, progress)
 
@@ -248,7 +304,8 @@ _METRES = {"m": 1.0, "cm": 0.01, "mm": 0.001}
 
 
 def scenario_parameters(scenario) -> dict[str, tuple[str, object]]:
-    """The experiment parameters (``experiments`` columns after OMPL's): the query's numbers."""
+    """The query's numbers, ``name -> (type, value)``: lines ``scenario parameter name = value``
+    of the experiment's setup text (module docstring: not ``experiments`` columns)."""
     spec = scenario.planning
     ws = np.asarray(spec.workspace, float)
     start, goal = np.asarray(spec.start, float), np.asarray(spec.goal, float)
@@ -303,6 +360,8 @@ def _setup_text(case: BenchmarkCase, planners, runs, time_limit, seed, simulate,
 
     sc = case.scenario
     ompl_version, ours = _versions()
+    params = [f"scenario parameter {k} = {_param_text(v)}"
+              for k, (_, v) in sorted(scenario_parameters(sc).items())]
     return "\n".join([
         f"stable-transport {ours} benchmark of {case.path}",
         f"scenario: {sc.name}",
@@ -316,7 +375,12 @@ def _setup_text(case: BenchmarkCase, planners, runs, time_limit, seed, simulate,
            else " (no step budget: runs depend on the machine's speed)"),
         f"simulated in MuJoCo: {'yes' if simulate else 'no'}",
         "cost: path duration (s); solution length: distance travelled by the assembly frame",
+        *params,
     ])
+
+
+def _param_text(value) -> str:
+    return repr(float(value)) if isinstance(value, float) else str(value)
 
 
 def run_benchmark(cases: Sequence[BenchmarkCase], planners: Sequence[str], *, runs: int,
@@ -350,7 +414,7 @@ def run_benchmark(cases: Sequence[BenchmarkCase], planners: Sequence[str], *, ru
                     progress(done, total)
         props = dict(RUN_PROPERTIES, **(SIM_PROPERTIES if simulate else {}))
         experiments.append(Experiment(
-            name=case.name, parameters=scenario_parameters(case.scenario),
+            name=case.name, parameters={},
             run_properties=props, progress_properties=PROGRESS_PROPERTIES,
             planners={OMPL_NAMES[p]: planner_settings(p) for p in planners},
             runs=tuple(records), time_limit=limit, run_count=runs,
@@ -458,6 +522,7 @@ def run_benchmark_cli(args) -> int:
     return 0
 
 
-__all__ = ["OMPL_NAMES", "PROGRESS_PROPERTIES", "RUN_PROPERTIES", "BenchmarkCase",
-           "load_cases", "parse_planners", "run_benchmark", "run_benchmark_cli", "run_once",
-           "scenario_parameters", "trajectory_clearance", "write_outputs"]
+__all__ = ["OMPL_NAMES", "PROGRESS_INTERVAL", "PROGRESS_PROPERTIES", "RUN_PROPERTIES",
+           "BenchmarkCase", "fixed_interval_progress", "load_cases", "parse_planners",
+           "run_benchmark", "run_benchmark_cli", "run_once", "scenario_parameters",
+           "trajectory_clearance", "write_outputs"]

@@ -60,10 +60,12 @@ def test_outputs_are_one_set(bench):
 
 def test_schema_has_ompl_columns_first(db):
     cols = _columns(db, "experiments")
-    assert cols[:12] == OMPL_EXPERIMENT_COLUMNS
-    # Planner Arena: experiments.columns[12:] are the problem parameters
-    assert cols[12:] == sorted(cols[12:]) and {"n_parts", "n_obstacles",
-                                               "workspace_width"} <= set(cols[12:])
+    # Planner Arena: experiments.columns[12:] are the problem parameters, on which its Progress
+    # tab filters rows that lack them: none here; the scenario's numbers are in the setup text
+    assert cols == OMPL_EXPERIMENT_COLUMNS
+    (setup,) = db.execute("SELECT setup FROM experiments WHERE name='open_floor'").fetchone()
+    for key in ("n_parts", "n_obstacles", "workspace_width", "goal_tolerance"):
+        assert re.search(rf"^scenario parameter {key} = \S+$", setup, re.M), key
     runs = _columns(db, "runs")
     assert runs[:3] == ["id", "experimentid", "plannerid"]  # attributes = runs.columns[3:]
     for name in ("time", "memory", "status", "solved", "approximate_solution",
@@ -140,8 +142,86 @@ def test_progress_query(db):
         ("open_floor", "OMPL 1.7.0")).fetchall()
     assert len(rows) >= 2 and {r[0] for r in rows} == {"control_SST"}  # SST is the anytime one
     for _, t, cost, duration, run_time in rows:
-        assert 0 <= t <= run_time + 1e-9 and cost >= duration - 1e-9
+        assert 0 <= t <= run_time + 1e-9 and (cost is None or cost >= duration - 1e-9)
     assert _columns(db, "progress")[2:] == ["best_cost"]  # Planner Arena's progress attributes
+
+
+def test_progress_is_sampled_at_a_fixed_interval_to_the_end_of_each_run(db):
+    """OMPL samples progress every timeBetweenUpdates (0.05 s) from the start of the run to
+    its end, NULL (inf) before the first solution; never below the proven lower bound."""
+    from stable_transport.planners.benchmark import PROGRESS_INTERVAL
+
+    runs = db.execute("SELECT runs.id, runs.time, runs.duration, runs.lower_bound, "
+                      "runs.solved FROM runs INNER JOIN plannerConfigs ON "
+                      "plannerConfigs.id = runs.plannerid WHERE plannerConfigs.name = "
+                      "'control_SST'").fetchall()
+    assert len(runs) == 4
+    for rid, run_time, duration, bound, solved in runs:
+        samples = db.execute("SELECT time, best_cost FROM progress WHERE runid=? ORDER BY time",
+                             (rid,)).fetchall()
+        times = [t for t, _ in samples]
+        grid = [k * PROGRESS_INTERVAL for k in range(1, len(times))]
+        assert times[:-1] == pytest.approx(grid, abs=1e-9)
+        assert times[-1] == pytest.approx(run_time, rel=1e-9)  # to the end of the run
+        assert len(times) == int(run_time / PROGRESS_INTERVAL + 1e-9) + (
+            0 if (run_time / PROGRESS_INTERVAL + 1e-9) % 1 < 2e-9 else 1)
+        costs = [c for _, c in samples]
+        if not solved:
+            assert costs == [None] * len(costs)
+            continue
+        seen = [c for c in costs if c is not None]
+        assert costs[len(costs) - len(seen):] == seen  # NULL only before the first solution
+        assert seen == sorted(seen, reverse=True) and seen[-1] == pytest.approx(duration)
+        assert all(c >= bound - 1e-9 for c in seen)  # the curve never dips below the bound
+
+
+def test_fixed_interval_progress_reads_the_best_cost_known_at_each_sample():
+    from stable_transport.planners.benchmark import fixed_interval_progress
+
+    curve = [(0.12, 9.0), (0.26, 7.0), (0.2, 8.0)]
+    assert fixed_interval_progress(curve, 0.33, interval=0.1) == [
+        (0.1, None), (0.2, 8.0), (3 * 0.1, 7.0), (0.33, 7.0)]
+    assert fixed_interval_progress((), 0.2, interval=0.1) == [(0.1, None), (0.2, None)]
+    assert fixed_interval_progress([(0.0, 3.0)], 0.0) == [(0.0, 3.0)]
+
+
+def test_graph_size_and_planner_samples_are_written_when_the_planner_reports_them(
+        monkeypatch):
+    """The planner's graph size (OMPL's PlannerData after the solve) and its own
+    fixed-interval progress samples go into runs/progress when reported, NULL otherwise."""
+    import dataclasses
+
+    from stable_transport.planners import benchmark as bm
+    from stable_transport.planners import plan as pp
+    from stable_transport.scenario import load_scenario
+
+    real = pp.plan
+    sc = load_scenario(shipped_path("open_floor"))
+    case = bm.BenchmarkCase("open_floor", str(shipped_path("open_floor")), sc)
+    base = real(sc, planner="sst", time_limit=60, seed=1, steps=300)
+
+    class Reported:  # what the plan result carries when the planner reports its graph
+        def __init__(self, result, **extra):
+            self._result, self._extra = result, extra
+
+        def __getattr__(self, name):
+            return self._extra[name] if name in self._extra else getattr(self._result, name)
+
+    cases = {"reported": Reported(base, graph_states=822, graph_motions=820,
+                                  progress_samples=((0.05, None), (0.1, 5.0))),
+             "none": Reported(base, graph_states=None, graph_motions=None),
+             "absent": dataclasses.replace(base)}
+    got = {}
+    for key, result in cases.items():
+        monkeypatch.setattr(pp, "plan", lambda *a, _r=result, **k: _r)
+        got[key] = bm.run_once(case, "sst", time_limit=60, seed=1, steps=300)
+    rep = got["reported"]
+    assert (rep.properties["graph states"], rep.properties["graph motions"]) == (822, 820)
+    assert [(s["time"], s["best cost"]) for s in rep.progress] == [(0.05, None), (0.1, 5.0)]
+    for key in ("none", "absent"):
+        props = got[key].properties
+        assert props["graph states"] is None and props["graph motions"] is None
+        assert got[key].progress[-1]["best cost"] == pytest.approx(base.trajectory.duration)
 
 
 def test_runs_repeat_with_the_same_seed(db):
@@ -446,3 +526,35 @@ def test_simulate_adds_the_physics_verdict():
     # a certified-P path of frictionless contacts keeps the parts together in MuJoCo
     assert rec.properties["simulated assembled"] is True
     assert 0 <= rec.properties["simulated max drift"] < 0.1
+
+
+def _plannerarena_python() -> str | None:
+    """An interpreter with Planner Arena (``pip install plannerarena``): this one, or
+    ``$PLANNERARENA_PYTHON`` (its dependencies need not be in the project's environment)."""
+    import importlib.util
+    import os
+    import sys
+
+    if importlib.util.find_spec("plannerarena") is not None:
+        return sys.executable
+    return os.environ.get("PLANNERARENA_PYTHON") or None
+
+
+def test_planner_arena_itself_shows_every_tab_of_our_database(bench):
+    """Planner Arena's own code (PyPI ``plannerarena``) loads benchmark.db and builds the
+    Performance and Progress tabs for every experiment and attribute (its Progress tab
+    failed with ColumnNotFoundError on the scenario columns, issue 19)."""
+    import json
+    import subprocess
+
+    python = _plannerarena_python()
+    if python is None:
+        pytest.skip("Planner Arena is not installed (pip install plannerarena, or set "
+                    "PLANNERARENA_PYTHON)")
+    run = subprocess.run([python, str(ROOT / "tests" / "plannerarena_check.py"),
+                          str(bench / "benchmark.db")], capture_output=True, text=True,
+                         timeout=600)
+    assert run.returncode == 0, run.stderr
+    done = json.loads(run.stdout)
+    assert done["experiments"] == 2 and done["parameters"] == []
+    assert done["progress"] >= 1 and done["performance"] >= 2 * 20
