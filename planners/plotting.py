@@ -37,7 +37,18 @@ def warm_up() -> None:
 
 def plot_path(path, *, workspace, obstacles, bodies, start, goal, poses=None,
               footprints=None, title: str = "", goal_tolerance: float | None = None) -> Path:
-    """Write the path figure to ``path`` (PNG) and return it.
+    """Write the path figure (:func:`path_figure`) to ``path`` (PNG) and return it."""
+    fig = path_figure(workspace=workspace, obstacles=obstacles, bodies=bodies, start=start,
+                      goal=goal, poses=poses, footprints=footprints, title=title,
+                      goal_tolerance=goal_tolerance)
+    out = Path(path)
+    fig.savefig(out, dpi=110, bbox_inches="tight", format="png", metadata={"Software": None})
+    return out
+
+
+def path_figure(*, workspace, obstacles, bodies, start, goal, poses=None, footprints=None,
+                title: str = "", goal_tolerance: float | None = None):
+    """The path figure, a matplotlib ``Figure`` (shown as is in a notebook).
 
     ``bodies`` are the pusher's then the parts' polygons in the assembly frame; ``poses``
     (N, 3) the sampled path of the frame origin; ``footprints`` (M, 3) the poses at which to
@@ -74,6 +85,4 @@ def plot_path(path, *, workspace, obstacles, bodies, start, goal, poses=None,
     ax.legend(loc="upper left", fontsize=8)
     if title:
         ax.set_title(title, fontsize=10)
-    out = Path(path)
-    fig.savefig(out, dpi=110, bbox_inches="tight", format="png", metadata={"Software": None})
-    return out
+    return fig

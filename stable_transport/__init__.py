@@ -8,8 +8,13 @@ the model (:class:`Part`, :class:`Pusher`, :class:`Contact`, :class:`Assembly`),
 :func:`analyze`, :func:`margin`, :func:`stable_translations`), the independent re-check that
 certifies a planned path's pushes (:func:`certify`, the "certificate" line of ``plan``) and
 whether a P push is the only consistent contact mode (:func:`uniqueness`, ``unique`` in
-``classify --json``), and the errors. Maps (:mod:`stable_transport.twist_map`), control sets
-(:mod:`stable_transport.control_set`), planning (:mod:`stable_transport.planners`) and simulation
+``classify --json``), and the errors; from Python and notebooks, planning
+(:func:`plan`, a ``PlanResult`` whose :class:`Trajectory` gives numpy columns with
+``sample()`` or a pandas ``DataFrame`` with ``to_pandas()``), the figures as matplotlib
+``Figure`` objects (:func:`path_figure`, :func:`map_figures`), the standard-library
+:data:`logger` (``"stable_transport"``) and :data:`__version__`. Maps
+(:mod:`stable_transport.twist_map`), control sets (:mod:`stable_transport.control_set`), the
+planner's internals (:mod:`stable_transport.planners`) and simulation
 (:mod:`stable_transport.simulation`) are imported from their modules.
 
 The names are imported when first used (PEP 562), so ``import stable_transport`` and the
@@ -25,13 +30,18 @@ import sys
 import types
 from typing import TYPE_CHECKING
 
+__version__ = "0.2.0"
+"""The package's version (``stable-transport --version``; pyproject.toml reads it from here)."""
+
 _EXPORTS = {
     "errors": ("ModelError", "PlanningFailed", "ScenarioError", "SolverError",
                "StableTransportError"),
     "labels": ("Certificate", "Classification", "Label", "TranslationSet", "analyze", "certify",
                "classify", "margin", "stable_translations"),
     "model": ("PUSHER", "Assembly", "Contact", "Part", "Pusher"),
+    "notebook": ("logger", "map_figures", "path_figure", "plan"),
     "scenario": ("Scenario", "load_scenario"),
+    "trajectory": ("Trajectory",),
     "twist": ("cor_twist", "translation_twist", "twist_cor"),
     "uniqueness": ("Uniqueness", "uniqueness"),
 }
@@ -100,6 +110,8 @@ if TYPE_CHECKING:  # the same names, for type checkers (F401 is off for this fil
         stable_translations,
     )
     from .model import PUSHER, Assembly, Contact, Part, Pusher
+    from .notebook import logger, map_figures, path_figure, plan
     from .scenario import Scenario, load_scenario
+    from .trajectory import Trajectory
     from .twist import cor_twist, translation_twist, twist_cor
     from .uniqueness import Uniqueness, uniqueness

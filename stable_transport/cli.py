@@ -92,6 +92,9 @@ def build_parser() -> argparse.ArgumentParser:
         prog="stable-transport",
         description="Stable transport of planar assemblies by pushing: P/I/U labels of pushing "
                     "motions, twist-space maps and stable-push path planning.")
+    from . import __version__
+
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     p = sub.add_parser("classify", help="label one pushing motion P, I or U",

@@ -124,6 +124,17 @@ class Trajectory:
                 "vy": tw[:, 1], "w": tw[:, 2], "cor_x": cor[:, 0], "cor_y": cor[:, 1],
                 "label": self.labels[s], "margin": self.margins[s], "segment": s}
 
+    def to_pandas(self, dt: float | None = None):
+        """:meth:`sample` as a ``pandas.DataFrame`` (the CSV's columns; pandas is not a
+        dependency: ``pip install pandas``). ``sample()`` is the same as numpy arrays."""
+        try:
+            import pandas as pd  # noqa: PLC0415
+        except ImportError:
+            raise ImportError("Trajectory.to_pandas() needs pandas (pip install pandas); "
+                              "Trajectory.sample() gives the same columns as numpy arrays"
+                              ) from None
+        return pd.DataFrame(self.sample(dt), columns=list(CSV_COLUMNS))
+
     def csv_text(self, dt: float | None = None, *, assembly=None, units=None) -> str:
         """The CSV (module docstring); with ``assembly``, led by the metadata line."""
         rows = self.sample(dt)
