@@ -206,9 +206,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--format", required=True, choices=("ros2-bag", "tum", "json"),
                    help="ros2-bag (needs pip install 'stable-transport[ros]'), tum or json")
     p.add_argument("--out", required=True, metavar="PATH",
-                   help="output file (tum, json) or bag directory (ros2-bag)")
+                   help="output file (tum, json; - for standard output) or bag directory "
+                        "(ros2-bag), in a directory that exists")
     p.add_argument("--frame", default="map", metavar="NAME",
                    help="frame_id of the poses (default map)")
+    p.add_argument("--storage", choices=("sqlite3", "mcap"), default=None,
+                   help="ros2-bag storage (default sqlite3; mcap is Jazzy's default)")
+    p.add_argument("--stamp-offset", type=_finite, default=0.0, metavar="S",
+                   help="seconds added to every ros2-bag stamp (tf2 reads 0 as 'latest')")
     p.set_defaults(run=cmd_export, out_is_dir=False)
 
     p = sub.add_parser("sweep", help="evaluate many variants of a scenario on Dask",

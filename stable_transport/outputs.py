@@ -13,6 +13,12 @@ uses the run's lock. ``--out`` is checked before any work (:func:`check_output_d
 
 Only SIGKILL or a power cut during the renames (microseconds) can leave a mix.
 
+The staging directory's name is unique to the run (``.staging-<pid>-<random>``, made by
+``mkdtemp``) and it holds a marker file naming the run's process; a staging directory left by
+a killed run is removed by the next run into the same directory only when it carries that
+marker and its process is gone. Nothing else is touched: a user's own ``.staging-*`` file or
+directory stays, and an output may be called ``.staging-x.json``.
+
 >>> import tempfile, pathlib
 >>> d = pathlib.Path(tempfile.mkdtemp()) / "out"
 >>> with output_set(d, ("a.txt", "b.txt")) as stage:
@@ -37,6 +43,44 @@ from pathlib import Path
 from .errors import Interrupted, UsageError
 
 _STAGE_PREFIX = ".staging-"
+_STAGE_MARK = ".stable-transport-stage"
+"""The marker file in every staging directory: ``stable-transport staging <pid> <uid>``."""
+
+
+def _stage_owner(stage: Path) -> int | None:
+    """The pid of the run that made the staging directory ``stage`` (its marker file), or
+    None when ``stage`` is not one of ours (no marker, another user's, or a symbolic link)."""
+    try:
+        if stage.is_symlink() or not stage.is_dir():
+            return None
+        words = (stage / _STAGE_MARK).read_text(encoding="ascii").split()
+        if len(words) != 4 or words[:2] != ["stable-transport", "staging"]:
+            return None
+        pid, uid = int(words[2]), int(words[3])
+    except (OSError, ValueError, UnicodeDecodeError):
+        return None
+    if hasattr(os, "getuid") and uid != os.getuid():
+        return None
+    return pid
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # pragma: no cover - another user's process
+        return True
+    return True
+
+
+def _remove_stale_stages(out: Path) -> None:
+    """Remove the staging directories in ``out`` that a killed run left: ours (marker) and of
+    a process that is gone; anything else named ``.staging-*`` is the user's and stays."""
+    for old in out.glob(_STAGE_PREFIX + "*"):
+        pid = _stage_owner(old)
+        if pid is not None and pid != os.getpid() and not _alive(pid):
+            shutil.rmtree(old, ignore_errors=True)
 
 
 def check_output_dir(path, *, argument: str = "--out") -> Path:
@@ -313,18 +357,20 @@ def output_set(path, names: Iterable[str], *, argument: str = "--out") -> Iterat
     """
     names = tuple(names)
     for n in names:
-        if not n or Path(n).name != n or n.startswith(_STAGE_PREFIX):
+        if not n or Path(n).name != n or n in (".", "..", _STAGE_MARK):
             raise ValueError(f"output names are plain file names, got {n!r}")
     out = prepare_output_dir(path, argument=argument)
     with _locked(out, argument):
         stage = None
         try:
             with signals_blocked():  # no signal between creating the stage and owning it
-                for old in out.glob(_STAGE_PREFIX + "*"):  # left by a killed run
-                    shutil.rmtree(old, ignore_errors=True)
-                stage = Path(tempfile.mkdtemp(prefix=_STAGE_PREFIX, dir=out))
+                _remove_stale_stages(out)  # left by a killed run of ours, nothing else
+                stage = Path(tempfile.mkdtemp(prefix=f"{_STAGE_PREFIX}{os.getpid()}-", dir=out))
+                uid = os.getuid() if hasattr(os, "getuid") else 0
+                (stage / _STAGE_MARK).write_text(
+                    f"stable-transport staging {os.getpid()} {uid}\n", encoding="ascii")
             yield stage
-            produced = sorted(p.name for p in stage.iterdir())
+            produced = sorted(p.name for p in stage.iterdir() if p.name != _STAGE_MARK)
             extra = sorted(set(produced) - set(names))
             if extra:
                 raise ValueError(f"undeclared output files {extra}; declared: {list(names)}")

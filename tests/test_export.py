@@ -58,11 +58,13 @@ def test_ros2_bag_round_trip(planned, tmp_path, capsys):
                  "/stable_transport/twist": []}
     with AnyReader([bag], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
         types = {c.topic: c.msgtype for c in reader.connections}
-        assert types == {"/stable_transport/path": "nav_msgs/msg/Path",
-                         "/stable_transport/pose": "geometry_msgs/msg/PoseStamped",
-                         "/stable_transport/twist": "geometry_msgs/msg/TwistStamped"}
+        assert {k: types[k] for k in got} == {
+            "/stable_transport/path": "nav_msgs/msg/Path",
+            "/stable_transport/pose": "geometry_msgs/msg/PoseStamped",
+            "/stable_transport/twist": "geometry_msgs/msg/TwistStamped"}
         for con, stamp, raw in reader.messages():
-            got[con.topic].append((stamp, reader.deserialize(raw, con.msgtype)))
+            if con.topic in got:
+                got[con.topic].append((stamp, reader.deserialize(raw, con.msgtype)))
     (path_stamp, path_msg), = got["/stable_transport/path"]
     assert path_stamp == 0 and path_msg.header.frame_id == "odom" and len(path_msg.poses) == n
     poses = got["/stable_transport/pose"]
@@ -88,6 +90,7 @@ def test_ros2_bag_round_trip(planned, tmp_path, capsys):
 def test_bag_bytes_repeat(planned, tmp_path):
     pytest.importorskip("rosbags")
     for d in ("a", "b"):
+        (tmp_path / d).mkdir()  # export creates the bag directory, not the tree to it
         assert main(["export", str(planned), "--scenario", OPEN_FLOOR, "--format", "ros2-bag",
                      "--out", str(tmp_path / d / "bag")]) == 0
     for name in ("metadata.yaml", "bag.db3"):
@@ -234,3 +237,160 @@ def test_bad_frame_and_out(planned, tmp_path, capsys):
     assert main(["export", str(planned), "--scenario", OPEN_FLOOR, "--format", "tum",
                  "--out", str(tmp_path)]) == 2
     _one_line_error(capsys, "--out", "directory")
+
+
+# --- issue 19: a bag RViz2 and Foxglove show as is; --out; stamps ----------------------------
+
+@pytest.mark.parametrize("storage", ["sqlite3", "mcap"])
+def test_bag_has_tf_odometry_markers_and_a_multidof_trajectory(planned, tmp_path, capsys,
+                                                                storage):
+    """Read back with rosbags' own reader, both storages: /tf (map -> pusher per row, pusher ->
+    each part), nav_msgs/Odometry, a MarkerArray of the pusher, parts, obstacles and
+    workspace, and a trajectory_msgs/MultiDOFJointTrajectory; every stamp shifted by
+    --stamp-offset."""
+    pytest.importorskip("rosbags")
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_typestore
+
+    from stable_transport.scenario import load_scenario
+
+    bag = tmp_path / "bag"
+    offset = 1_700_000_000.25
+    assert main(["export", str(planned), "--scenario", OPEN_FLOOR, "--format", "ros2-bag",
+                 "--out", str(bag), "--storage", storage, "--stamp-offset", str(offset)]) == 0
+    suffix = {"sqlite3": ".db3", "mcap": ".mcap"}[storage]
+    assert sorted(p.name for p in bag.iterdir()) == ["bag" + suffix, "metadata.yaml"]
+    assert f"storage_identifier: {storage}" in (bag / "metadata.yaml").read_text()
+    csv = read_csv(planned)
+    n = len(csv["t"])
+    sc = load_scenario(OPEN_FLOOR)
+    n_parts, n_obstacles = sc.assembly.n_parts, len(sc.planning.obstacles)
+    ns = np.rint(csv["t"] * 1e9).astype(np.int64) + 1_700_000_000 * 10**9 + 250_000_000
+    msgs: dict = {}
+    with AnyReader([bag], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
+        types = {c.topic: c.msgtype for c in reader.connections}
+        assert types == {"/tf": "tf2_msgs/msg/TFMessage",
+                         "/stable_transport/odom": "nav_msgs/msg/Odometry",
+                         "/stable_transport/markers": "visualization_msgs/msg/MarkerArray",
+                         "/stable_transport/path": "nav_msgs/msg/Path",
+                         "/stable_transport/pose": "geometry_msgs/msg/PoseStamped",
+                         "/stable_transport/twist": "geometry_msgs/msg/TwistStamped",
+                         "/stable_transport/trajectory":
+                             "trajectory_msgs/msg/MultiDOFJointTrajectory"}
+        for con, stamp, raw in reader.messages():
+            msgs.setdefault(con.topic, []).append((stamp, reader.deserialize(raw, con.msgtype)))
+    tf = msgs["/tf"]
+    assert [s for s, _ in tf] == list(ns)
+    for k, (stamp, m) in enumerate(tf):
+        first, *parts = m.transforms
+        assert (first.header.frame_id, first.child_frame_id) == ("map", "pusher")
+        assert first.header.stamp.sec * 10**9 + first.header.stamp.nanosec == stamp
+        tr = first.transform.translation
+        assert (tr.x, tr.y) == pytest.approx((0.01 * csv["x"][k], 0.01 * csv["y"][k]),
+                                             abs=1e-12)
+        rot = first.transform.rotation
+        assert _wrap(2 * math.atan2(rot.z, rot.w) - csv["theta"][k]) == pytest.approx(0,
+                                                                                abs=1e-9)
+        assert [(p.header.frame_id, p.child_frame_id) for p in parts] == [
+            ("pusher", f"part_{i}") for i in range(n_parts)]
+    odom = msgs["/stable_transport/odom"]
+    assert len(odom) == n
+    for k, (stamp, m) in enumerate(odom):
+        assert stamp == ns[k] and (m.header.frame_id, m.child_frame_id) == ("map", "pusher")
+        assert m.pose.pose.position.x == pytest.approx(0.01 * csv["x"][k], abs=1e-12)
+        assert (m.twist.twist.linear.x, m.twist.twist.angular.z) == pytest.approx(
+            (0.01 * csv["vx"][k], csv["w"][k]), rel=1e-12, abs=1e-15)
+    ((stamp, markers),) = msgs["/stable_transport/markers"]
+    assert stamp == ns[0]
+    kinds = [(mk.ns, mk.header.frame_id) for mk in markers.markers]
+    assert kinds == [("pusher", "pusher")] + [("parts", f"part_{i}") for i in range(n_parts)] \
+        + [("obstacles", "map")] * n_obstacles + [("workspace", "map")]
+    for mk in markers.markers:
+        assert mk.type == 4 and len(mk.points) >= 4  # a closed line strip
+        assert (mk.points[0].x, mk.points[0].y) == (mk.points[-1].x, mk.points[-1].y)
+    pusher = np.asarray(sc.assembly.pusher.polygon, float) * 0.01
+    assert np.allclose([(p.x, p.y) for p in markers.markers[0].points[:-1]], pusher,
+                       rtol=0, atol=1e-15)
+    ((stamp, traj),) = msgs["/stable_transport/trajectory"]
+    assert stamp == ns[0] and list(traj.joint_names) == ["pusher"] and len(traj.points) == n
+    for k, point in enumerate(traj.points):
+        tfs = point.time_from_start.sec * 10**9 + point.time_from_start.nanosec
+        assert tfs == ns[k] - ns[0]
+        assert point.transforms[0].translation.y == pytest.approx(0.01 * csv["y"][k],
+                                                                  abs=1e-12)
+        assert point.velocities[0].angular.z == pytest.approx(csv["w"][k], rel=1e-12,
+                                                              abs=1e-15)
+
+
+def test_stamps_past_what_a_ros_time_holds_are_one_line(tmp_path, capsys):
+    """t = 2.3e10 s overflowed int64 nanoseconds (RuntimeWarning, internal error); a stamp
+    must fit builtin_interfaces/Time (int32 seconds)."""
+    pytest.importorskip("rosbags")
+    from stable_transport.planners.export import MAX_STAMP, Track, export
+
+    def track(t_end):
+        t = np.array([0.0, t_end])
+        return Track(t=t, poses=np.zeros((2, 3)), twists=np.zeros((2, 3)),
+                     labels=np.array(["P", "P"]), margins=np.ones(2), segments=np.zeros(2, int),
+                     frame="map", scenario="s", assembly_hash="h", source="traj.csv",
+                     metres_per_unit=1.0)
+
+    from stable_transport.errors import ScenarioError
+
+    with pytest.raises(ScenarioError, match="int32 seconds") as err:
+        export(track(2.3e10), "ros2-bag", tmp_path / "bag")
+    assert "traj.csv" in str(err.value) and "row 2" in str(err.value)
+    with pytest.raises(ScenarioError, match="stamp-offset 1"):
+        export(track(float(MAX_STAMP)), "ros2-bag", tmp_path / "bag", stamp_offset=1.0)
+    assert not (tmp_path / "bag").exists()
+    assert export(track(float(MAX_STAMP)), "ros2-bag", tmp_path / "bag")
+
+
+def test_out_dash_is_standard_output_and_no_tree_is_created(planned, tmp_path, capsys):
+    assert main(["export", str(planned), "--scenario", OPEN_FLOOR, "--format", "tum",
+                 "--out", "-"]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("# timestamp tx ty tz qx qy qz qw\n")
+    assert len(out.splitlines()) == len(read_csv(planned)["t"]) + 1
+    assert not Path("-").exists()
+    assert main(["export", str(planned), "--scenario", OPEN_FLOOR, "--format", "json",
+                 "--out", "-"]) == 0
+    assert json.loads(capsys.readouterr().out)["units"]["length"] == "m"
+    deep = tmp_path / "no" / "such" / "dir" / "x.tum"
+    assert main(["export", str(planned), "--scenario", OPEN_FLOOR, "--format", "tum",
+                 "--out", str(deep)]) == 2
+    _one_line_error(capsys, "--out", "does not exist")
+    assert not (tmp_path / "no").exists()
+    if __import__("importlib").util.find_spec("rosbags"):
+        assert main(["export", str(planned), "--scenario", OPEN_FLOOR, "--format", "ros2-bag",
+                     "--out", str(tmp_path / "no" / "bag")]) == 2
+        _one_line_error(capsys, "--out", "does not exist")
+        assert not (tmp_path / "no").exists()
+        assert main(["export", str(planned), "--scenario", OPEN_FLOOR, "--format", "ros2-bag",
+                     "--out", "-"]) == 2
+        _one_line_error(capsys, "--out", "directory")
+
+
+def test_staging_never_touches_what_the_run_did_not_create(planned, tmp_path, capsys):
+    """``export --out DIR/t.tum`` deleted any DIR/.staging-* (issue 20 High-11), and
+    ``--out .staging-x.json`` was an internal error (Low-2)."""
+    import os
+
+    mine = tmp_path / ".staging-mine"
+    mine.mkdir()
+    (mine / "notes.txt").write_text("user data")
+    (tmp_path / ".staging-file").write_text("also user data")
+    dead = tmp_path / ".staging-999999999-left"  # a killed run's stage: marker, process gone
+    dead.mkdir()
+    (dead / ".stable-transport-stage").write_text(
+        f"stable-transport staging 999999999 {os.getuid()}\n")
+    assert main(["export", str(planned), "--scenario", OPEN_FLOOR, "--format", "tum",
+                 "--out", str(tmp_path / "t.tum")]) == 0
+    assert (mine / "notes.txt").read_text() == "user data"
+    assert (tmp_path / ".staging-file").read_text() == "also user data"
+    assert not dead.exists()
+    assert main(["export", str(planned), "--scenario", OPEN_FLOOR, "--format", "json",
+                 "--out", str(tmp_path / ".staging-x.json")]) == 0
+    assert json.loads((tmp_path / ".staging-x.json").read_text())["version"] == 1
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        ".staging-file", ".staging-mine", ".staging-x.json", "t.tum"]
