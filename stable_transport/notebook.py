@@ -2,11 +2,13 @@
 figures as matplotlib ``Figure`` objects (a notebook shows them as they are), and log through
 the standard :mod:`logging` module (logger ``"stable_transport"``, silent unless configured).
 
->>> import stable_transport as st                                   # doctest: +SKIP
->>> result = st.plan("scenarios/open_floor.yaml", seed=1, steps=2000)
->>> rows = result.trajectory.sample()          # numpy arrays: t, x, y, theta, vx, vy, w, ...
->>> fig = st.path_figure(result, "scenarios/open_floor.yaml")   # a matplotlib Figure
->>> cor, sphere = st.map_figures("scenarios/paper_fig9.yaml")
+.. code-block:: python
+
+    import stable_transport as st
+    result = st.plan("scenarios/open_floor.yaml", seed=1, steps=2000)
+    rows = result.trajectory.sample()        # numpy arrays: t, x, y, theta, vx, vy, w, ...
+    fig = st.path_figure(result, "scenarios/open_floor.yaml")  # a matplotlib Figure
+    cor, sphere = st.map_figures("scenarios/paper_fig9.yaml")
 
 These wrap the command line's own functions (:func:`stable_transport.planners.plan.plan`,
 :func:`stable_transport.twist_map.cor_map`, :mod:`stable_transport.plotting`); everything is

@@ -82,3 +82,86 @@ def _private_cache(tmp_path_factory):
         os.environ.pop("STABLE_TRANSPORT_CACHE", None)
     else:
         os.environ["STABLE_TRANSPORT_CACHE"] = old
+
+
+# --- the quick tier: pytest -m "not slow" ---------------------------------------------------
+
+SLOW_MODULES = frozenset({
+    "test_benchmark.py", "test_cone_worker.py", "test_plan_animate.py", "test_planners.py",
+    "test_planning_bounds.py", "test_planning_kernels.py", "test_planning_v2.py",
+    "test_signals.py", "test_simulation.py", "test_simulation_dart.py", "test_sweep.py",
+    "test_sweep_cluster.py",
+})
+"""Modules that plan, simulate, run sweeps on Dask or signal whole command runs: all slow."""
+
+SLOW_TESTS = frozenset("""
+test_animation.py::test_path_gif_frames_size_and_bytes
+test_animation.py::test_sim_gif_frames_and_bytes
+test_api.py::test_plan_takes_a_scenario_or_its_file_and_matches_the_planner
+test_api.py::test_the_readme_notebook_example_runs_as_it_is
+test_cache_integrity.py::test_damaged_bytes_never_change_a_label
+test_cache_integrity.py::test_three_of_86_facets_from_a_partial_write
+test_cache_integrity.py::test_two_processes_writing_the_same_entry
+test_classify.py::test_facets_match_lp_four_parts_cheap_twists
+test_classify.py::test_facets_match_lp_one_part
+test_classify.py::test_facets_match_lp_three_parts
+test_classify.py::test_facets_match_lp_two_parts
+test_classify.py::test_fallback_on_a_big_cone
+test_classify.py::test_fallback_when_cdd_fails
+test_classify.py::test_fallback_when_facets_are_missing
+test_classify.py::test_margin_invariant_under_rigid_motion
+test_classify.py::test_margin_is_scale_free
+test_classify.py::test_margin_means_distance_to_the_cone
+test_classify.py::test_random_frictionless_assemblies
+test_cli.py::test_map_writes_csv_and_figures
+test_cone_exactness.py::test_facets_agree_with_the_float_double_description
+test_cone_exactness.py::test_facets_equal_the_brute_force_exact_ones
+test_cone_exactness.py::test_issue_yaml_through_the_cli
+test_cone_exactness.py::test_margins_are_positive_only_inside_the_exact_cone
+test_cone_exactness.py::test_near_degenerate_fences_never_give_an_inexact_p
+test_cone_exactness.py::test_verification_accepts_and_rejects
+test_exactness_frames.py::test_scaling_by_1e_minus_3_to_1e5_changes_no_label
+test_exactness_frames.py::test_translation_by_1e7_sizes_changes_no_label
+test_exactness_labels.py::test_near_degenerate_contacts_that_raised_solver_errors
+test_exactness_oracle.py::test_near_degenerate_facets_method_never_contradicts_the_exact_problem
+test_exactness_oracle.py::test_near_degenerate_lp_method_never_contradicts_the_exact_problem
+test_exactness_oracle.py::test_shipped_scenario_labels_are_exact
+test_export.py::test_ros2_bag_round_trip
+test_figure_process.py::test_bad_input_is_one_line_even_when_matplotlib_has_something_to_say
+test_figure_process.py::test_map_figures_are_byte_identical_drawn_in_parallel_or_in_process
+test_figure_process.py::test_no_fork_or_no_pickle_means_figures_drawn_in_process
+test_figure_process.py::test_sigterm_while_drawing_leaves_no_process_of_the_run
+test_figure_process.py::test_uniqueness_stays_the_function_after_its_submodule_is_imported
+test_fuzz_api.py::test_json_is_always_strict
+test_fuzz_cli.py::test_classify_with_random_arguments
+test_fuzz_cli.py::test_negative_numbers_in_any_notation
+test_fuzz_cli.py::test_plan_with_random_time_limits_and_seeds
+test_fuzz_csv.py::test_byte_flips_are_refused_or_harmless
+test_fuzz_csv.py::test_malformed_files_exit_2_with_one_line
+test_fuzz_scenario.py::test_random_byte_edits
+test_plotting.py::test_figures_are_byte_identical
+test_properties.py::test_mirror_symmetry
+test_properties.py::test_near_duplicate_contacts_random
+test_properties.py::test_p_and_i_agree_with_brute_force_one_part
+test_properties.py::test_p_and_i_agree_with_brute_force_two_parts
+test_properties.py::test_p_twists_generate_random_support_mixtures
+test_properties.py::test_rigid_change_of_assembly_frame
+test_properties.py::test_scaling_lengths_with_cors_changes_nothing
+test_properties.py::test_scaling_masses_changes_nothing
+test_properties.py::test_translations_u_only_in_the_band_and_match_translation_set
+test_support_conservative.py::test_true_support_wrenches_inside_corner_hull
+test_uniqueness.py::test_enumeration_agrees_with_brute_force
+""".split())
+"""Tests measured at 3.4 s or more (all parameters) in one run at load 14 on 2 cores (about
+0.5 s quiet): ``pytest --durations=60``, 2026-12-23. A test marked ``@pytest.mark.slow`` in its
+file is slow too."""
+
+
+def pytest_collection_modifyitems(config, items):
+    """Mark the slow tier (``SLOW_MODULES``, ``SLOW_TESTS``): ``pytest -m "not slow"`` is the
+    quick tier for everyday work; plain ``pytest`` (README, CI) runs everything."""
+    for item in items:
+        path = Path(str(item.fspath))
+        key = f"{path.name}::{getattr(item, 'originalname', None) or item.name}"
+        if path.parent.name == "tests" and (path.name in SLOW_MODULES or key in SLOW_TESTS):
+            item.add_marker(pytest.mark.slow)

@@ -15,6 +15,13 @@ import json
 import sys
 import warnings
 
+LOESS_POINTS = 150
+"""Fewest samples per planner for which the Progress tab's curve is drawn here: its
+``geom_smooth(method="loess", span=0.1)`` (scikit-misc 0.5) ends the process with a
+segmentation fault on a handful of points (7) and raises "Extrapolation not allowed" at about
+a hundred, whatever the database; three runs of 3 s at OMPL's 0.05 s interval (about 180
+samples) are drawn."""
+
 
 def _strict_json(df) -> None:
     json.dumps(df.to_dicts(), allow_nan=False, default=str)
@@ -30,7 +37,8 @@ def check(db: str) -> dict:
     from plannerarena.widgets import problem_parameter_filter
 
     raw = load_database(db)
-    done = {"experiments": 0, "performance": 0, "progress": 0, "parameters": raw["parameters"]}
+    done = {"experiments": 0, "performance": 0, "progress": 0, "progress_drawn": 0,
+            "parameters": raw["parameters"]}
     _strict_json(raw["experiments"].transpose(include_header=True))  # "Benchmark setup" tab
     for problem in raw["problem_names"]:
         exp_data = raw["runs"].filter(pl.col("experiment") == problem)
@@ -75,15 +83,17 @@ def check(db: str) -> dict:
                     left_on="runid", right_on="id"),
                 param_values)
             for attr in raw["progress"].columns[2:]:
-                if pdf.is_empty():
-                    continue
+                done["progress"] += 1  # the tab's data frame (its query failed before)
+                points = pdf.filter(pl.col(attr).is_not_null()).group_by("planner").len()
+                if points.is_empty() or points["len"].min() < LOESS_POINTS:
+                    continue  # scikit-misc's loess crashes the process on a few points
                 plot = (p9.ggplot(pdf, p9.aes(x="time", y=attr, color="planner",
                                               fill="planner"))
                         + p9.geom_smooth(na_rm=True, method="loess", span=0.1, se=False))
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore")
                     plot.draw()
-                done["progress"] += 1
+                done["progress_drawn"] += 1
         done["experiments"] += 1
     return done
 

@@ -557,4 +557,25 @@ def test_planner_arena_itself_shows_every_tab_of_our_database(bench):
     assert run.returncode == 0, run.stderr
     done = json.loads(run.stdout)
     assert done["experiments"] == 2 and done["parameters"] == []
-    assert done["progress"] >= 1 and done["performance"] >= 2 * 20
+    assert done["progress"] == 2 and done["performance"] >= 2 * 20
+
+
+@pytest.mark.slow
+def test_planner_arena_draws_the_progress_curve_of_runs_of_a_few_seconds(tmp_path):
+    """Three SST runs of 3.5 s: about 60 fixed-interval samples each, enough for the Progress
+    tab's loess curve, which Planner Arena's own code draws."""
+    import json
+    import subprocess
+
+    python = _plannerarena_python()
+    if python is None:
+        pytest.skip("Planner Arena is not installed (pip install plannerarena, or set "
+                    "PLANNERARENA_PYTHON)")
+    out = tmp_path / "bench"
+    assert main(["benchmark", str(shipped_path("open_floor")), "--out", str(out), "--planners",
+                 "sst", "--runs", "3", "--time-limit", "3.5", "--seed", "1"]) == 0
+    run = subprocess.run([python, str(ROOT / "tests" / "plannerarena_check.py"),
+                          str(out / "benchmark.db")], capture_output=True, text=True,
+                         timeout=600)
+    assert run.returncode == 0, run.stderr
+    assert json.loads(run.stdout)["progress_drawn"] == 1
