@@ -462,8 +462,42 @@ def load_cases(paths: Sequence[str]) -> list[BenchmarkCase]:
     return cases
 
 
+def previous_logs(out) -> tuple[str, ...]:
+    """The ``<experiment>.log`` files of the benchmark set already in ``out``: the experiments
+    its ``benchmark.db`` lists, whose log is there and starts as OMPL's does (``OMPL version``).
+    They belong to that run's set: a new set replaces them (``ompl_benchmark_statistics.py
+    *.log`` must not merge a stale one), and nothing else is touched."""
+    import sqlite3  # noqa: PLC0415
+
+    db = Path(out) / "benchmark.db"
+    if not db.is_file():
+        return ()
+    try:
+        conn = sqlite3.connect(f"file:{db}?mode=ro", uri=True)
+        try:
+            names = [r[0] for r in conn.execute("SELECT name FROM experiments")]
+        finally:
+            conn.close()
+    except sqlite3.Error:
+        return ()
+    logs = []
+    for name in names:
+        if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z][A-Za-z0-9_]*", name):
+            continue
+        log = Path(out) / f"{name}.log"
+        try:
+            with open(log, "rb") as fh:
+                if log.is_file() and not log.is_symlink() and \
+                        fh.read(13) == b"OMPL version ":
+                    logs.append(log.name)
+        except OSError:
+            continue
+    return tuple(sorted(set(logs)))
+
+
 def write_outputs(experiments: Sequence[Experiment], out) -> dict[str, Path]:
-    """The logs, database, summary and figure, moved into ``out`` as one set."""
+    """The logs, database, summary and figure, moved into ``out`` as one set (replacing the
+    previous set there, its logs included: :func:`previous_logs`)."""
     from stable_transport.outputs import output_set  # noqa: PLC0415
 
     from .benchmark_db import write_database, write_log  # noqa: PLC0415
@@ -471,7 +505,8 @@ def write_outputs(experiments: Sequence[Experiment], out) -> dict[str, Path]:
 
     names = ("benchmark.db", "summary.csv", "benchmark.png") + tuple(
         f"{e.name}.log" for e in experiments)
-    with output_set(out, names) as stage:
+    stale = tuple(n for n in previous_logs(out) if n not in names)
+    with output_set(out, names + stale) as stage:
         for e in experiments:
             write_log(e, stage / f"{e.name}.log")
         write_database(experiments, stage / "benchmark.db")

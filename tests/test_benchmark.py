@@ -579,3 +579,22 @@ def test_planner_arena_draws_the_progress_curve_of_runs_of_a_few_seconds(tmp_pat
                          timeout=600)
     assert run.returncode == 0, run.stderr
     assert json.loads(run.stdout)["progress_drawn"] == 1
+
+
+def test_a_new_benchmark_set_replaces_the_old_logs_too(bench, tmp_path):
+    """benchmark left an older run's open_floor.log beside the new benchmark.db, and
+    ``ompl_benchmark_statistics.py *.log`` then merged stale results (issue 20 M-6); a log
+    that is not the previous set's (the user's own) stays."""
+    import shutil
+
+    out = tmp_path / "out"
+    shutil.copytree(bench, out)  # the set of two experiments
+    (out / "mine.log").write_text("OMPL version 1.7.0\nmy own notes\n")
+    assert main(["benchmark", str(shipped_path("blocked_goal")), "--out", str(out),
+                 "--planners", "rrt", "--runs", "1", "--time-limit", "60", "--seed", "1",
+                 "--steps", "200"]) == 0
+    assert sorted(p.name for p in out.iterdir()) == [
+        "benchmark.db", "benchmark.png", "blocked_goal.log", "mine.log", "summary.csv"]
+    db = sqlite3.connect(out / "benchmark.db")
+    assert [r[0] for r in db.execute("SELECT name FROM experiments")] == ["blocked_goal"]
+    db.close()
