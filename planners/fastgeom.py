@@ -261,25 +261,62 @@ def compiled_now() -> bool:
                for f in (motion_free, steer, gate_stage, propagate, pose_hits))
 
 
+def _cached(kernel) -> bool:
+    """Whether numba's on-disk cache holds a compiled copy of ``kernel`` for this source (its
+    index exists and matches the source file; numba's own loader, read before the call)."""
+    try:
+        return bool(kernel._cache._cache_file._load_index())
+    except Exception:  # noqa: BLE001 - numba internals moved: assume it compiles
+        return False
+
+
 def warm_up() -> float:
-    """Compile (first run on a machine: about 10 s of CPU) or load (about 0.3 s) the kernels;
-    returns the seconds it took."""
+    """Compile (first run on a machine: about 12 s of CPU) or load (about 0.3 s) the kernels;
+    returns the seconds it took. Before compiling, and after each kernel compiled, a one-line
+    note goes to the command line (``stable_transport.cache`` notes; the ``stable_transport``
+    logger too), so a first run does not sit silent."""
     if _WARM:
         return 0.0
+    import logging  # noqa: PLC0415
+
+    from stable_transport.cache import _note  # noqa: PLC0415
+
     t0 = time.perf_counter()
     g = pack_world([np.array([[0.0, 0], [1, 0], [1, 1]])], [np.array([[5.0, 5], [6, 5], [6, 6]])],
                    (-10.0, -10.0), (10.0, 10.0), 1.5)
-    pose_hits(g, 0.0, 0.0, 0.0)
-    motion_free(g, 0.1, 0.0, 0.0, 0.0, 1.0, 0.0, 0.1, 2.0)
-    propagate(g, 0.1, 0.0, 0.0, 0.0, 1.0, 0.0, 0.1, 2.0)
-    segments_meet(0.0, 0.0, 1.0, 1.0, 0.0, 1.0, 1.0, 0.0)
     turns = np.array([[1.0, -1.0, 0.5], [1.0, 1.0, -0.5]])
     pushes = np.array([[1.0, 0.0, 0.0], [0.7, 0.7, 0.0]])
     poly = np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])
-    steer(g, 0.1, turns, pushes, poly, np.eye(3), 1.0, False, 1.0, 1.0, 0.05,
-          np.array([0.0, 0.0, 0.0]), np.array([2.0, 1.0, 0.5]), math.inf, 4, 1e-6)
     x = np.array([0.0, 1.0])
-    gate_stage(x, x, x, x, x, x, x, 0.1, 0.1, 0.1, 1.0, 1.0)
+    calls = [
+        (segments_meet, lambda: segments_meet(0.0, 0.0, 1.0, 1.0, 0.0, 1.0, 1.0, 0.0)),
+        (pose_hits, lambda: pose_hits(g, 0.0, 0.0, 0.0)),
+        (motion_free, lambda: motion_free(g, 0.1, 0.0, 0.0, 0.0, 1.0, 0.0, 0.1, 2.0)),
+        (propagate, lambda: propagate(g, 0.1, 0.0, 0.0, 0.0, 1.0, 0.0, 0.1, 2.0)),
+        (steer, lambda: steer(g, 0.1, turns, pushes, poly, np.eye(3), 1.0, False, 1.0, 1.0,
+                              0.05, np.array([0.0, 0.0, 0.0]), np.array([2.0, 1.0, 0.5]),
+                              math.inf, 4, 1e-6)),
+        (gate_stage, lambda: gate_stage(x, x, x, x, x, x, x, 0.1, 0.1, 0.1, 1.0, 1.0)),
+    ]
+    pending = [k for k, _ in calls if not _cached(k)]
+    log = logging.getLogger("stable_transport")
+
+    def say(message: str) -> None:
+        _note(message)
+        log.info(message)
+
+    if pending:
+        say(f"compiling {len(pending)} planning kernels with numba (first run on this machine "
+            "or after an update: about 12 s of CPU, once, longer on a busy machine; later "
+            "runs load them from numba's cache)")
+    done = 0
+    for kernel, call in calls:
+        t = time.perf_counter()
+        call()
+        if kernel in pending:
+            done += 1
+            say(f"planning kernel {done}/{len(pending)} compiled: "
+                f"{getattr(kernel, '__name__', 'kernel')} ({time.perf_counter() - t:.1f} s)")
     _WARM.append(True)
     return time.perf_counter() - t0
 

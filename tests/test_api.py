@@ -112,3 +112,28 @@ class _FakePandas:
 
         def __getitem__(self, key):
             return self._data[key]
+
+
+def test_the_build_refuses_an_unsupported_python_early_with_what_to_do():
+    """pip 24.2 on Python 3.13 downloaded numpy and scipy, then failed on ompl==1.7.0 (issue
+    19.7): the build backend refuses first, saying which Python to use."""
+    sys.path.insert(0, str(ROOT / "buildtools"))
+    try:
+        import stable_transport_build as backend
+    finally:
+        sys.path.remove(str(ROOT / "buildtools"))
+    for ok in ((3, 10), (3, 11), (3, 12)):
+        backend.check_python(ok)
+    for bad in ((3, 9), (3, 13), (3, 14)):
+        with pytest.raises(SystemExit, match=r"CPython 3\.10 to 3\.12.*python3\.12 -m venv"):
+            backend.check_python(bad)
+    try:
+        import tomllib
+    except ImportError:  # pragma: no cover - Python 3.10
+        tomllib = pytest.importorskip("tomli")
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text())
+    assert project["build-system"]["build-backend"] == "stable_transport_build"
+    assert project["project"]["requires-python"] == ">=3.10,<3.13"  # the same bounds
+    for hook in ("build_wheel", "build_sdist", "build_editable", "get_requires_for_build_wheel",
+                 "prepare_metadata_for_build_wheel"):
+        assert callable(getattr(backend, hook)), hook
