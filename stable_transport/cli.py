@@ -106,6 +106,9 @@ def build_parser() -> argparse.ArgumentParser:
         prog="stable-transport",
         description="Stable transport of planar assemblies by pushing: P/I/U labels of pushing "
                     "motions, twist-space maps and stable-push path planning.")
+    from . import __version__
+
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     p = sub.add_parser("classify", help="label one pushing motion P, I or U",
@@ -231,10 +234,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--format", required=True, choices=("ros2-bag", "tum", "json"),
                    help="ros2-bag (needs pip install 'stable-transport[ros]'), tum or json")
     p.add_argument("--out", required=True, metavar="PATH",
-                   help="output file (tum, json) or bag directory (ros2-bag)")
+                   help="output file (tum, json; - for standard output) or bag directory "
+                        "(ros2-bag), in a directory that exists")
     p.add_argument("--frame", default="map", metavar="NAME",
                    help="frame_id of the poses (default map)")
     _add_force_option(p)
+    p.add_argument("--storage", choices=("sqlite3", "mcap"), default=None,
+                   help="ros2-bag storage (default sqlite3; mcap is Jazzy's default)")
+    p.add_argument("--stamp-offset", type=_finite, default=0.0, metavar="S",
+                   help="seconds added to every ros2-bag stamp (tf2 reads 0 as 'latest')")
     p.set_defaults(run=cmd_export, out_is_dir=False)
 
     p = sub.add_parser("sweep", help="evaluate many variants of a scenario on Dask",
