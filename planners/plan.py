@@ -819,6 +819,9 @@ def run_plan_cli(args) -> int:
     bar = _Progress()
     try:
         scenario = load_scenario(args.scenario)
+        from stable_transport.cli import warn_fragile  # noqa: PLC0415
+
+        warn_fragile(scenario.assembly)  # nearly opposite friction edges: P narrowed (issue 21)
         result = plan(scenario, planner=getattr(args, "planner", None),
                       time_limit=getattr(args, "time_limit", None),
                       seed=getattr(args, "seed", None), steps=getattr(args, "steps", None),

@@ -328,6 +328,16 @@ def _load_with_cone(path, args: argparse.Namespace | None = None):
     return scenario
 
 
+def warn_fragile(assembly) -> None:
+    """One warning line on standard error when the assembly's cone is fragile
+    (cone.p_assembly: P only where a narrowed cone proves it)."""
+    from .cone import p_assembly
+
+    note = p_assembly(assembly)[1]
+    if note:
+        print(f"warning: {note}", file=sys.stderr)
+
+
 def _load(path: str):
     from .scenario import load_scenario
 
@@ -446,6 +456,7 @@ def cmd_classify(args: argparse.Namespace) -> int:
         "solver_status": "ok",  # a solver failure is an error (exit 1), never a label
         "lp_solves": int(getattr(result, "lp_solves", 0)),
         "note": result.note or None,
+        "fragile": getattr(result, "fragile", "") or None,
     }
     from .uniqueness import uniqueness  # is sticking the only consistent contact mode?
 
@@ -511,6 +522,7 @@ def _map_run(args: argparse.Namespace, figures) -> int:
             raise ScenarioError(str(exc), file=args.scenario, key="--region/--resolution") from None
     from .cone import wrench_cone
 
+    warn_fragile(scenario.assembly)
     if wrench_cone(scenario.assembly).A is None:
         print("note: the wrench cone's facets could not be computed; rotations were labelled "
               "by linear programs (I or U only when the P enumeration is too large)",

@@ -11,10 +11,11 @@ the paper's equality constraints). With an orthonormal basis U of lin(K) and N o
 complement, x is in K iff ``N^T x = 0`` and ``A (U^T x) <= 0``, where the rows of A are the
 facet normals of the full-dimensional cone U^T K in R^k.
 
-K is that of the contacts with near-equal normals, points and friction merged (exact.py,
-below 1e-9); k is the exact rank, and the facets are computed in exact integer arithmetic
-(Normaliz) and verified before they are kept (facets.py): ``A`` is not None only when
-``verification.ok`` (docs/exactness.md, "The wrench cone's facets").
+K is that of the contacts exactly as given (exact.py: floats read as rationals, nothing
+merged, issue 21); fragile geometry (nearly opposite friction edges) narrows the cone a P
+must hold in (:func:`p_assembly`); k is the exact rank, and the facets are computed in exact
+integer arithmetic (Normaliz) and verified before they are kept (facets.py): ``A`` is not
+None only when ``verification.ok`` (docs/exactness.md, "The wrench cone's facets").
 """
 
 from __future__ import annotations
@@ -293,22 +294,21 @@ def wrench_cone(assembly: Assembly, *, facets: bool = True,
 
 
 def _build(assembly: Assembly, facets: bool, time_limit: float) -> WrenchCone:
-    """Snap the contacts (exact.py), build the float generators, lin(K) (its dimension
-    exact), and with ``facets`` the exact facets, verified (facets.py) before they are kept."""
-    from .exact import exact_generators, normalized_columns, snap_contacts
+    """Read the contacts exactly as given (exact.py: no merging), build the float generators,
+    lin(K) (its dimension exact), and with ``facets`` the exact facets, verified
+    (facets.py) before they are kept."""
+    from .exact import exact_generators, normalized_columns
     from .facets import exact_rank
 
     n = assembly.n_parts
-    snapped, report = snap_contacts(assembly)
-    merged = report.normals + report.points + report.mus
     T = normalization(assembly)
-    ex = exact_generators(snapped)
+    ex = exact_generators(assembly)
     rows = ex.matrix()
-    if len(pushing_generators(snapped).T) != ex.n:  # pushing_generators changed its columns
+    if len(pushing_generators(assembly).T) != ex.n:  # pushing_generators changed its columns
         raise SolverError("the exact generators do not match pushing_generators",
                           solver="exact", status="columns")
     # float generators rounded from the exact ones (no cancellation far from the origin)
-    G = normalized_columns(ex, snapped)
+    G = normalized_columns(ex, assembly)
     if G.shape[1]:
         G = G / np.linalg.norm(G, axis=0)
         k = exact_rank(rows)
@@ -316,20 +316,19 @@ def _build(assembly: Assembly, facets: bool, time_limit: float) -> WrenchCone:
         k_float = int(np.sum(s > RANK_TOL * s[0])) if len(s) else 0
         if k_float == k:
             U, N = u[:, :k], u[:, k:]
-        else:  # a near-dependency above the snapping tolerances: lin(K) from exact data
-            U, N = _exact_span(rows, snapped, ex, k)
+        else:  # a near-dependency the float SVD misjudges: lin(K) from exact data
+            U, N = _exact_span(rows, assembly, ex, k)
     else:
         U, N, k = np.eye(3 * n), np.zeros((3 * n, 0)), 0
     A, ver = None, NOT_COMPUTED
     if facets:
-        A, ver = _verified_facets(G, U, rows, k, snapped, ex, time_limit)
-    ver = ver.replace(snapped=merged)
+        A, ver = _verified_facets(G, U, rows, k, assembly, ex, time_limit)
     if A is not None:
         ver = ver.replace(digest=array_digest(T, G, U, N, A))
     return WrenchCone(T=T, G=G, U=U, N=N, A=A, n_parts=n, verification=ver)
 
 
-def _exact_span(rows, snapped: Assembly, ex, k: int) -> tuple[np.ndarray, np.ndarray]:
+def _exact_span(rows, asm: Assembly, ex, k: int) -> tuple[np.ndarray, np.ndarray]:
     """Orthonormal bases U (3n, k) of lin(K) and N of its complement from the exact
     equations (the integer null space of G^T), mapped to normalized coordinates."""
     from .exact import to_float_rows, to_normalized
@@ -337,7 +336,7 @@ def _exact_span(rows, snapped: Assembly, ex, k: int) -> tuple[np.ndarray, np.nda
 
     D = len(rows)
     E = exact_nullspace([list(c) for c in ex.columns])  # x with g . x = 0 for every g
-    En = to_normalized(to_float_rows(E), snapped, ex.ref) if E else np.zeros((0, D))
+    En = to_normalized(to_float_rows(E), asm, ex.ref) if E else np.zeros((0, D))
     q, _ = np.linalg.qr(np.hstack([En.T, np.eye(D)]))
     return q[:, len(E):], q[:, :len(E)]
 
@@ -354,7 +353,7 @@ def _pruned(G: np.ndarray, columns) -> list[int]:
     return [keep[j] for j in prune_redundant(G[:, keep], indices=True)]
 
 
-def _engine(G, rows, k, snapped, ex, time_limit, attempt: int = 0):
+def _engine(G, rows, k, asm, ex, time_limit, attempt: int = 0):
     """Exact facets of K from the engine: (EngineResult, the generators it was given, in
     order) or (None, why). The generators are pruned by float LPs first; one that the
     exact answer puts outside (or off lin(K)) is given back and the engine runs again."""
@@ -366,7 +365,7 @@ def _engine(G, rows, k, snapped, ex, time_limit, attempt: int = 0):
     t = time.monotonic()
     seconds = 0.0
     while True:
-        order = pusher_first_order(G[:, keep], snapped.n_parts)
+        order = pusher_first_order(G[:, keep], asm.n_parts)
         given = [keep[j] for j in order]
         left = time_limit - (time.monotonic() - t)
         try:
@@ -392,18 +391,18 @@ def _engine(G, rows, k, snapped, ex, time_limit, attempt: int = 0):
     return dataclasses.replace(res, seconds=seconds), given
 
 
-def _float_facets_of(H, equations, snapped, ex, U) -> np.ndarray:
+def _float_facets_of(H, equations, asm, ex, U) -> np.ndarray:
     """Unit float normals in U coordinates of exact hyperplanes ``h . x_raw >= 0``."""
     from .exact import reduce_modulo, to_float_rows, to_normalized
 
     if not H:
         return np.zeros((0, U.shape[1]))
-    a = -to_normalized(to_float_rows(reduce_modulo(H, equations)), snapped, ex.ref) @ U
+    a = -to_normalized(to_float_rows(reduce_modulo(H, equations)), asm, ex.ref) @ U
     norm = np.linalg.norm(a, axis=1, keepdims=True)
     return a / np.where(norm > 0, norm, 1.0)
 
 
-def _verified_facets(G, U, rows, k, snapped, ex, time_limit):
+def _verified_facets(G, U, rows, k, asm, ex, time_limit):
     """(A, verification): exact facets and the checks of facets.verify_facets; A is None
     unless every check passed."""
     import time
@@ -418,12 +417,12 @@ def _verified_facets(G, U, rows, k, snapped, ex, time_limit):
     failed = []
     for attempt in range(ENGINE_ATTEMPTS):  # a list that fails verification: run again
         left = time_limit - (time.monotonic() - t)
-        res, given = _engine(G, rows, k, snapped, ex, left, attempt) if left > 0 else (
+        res, given = _engine(G, rows, k, asm, ex, left, attempt) if left > 0 else (
             None, f"the facet computation took longer than {time_limit:g} s")
         if res is None:
             return None, FacetVerification(ok=False, method=method, reason="; ".join(
                 failed + [given])).timed(engine_seconds=time.monotonic() - t)
-        A = _float_facets_of(res.hyperplanes, res.equations, snapped, ex, U)
+        A = _float_facets_of(res.hyperplanes, res.equations, asm, ex, U)
         checked = verify_facets(res.hyperplanes, res.equations, rows, k, A, U.T @ G,
                                 subspace=res.subspace, method=method,
                                 engine_seconds=res.seconds, extreme=given)
@@ -436,3 +435,29 @@ def _verified_facets(G, U, rows, k, snapped, ex, time_limit):
     elif failed:
         v = v.replace(reason="; ".join(failed))
     return checked.A, v
+
+
+def p_assembly(assembly: Assembly) -> tuple[Assembly | None, str]:
+    """The assembly whose wrench cone a P label must hold in, and a one-line note.
+
+    Normally the assembly itself (note ''). When its geometry is fragile
+    (:func:`stable_transport.exact.fragility`: friction edges of two contacts on the same parts
+    opposite up to round-off, so the last bits of the input decide whether K contains their
+    line, often force closure), the narrowed assembly of :func:`stable_transport.exact.narrowed`,
+    whose cone lies inside K: P only where that smaller cone proves it, and I still from K
+    itself (exact for the input as given). None when no narrowed cone is free of the
+    fragility: then nothing is P. Cached on the assembly."""
+    return assembly.cached(("p_assembly",), lambda: _p_assembly(assembly))
+
+
+def _p_assembly(assembly: Assembly) -> tuple[Assembly | None, str]:
+    from .exact import fragility, narrowed
+
+    frag = fragility(assembly)
+    if not frag.any:
+        return assembly, ""
+    inner = narrowed(assembly, frag)
+    note = frag.note(assembly)
+    if inner is None:
+        note += " (no narrowed cone is free of it: no twist is labelled P)"
+    return inner, note

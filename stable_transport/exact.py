@@ -1,17 +1,14 @@
-"""Exact rational data of the wrench cone K: snapped contacts and integer generators.
+"""Exact rational data of the wrench cone K: contacts read exactly, integer generators.
 
 The facets of K are computed on exact integers (``facets.py``), so the face structure is that
 of one well-defined *exact geometry* (docs/exactness.md):
 
-1. :func:`snap_contacts` merges what is equal up to noise: unit contact normals within
-   ``SNAP_ANGLE`` rad of each other become the same normal, contact points closer than
-   ``SNAP_LENGTH`` times the assembly size become the same point, friction coefficients
-   within ``SNAP_MU`` of each other (or of 0) become equal (or 0). Everything farther apart is
-   kept, and handled exactly.
+1. Nothing is merged (issue 21: merging near-equal normals, points or friction could
+   enlarge K). Fragile geometry, friction edges of two contacts opposite up to round-off,
+   is found by :func:`fragility` and narrowed by :func:`narrowed` (a sub-cone for P).
 2. Every float is read as a rational (:func:`rational`): its shortest decimal repr when that
-   is short (``0.45 -> 9/20``), else the nearest point of a binary grid 2^-40 times its scale
-   (the assembly size for lengths). The same float always gives the same rational, so exact
-   coincidences of the input survive.
+   is short (``0.45 -> 9/20``), else the float itself, exactly. The same float always gives
+   the same rational, so exact coincidences of the input survive.
 3. :func:`exact_generators` builds the generators of Section V in those rationals, with the
    edge forces ``n +- mu t`` (positive multiples of the unit edges ``cos(g) n +- sin(g) t``,
    ``g = atan mu``) and, per part, the moment about ``ref_i`` (the CM read as rationals),
@@ -34,97 +31,28 @@ import numpy as np
 
 from .model import PUSHER, Assembly, Contact
 
-SNAP_ANGLE = 1e-9
-"""Unit contact normals closer than this (radians) are merged into one direction."""
-SNAP_LENGTH = 1e-9
-"""Contact points closer than this times the assembly size are merged into one point."""
-SNAP_MU = 1e-9
-"""Friction coefficients closer than this (absolute) are merged; below it, mu is 0."""
-
-
 NICE_DENOMINATOR = 1 << 20
 """Floats whose shortest decimal has at most this denominator are read as that decimal."""
-GRID_BITS = 40
-"""Other floats are rounded to a binary grid of 2^-GRID_BITS times their scale."""
 
 
 def rational(x: float, scale: float = 1.0) -> Fraction:
-    """The exact value this module reads for the float ``x`` of magnitude ~``scale``: the
-    shortest decimal repr when it has a small denominator (``rational(0.45) == 9/20``: what a
-    person typed), else the nearest point of the grid 2^(ceil(log2 scale) - GRID_BITS)
-    (at most 4.6e-13 scale away; CAD decimals of 16 digits made Normaliz crash with SIGFPE).
-    A function of the float: equal floats give equal rationals."""
+    """The exact value this module reads for the float ``x``: the shortest decimal repr when
+    it has a small denominator (``rational(0.45) == 9/20``: what a person typed), else the
+    float itself, exactly (``Fraction(x)``: a dyadic rational). Nothing is rounded, so the
+    cone is that of the input as given (issue 21; until then CAD floats were rounded to a
+    2^-40 grid, which decided near-opposite friction edges by the grid). ``scale`` is kept
+    for callers and ignored. A function of the float: equal floats give equal rationals."""
+    del scale
     r = Fraction(repr(float(x)))
     if r.denominator <= NICE_DENOMINATOR:
         return r
-    q = Fraction(2) ** (math.ceil(math.log2(scale)) - GRID_BITS if scale > 0 else -GRID_BITS)
-    return round(Fraction(float(x)) / q) * q
-
-
-@dataclass(frozen=True)
-class SnapReport:
-    """What :func:`snap_contacts` merged: counts of normals, points and mu values that moved,
-    and the largest move of each (radians, assembly-size units, absolute)."""
-
-    normals: int = 0
-    points: int = 0
-    mus: int = 0
-    max_angle: float = 0.0
-    max_length: float = 0.0
-    max_mu: float = 0.0
-
-    @property
-    def any(self) -> bool:
-        return bool(self.normals or self.points or self.mus)
+    return Fraction(float(x))
 
 
 def assembly_size(assembly: Assembly) -> float:
-    """The largest extent of the parts (the length scale of snapping and of :func:`rational`)."""
+    """The largest extent of the parts (the length scale of :func:`fragility_tolerance`)."""
     pts = np.vstack([p.polygon for p in assembly.parts])
     return float(np.ptp(pts, axis=0).max()) or 1.0
-
-
-def _angle_between(m: np.ndarray, n: np.ndarray) -> float:
-    return abs(float(np.arctan2(m[0] * n[1] - m[1] * n[0], m @ n)))
-
-
-def _snap(value, reps: list, distance, tol: float, rep: dict, count: str, worst: str):
-    """The first of ``reps`` within ``tol`` of ``value`` (a move is counted in ``rep[count]``
-    and its size in ``rep[worst]``), else ``value`` itself, which joins ``reps``."""
-    for r in reps:
-        d = distance(r, value)
-        if d <= tol:
-            if not np.array_equal(r, value):
-                rep[count] += 1
-                rep[worst] = max(rep[worst], d)
-            return r
-    reps.append(value)
-    return value
-
-
-def snap_contacts(assembly: Assembly) -> tuple[Assembly, SnapReport]:
-    """The assembly with near-equal contact data merged (module docstring, item 1). Greedy in
-    contact order: each value joins the first earlier representative within the tolerance,
-    so a merged value moves by at most the tolerance. Returns the assembly itself when
-    nothing moved."""
-    size = assembly_size(assembly)
-    normals: list[np.ndarray] = []
-    points: list[np.ndarray] = []
-    mus: list[float] = [0.0]  # a tiny friction snaps to frictionless first
-    rep = {"normals": 0, "points": 0, "mus": 0, "max_angle": 0.0, "max_length": 0.0,
-           "max_mu": 0.0}
-    out = []
-    for c in assembly.contacts:
-        n = _snap(c.normal, normals, _angle_between, SNAP_ANGLE, rep, "normals", "max_angle")
-        x = _snap(c.point, points, lambda q, p: float(np.hypot(*(q - p))) / size, SNAP_LENGTH,
-                  rep, "points", "max_length")
-        mu = _snap(c.mu, mus, lambda v, m: abs(v - m), SNAP_MU, rep, "mus", "max_mu")
-        out.append(c if (n is c.normal and x is c.point and mu == c.mu)
-                   else Contact(c.part, c.other, x, n, mu))
-    report = SnapReport(**rep)
-    if not report.any and all(a is b for a, b in zip(out, assembly.contacts, strict=True)):
-        return assembly, report
-    return Assembly(assembly.parts, assembly.pusher, out, assembly.gravity), report
 
 
 @dataclass(frozen=True)
@@ -266,3 +194,139 @@ def reduce_modulo(rows: list, equations: list) -> list:
     num, _ = (eye - P).numer_denom()
     out = (flint.fmpz_mat(rows) * num).tolist()
     return [[int(v) for v in r] for r in out]
+
+
+# --------------------------------------------------------------------------- fragile geometry
+
+FRAGILE_TOL = 1e-9
+"""Friction edges (or frictionless normals) of two contacts that act on the same parts and
+are opposite up to this much, measured in normalized wrench units (the angle times
+``1 + |p - c| / r``), but not exactly, make the cone *fragile*: whether K contains the line
+they nearly span (often: force closure) is decided by the last bits of the input. Raised to
+``FRAGILE_ULPS`` ulps of the frame's largest coordinate over the assembly size when the
+assembly lies far from its origin (the float noise of normals computed there)."""
+FRAGILE_ULPS = 1024.0
+
+
+@dataclass(frozen=True)
+class FragilePair:
+    """Two contacts (indices into ``assembly.contacts``) with nearly opposite edges."""
+
+    a: int
+    b: int
+    deviation: float
+    """Angle from exact opposition times ``1 + |p - c| / r`` (normalized wrench units)."""
+
+
+@dataclass(frozen=True)
+class Fragility:
+    """What :func:`fragility` found: the pairs and the tolerance they were held to."""
+
+    pairs: tuple[FragilePair, ...]
+    tolerance: float
+
+    @property
+    def any(self) -> bool:
+        return bool(self.pairs)
+
+    def contacts(self) -> list[int]:
+        return sorted({i for p in self.pairs for i in (p.a, p.b)})
+
+    def note(self, assembly: Assembly) -> str:
+        """One line naming the contacts (empty when not fragile)."""
+        if not self.pairs:
+            return ""
+        names = [p.name for p in assembly.parts]
+
+        def who(i):
+            c = assembly.contacts[i]
+            other = "pusher" if c.other == PUSHER else names[c.other]
+            return f"#{i} ({names[c.part]}-{other})"
+
+        worst = max(p.deviation for p in self.pairs)
+        pairs = ", ".join(f"{who(p.a)} and {who(p.b)}" for p in self.pairs[:4])
+        more = f" and {len(self.pairs) - 4} more pair(s)" if len(self.pairs) > 4 else ""
+        return (f"fragile geometry: contacts {pairs}{more} have friction edges within "
+                f"{worst:.2g} (tolerance {self.tolerance:.2g}) of opposite, so round-off "
+                "decides whether the cone contains their line; P only where the cone with "
+                "those contacts narrowed proves it")
+
+
+def fragility_tolerance(assembly: Assembly) -> float:
+    """``max(FRAGILE_TOL, FRAGILE_ULPS eps R / L)``: R the largest coordinate (distance of the
+    assembly from its frame's origin), L the assembly size."""
+    pts = [p.polygon for p in assembly.parts] + [c.point[None] for c in assembly.contacts]
+    R = float(np.abs(np.vstack(pts)).max())
+    return max(FRAGILE_TOL, FRAGILE_ULPS * float(np.finfo(float).eps) * R / assembly_size(assembly))
+
+
+def _edges(c: Contact) -> list[tuple[Fraction, Fraction]]:
+    nx, ny = rational(c.normal[0]), rational(c.normal[1])
+    if c.mu == 0:
+        return [(nx, ny)]
+    mu = rational(c.mu)
+    return [(nx - mu * ny, ny + mu * nx), (nx + mu * ny, ny - mu * nx)]
+
+
+def fragility(assembly: Assembly) -> Fragility:
+    """Pairs of contacts on the same parts (both on the pusher and part i, or both between
+    parts i and j) with an edge of one within the tolerance of opposite to an edge of the
+    other, but not exactly opposite in the exact reading (:func:`rational`)."""
+    tol = fragility_tolerance(assembly)
+    groups: dict[tuple, list] = {}
+    for ci, c in enumerate(assembly.contacts):
+        if c.other == PUSHER:
+            key, sign, on = (c.part,), 1, (c.part,)
+        else:
+            key = (min(c.part, c.other), max(c.part, c.other))
+            sign, on = (1 if c.part == key[0] else -1), key
+        lever = max(float(np.hypot(*(c.point - assembly.parts[i].cm)))
+                    / assembly.parts[i].support_radius for i in on)
+        edges = [(sign * ex, sign * ey) for ex, ey in _edges(c)]
+        groups.setdefault(key, []).append((ci, edges, lever))
+    pairs = []
+    for members in groups.values():
+        for x in range(len(members)):
+            for y in range(x + 1, len(members)):
+                (ia, ea, la), (ib, eb, lb) = members[x], members[y]
+                worst = None
+                for ax, ay in ea:
+                    for bx, by in eb:
+                        cross = ax * by - ay * bx
+                        dot = ax * bx + ay * by
+                        if dot >= 0 or cross == 0:
+                            continue
+                        angle = abs(math.atan2(float(cross), float(-dot)))
+                        dev = angle * (1.0 + max(la, lb))
+                        if dev <= tol and (worst is None or dev > worst):
+                            worst = dev
+                if worst is not None:
+                    pairs.append(FragilePair(ia, ib, worst))
+    return Fragility(tuple(pairs), tol)
+
+
+def narrowed(assembly: Assembly, frag: Fragility) -> Assembly | None:
+    """A sub-cone assembly for fragile geometry: each contact of a fragile pair with friction
+    gets its friction angle narrowed by ``2 tol / (1 + |p - c| / r)`` (its edges turn towards
+    its normal: their cone is a subset of the old one), a frictionless one is dropped (its
+    generator removed: a subset too). So its wrench cone lies inside the given one, and a P
+    there is a P of the given contacts. None when the result is still fragile."""
+    if not frag.any:
+        return assembly
+    out = []
+    flagged = set(frag.contacts())
+    for ci, c in enumerate(assembly.contacts):
+        if ci not in flagged:
+            out.append(c)
+            continue
+        if c.mu == 0:
+            continue
+        on = (c.part,) if c.other == PUSHER else (c.part, c.other)
+        lever = max(float(np.hypot(*(c.point - assembly.parts[i].cm)))
+                    / assembly.parts[i].support_radius for i in on)
+        g = math.atan(c.mu) - 2.0 * frag.tolerance / (1.0 + lever)
+        mu = math.tan(g) * (1 - 1e-12) if g > 0 else 0.0
+        if mu > 0:
+            out.append(Contact(c.part, c.other, c.point, c.normal, mu))
+    inner = Assembly(assembly.parts, assembly.pusher, out, assembly.gravity)
+    return None if fragility(inner).any else inner

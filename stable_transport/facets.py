@@ -60,8 +60,8 @@ class FacetVerification:
     use the facets for P. ``method``: the engine; ``tolerance``: FLOAT_TOL; ``reason``: why
     not ok ('' when ok); ``completeness``: 'exact recomputation' or 'exact recomputation +
     ridge closure'; ``max_violation``: largest ``a . g`` over float facets and generators;
-    ``snapped``: contact values merged (exact.py); ``digest``: sha256 of the verified arrays
-    (re-checked by cone.check_cone).
+    ``snapped``: contact values merged (always 0 since issue 21: nothing is merged);
+    ``digest``: sha256 of the verified arrays (re-checked by cone.check_cone).
 
     ``seconds`` (CPU time of the verification) and ``engine_seconds`` (of the facet
     computation) are attributes but not dataclass fields: they are not compared, and not
@@ -212,6 +212,7 @@ def normaliz_facets(columns, *, time_limit: float | None = None, in_process: boo
     scaled = [[v // g[i] for i, v in enumerate(c)] for c in cols]
     small = all(abs(v) < BIGINT_FROM for c in scaled for v in c)
     bigint = not small or attempt % 2 == 1
+    nolll = not small  # Normaliz's LLL step crashed (SIGFPE) on 109-bit inputs
     if attempt:
         scaled = scaled[::-1]
     limit = np.inf if time_limit is None else time_limit
@@ -222,18 +223,19 @@ def normaliz_facets(columns, *, time_limit: float | None = None, in_process: boo
 
         t = time.process_time()
         try:
-            out = _nmz_worker.compute(scaled, 1, bigint)
+            out = _nmz_worker.compute(scaled, 1, bigint, nolll)
             out["seconds"] = time.process_time() - t
         except Exception as exc:  # noqa: BLE001 - any Normaliz failure: try the worker
             out = {"ok": False, "error": f"{type(exc).__name__}: {exc}"}
-    for retry in range(2):  # the second time in reverse column order
+    for retry in range(3):  # then in reverse column order, then without LLL
         if out is not None and out.get("ok"):
             break
         left = limit - (time.monotonic() - t0)
         if left <= 0:
             return None
-        out = _run_worker({"columns": scaled if retry == 0 else scaled[::-1],
-                           "threads": 1, "bigint": bigint}, left)
+        out = _run_worker({"columns": scaled if retry != 1 else scaled[::-1],
+                           "threads": 1, "bigint": bigint or retry == 2,
+                           "nolll": nolll or retry == 2}, left)
         if out is None:
             return None
     if not out.get("ok"):
@@ -584,26 +586,77 @@ def _bits(m: int) -> list[int]:
 
 def _subspace_certificate(gz_rows: list, cols: list[int]) -> str | None:
     """None when cone(cols) is a linear space: a strictly positive integer dependency
-    ``sum_j l_j g_j = 0`` (found by an LP, rounded, checked exactly)."""
+    ``sum_j l_j g_j = 0``, checked exactly. It is sought in the coordinates of the exact null
+    space (python-flint) by a float LP ``B c >= 1``, then rounded to rationals: an LP on the
+    float generators themselves misses dependencies that cancel in their last bits (contacts
+    read exactly far from the origin: issue 21)."""
     from scipy.optimize import linprog
 
-    Gs = np.array([[float(r[j]) for j in cols] for r in gz_rows])
-    scale = np.abs(Gs).max(axis=0)
-    Gs = Gs / np.where(scale > 0, scale, 1.0)
-    res = linprog(np.zeros(len(cols)), A_eq=Gs, b_eq=np.zeros(len(Gs)),
-                  bounds=[(1.0, None)] * len(cols), method="highs")
-    if res.status != 0:
-        return "the generators on every facet do not span a subspace inside the cone"
     null = exact_nullspace([[r[j] for j in cols] for r in gz_rows])
     if not null:
         return "the generators on every facet are independent: not a subspace"
     norms = [max(abs(v) for v in b) for b in null]
-    B = np.array([[v / m for v in b] for b, m in zip(null, norms, strict=True)]).T
-    lam = res.x / np.where(scale > 0, scale, 1.0)
-    lam = lam / lam.max()
-    c, *_ = np.linalg.lstsq(B, lam, rcond=None)  # lam ~ sum_t c_t null_t / norms_t
-    coef = [Fraction(float(x)) / m for x, m in zip(c, norms, strict=True)]
-    combo = [sum(coef[t] * null[t][i] for t in range(len(null))) for i in range(len(cols))]
-    if all(v > 0 for v in combo):
-        return None
+    B = np.array([[v / m for v in b] for b, m in zip(null, norms, strict=True)]).T  # (J, t)
+    # equilibrate (rows: lambda_j > 0 is kept by positive row scales; columns: c rescaled)
+    dr, dc = np.ones(len(B)), np.ones(B.shape[1])
+    for _ in range(8):
+        Bs = B * dr[:, None] * dc[None, :]
+        r = np.abs(Bs).max(axis=1)
+        dr = dr / np.sqrt(np.where(r > 0, r, 1.0))
+        Bs = B * dr[:, None] * dc[None, :]
+        c = np.abs(Bs).max(axis=0)
+        dc = dc / np.sqrt(np.where(c > 0, c, 1.0))
+    Bs = B * dr[:, None] * dc[None, :]
+    res = linprog(np.zeros(B.shape[1]), A_ub=-Bs, b_ub=-np.ones(len(B)),
+                  bounds=[(None, None)] * B.shape[1], method="highs")
+    if res.status == 0:
+        coef = [Fraction(float(x)) * Fraction(float(d)) / m
+                for x, d, m in zip(res.x, dc, norms, strict=True)]
+        combo = [sum(coef[t] * null[t][i] for t in range(len(null))) for i in range(len(cols))]
+        if all(v > 0 for v in combo):
+            return None
+    if len(cols) <= EXACT_LP_COLUMNS:  # the float LP failed: decide it exactly
+        A = [[Fraction(r[j]) for j in cols] for r in gz_rows]
+        if exact_feasible(A, [-sum(row) for row in A]):  # lambda = 1 + z, z >= 0
+            return None
     return "no strictly positive dependency among the generators on every facet"
+
+
+EXACT_LP_COLUMNS = 200
+"""Largest common generator set whose positive dependency is decided by the exact simplex."""
+
+
+def exact_feasible(A: list[list[Fraction]], b: list[Fraction]) -> bool:
+    """Exact phase-1 simplex (Bland's rule): is there z >= 0 with A z = b?"""
+    m = len(A)
+    if m == 0:
+        return True
+    n = len(A[0])
+    T = []
+    for i in range(m):
+        sgn = -1 if b[i] < 0 else 1
+        T.append([sgn * v for v in A[i]] + [Fraction(int(i == r)) for r in range(m)]
+                 + [sgn * b[i]])
+    basis = list(range(n, n + m))
+    width = n + m
+    while True:
+        # reduced costs of the phase-1 objective (sum of artificials)
+        cost = [Fraction(0)] * width
+        for j in range(n, n + m):
+            cost[j] = Fraction(1)
+        red = [cost[j] - sum(cost[basis[i]] * T[i][j] for i in range(m)) for j in range(width)]
+        enter = next((j for j in range(width) if red[j] < 0), None)
+        if enter is None:
+            break
+        ratios = [(T[i][-1] / T[i][enter], basis[i], i) for i in range(m) if T[i][enter] > 0]
+        if not ratios:
+            break
+        _, _, row = min(ratios)
+        piv = T[row][enter]
+        T[row] = [v / piv for v in T[row]]
+        for i in range(m):
+            if i != row and T[i][enter]:
+                f = T[i][enter]
+                T[i] = [a - f * c for a, c in zip(T[i], T[row], strict=True)]
+        basis[row] = enter
+    return sum(T[i][-1] for i in range(m) if basis[i] >= n) == 0

@@ -41,13 +41,14 @@ facet list, as an independent check of the facet labels.
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 from dataclasses import dataclass
 from enum import Enum
 
 import numpy as np
 
-from .cone import WrenchCone, wrench_cone
+from .cone import WrenchCone, p_assembly, wrench_cone
 from .errors import StableTransportError
 from .lp import LP, ConeMembership, gap_lps, solve, translation_extreme
 from .model import Assembly
@@ -93,6 +94,9 @@ class Classification:
     note: str = ""
     """Why a faster or exact path was not available, or why some twists are U because a
     linear program could not be decided (empty when all went as asked)."""
+    fragile: str = ""
+    """One line naming the contacts whose nearly opposite friction edges make the cone
+    fragile (cone.p_assembly), or empty."""
 
 
 @dataclass(frozen=True)
@@ -291,7 +295,36 @@ def _join(*notes: str) -> str:
 
 
 def analyze(assembly: Assembly, twists, *, method: str = "facets") -> Classification:
-    """Label N twists (N, 3) P, I or U, with their margins (see the module docstring)."""
+    """Label N twists (N, 3) P, I or U, with their margins (see the module docstring).
+
+    Fragile geometry (:func:`stable_transport.cone.p_assembly`): P only where the narrowed
+    cone inside K proves it (its margins are reported), I only where a verified facet of K
+    itself certifies it (a float LP cannot see a force closure that rests on the last bits
+    of the input), everything else U; ``fragile`` holds the one-line note naming the
+    contacts. Both methods follow the same rule, so they cannot disagree P against I."""
+    cls = _analyze(assembly, twists, method=method)
+    inner, note = p_assembly(assembly)
+    if not note:
+        return cls
+    t = cls.twists
+    labels = np.full(len(t), "U", dtype="<U1")
+    solves = cls.lp_solves
+    if inner is None:
+        margin = np.full(len(t), -np.inf)
+    else:
+        ic = _analyze(inner, t, method=method)
+        labels[ic.labels == "P"] = "P"
+        margin, solves = ic.margin, solves + ic.lp_solves
+    cone = wrench_cone(assembly)
+    if cone.A is not None:
+        cert = facet_values(cone, normalized_corners(assembly, t)).certificate
+        labels[(labels != "P") & (cert > TOL)] = "I"
+    return dataclasses.replace(cls, labels=labels, margin=margin, lp_solves=solves,
+                               note=_join(cls.note, note), fragile=note)
+
+
+def _analyze(assembly: Assembly, twists, *, method: str = "facets") -> Classification:
+    """:func:`analyze` for the cone of ``assembly`` itself."""
     if method not in ("facets", "lp"):
         raise ValueError(f"method must be 'facets' or 'lp', got {method!r}")
     t = as_twists(twists)
@@ -382,8 +415,14 @@ def classify(assembly: Assembly, twists, *, method: str = "facets") -> np.ndarra
 
 
 def margin(assembly: Assembly, twists) -> np.ndarray:
-    """Signed, scale-free robustness margin of N twists (Section VIII), from the facets."""
+    """Signed, scale-free robustness margin of N twists (Section VIII), from the facets (of
+    the narrowed cone when the geometry is fragile: cone.p_assembly; -inf when none)."""
     t = as_twists(twists)
+    inner, note = p_assembly(assembly)
+    if inner is None:
+        return np.full(len(t), -np.inf)
+    if note:
+        assembly = inner
     cone = wrench_cone(assembly)
     if cone.A is None:
         raise StableTransportError("the wrench cone has too many facets to compute margins")
@@ -511,9 +550,15 @@ def certify(assembly: Assembly, twists) -> Certificate:
     t = as_twists(twists)
     trans = is_translation(t)
     ref = analyze(assembly, t)
-    cone = wrench_cone(assembly, facets=False)
+    i_cone = wrench_cone(assembly, facets=False)
+    inner, _ = p_assembly(assembly)  # P must hold in the narrowed cone of fragile geometry
+    cone = wrench_cone(inner, facets=False) if inner is not None else None
     Xn = normalized_corners(assembly, t)
     n = assembly.n_parts
+    if cone is None:  # fragile, and no narrowed cone: nothing is P
+        cone, skip = i_cone, True
+    else:
+        skip = False
     radius = _robust_radius(cone)
     robust = _RobustMembership(cone, radius)
     per_twist = 8 ** n * 2 * max(cone.dim, 1)
@@ -523,6 +568,8 @@ def certify(assembly: Assembly, twists) -> Certificate:
     undecided = 0
     solves = 0
     for j in range(len(t)):
+        if skip:
+            continue
         if trans[j] or paper:
             ok = _lp_p_test(robust, Xn[j], bool(trans[j]))
         else:
@@ -535,7 +582,7 @@ def certify(assembly: Assembly, twists) -> Certificate:
     notes = []
     if undecided:
         notes.append(_unknown_note(undecided, "P test", robust.detail))
-    solves += _i_test(cone, Xn, np.flatnonzero(labels != "P"), labels, notes)
+    solves += _i_test(i_cone, Xn, np.flatnonzero(labels != "P"), labels, notes)
     check = CHECK_PAPER if paper or n_rot == 0 else CHECK_AFFINE
     if not (paper or n_rot == 0):
         notes.append(f"the paper's LPs would need {n_rot} x {per_twist} LPs (> {CERTIFY_LPS})")
@@ -637,6 +684,10 @@ def _angle(d: np.ndarray) -> float:
 
 def stable_translations(assembly: Assembly, *, method: str = "facets") -> TranslationSet:
     """The P translation directions (Section V-C), with the margin of ``TOL`` applied."""
+    inner, note = p_assembly(assembly)  # fragile geometry: P in the narrowed cone only
+    if inner is None:
+        return TranslationSet("empty", (), note)
+    assembly = inner
     if method == "lp":
         return _stable_translations_lp(assembly)
     cone = wrench_cone(assembly)

@@ -2,11 +2,10 @@
 contact sets never give a P that the exact problem denies.
 
 * The issue's false P (a frictionless fence whose middle normal is tilted by 1e-8 rad; tiny
-  friction; nearly coincident contacts; a two-part stack with a tilt): below the snapping
-  tolerances (exact.py) the geometry is merged and labelled as the merged one, above them it
-  is kept exactly; every P is checked against an *independent* exact computation (all
-  corner combinations of the support polyhedra inside K, in rational arithmetic, with the
-  facets of K enumerated by brute force over generator subsets).
+  friction; nearly coincident contacts; a two-part stack with a tilt): the contacts are read
+  exactly as given, nothing merged (issue 21); every P is checked against an *independent*
+  exact computation (all corner combinations of the support polyhedra inside K, in rational
+  arithmetic, with the facets of K enumerated by brute force over generator subsets).
 * Verification (facets.verify_facets) accepts computed facet lists and rejects lists with a
   facet removed, negated or a spurious one added; the facets of random 1-2 part assemblies
   equal the brute-force exact ones, those of 3-4 parts the float double description's.
@@ -26,13 +25,7 @@ from hypothesis import strategies as st
 from test_classify import random_assembly, random_rotations, targeted_rotations
 
 from stable_transport.cone import _engine, _float_facets_of, float_facets, wrench_cone
-from stable_transport.exact import (
-    SNAP_ANGLE,
-    assembly_size,
-    exact_generators,
-    rational,
-    snap_contacts,
-)
+from stable_transport.exact import assembly_size, exact_generators, rational
 from stable_transport.facets import verify_facets
 from stable_transport.labels import TOL, analyze, normalized_corners
 from stable_transport.model import PUSHER, Assembly, Contact, Part, Pusher
@@ -161,9 +154,8 @@ class ExactCone:
 
 def assert_p_is_exact(a: Assembly, twists: np.ndarray, labels: np.ndarray, what: str):
     """Every corner combination of every P twist lies in the exact K of the geometry the
-    cone describes (the snapped one: exact.py), in rational arithmetic."""
-    snapped, _ = snap_contacts(a)
-    ref = ExactCone(exact_normalized_generators(snapped))
+    contacts as given (nothing is merged since issue 21), in rational arithmetic."""
+    ref = ExactCone(exact_normalized_generators(a))
     P = np.flatnonzero(labels == "P")
     if not len(P):
         return
@@ -207,8 +199,8 @@ ISSUE_ANGLES = np.radians([45.0, 60.0, 80.0, 88.5])
                                 dict(gap=1e-7)], ids=str)
 def test_issue_fence_cases_are_not_p(kw):
     """The issue's false P (margins 0.06-0.67 at 45-88.5 deg): the block slides off along the
-    fence, so I, in both methods; the straight push is P only where the geometry (merged
-    below the snapping tolerances) has a stable arc there."""
+    fence, so I, in both methods; the straight push is P only where the exact geometry has
+    a stable arc there."""
     a = fence(**kw)
     cone = wrench_cone(a)
     assert cone.verification.ok and cone.A is not None
@@ -220,14 +212,15 @@ def test_issue_fence_cases_are_not_p(kw):
     assert_p_is_exact(a, up, analyze(a, up).labels, str(kw))
 
 
-def test_tilt_above_the_snapping_tolerance_is_kept():
-    a = fence(tilt=1e-8)
-    c = wrench_cone(a)
+@pytest.mark.parametrize("tilt", [1e-8, 3e-10, 1e-13])
+def test_a_tilt_is_kept_however_small(tilt):
+    """Issue 21: nothing is merged (a merge may enlarge K). Any tilt gives the thin wedge of
+    three facets; the straight push lies on its boundary (margin 0): U, never P."""
+    c = wrench_cone(fence(tilt=tilt))
     assert c.dim == 3 and c.n_facets == 3 and c.verification.snapped == 0
-    b = fence(tilt=SNAP_ANGLE / 3)
-    c = wrench_cone(b)
-    assert c.dim == 2 and c.verification.snapped == 1  # merged: a straight fence
-    assert analyze(b, translation_twist([np.pi / 2])).labels.tolist() == ["P"]
+    for method in ("facets", "lp"):
+        assert analyze(fence(tilt=tilt), translation_twist([np.pi / 2]),
+                       method=method).labels.tolist() == ["U"]
 
 
 def test_issue_yaml_through_the_cli(tmp_path):
@@ -288,8 +281,6 @@ def test_near_degenerate_fences_never_give_an_inexact_p(log_tilt, phi, seed, kin
     eps = 10.0 ** log_tilt
     a = fence(phi=phi, **{"tilt": dict(tilt=eps), "mu": dict(mu=eps),
                           "gap": dict(gap=eps)}[kind])
-    _, rep = snap_contacts(a)
-    assert rep.max_angle <= 1e-9 and rep.max_length <= 1e-9 and rep.max_mu <= 1e-9
     rng = np.random.default_rng(seed)
     ang = np.concatenate([[phi + np.pi / 2], phi + ISSUE_ANGLES, rng.uniform(0, 2 * np.pi, 4)])
     t = np.vstack([translation_twist(ang), random_rotations(rng, a, 8)])
@@ -308,7 +299,7 @@ def _engine_data(a: Assembly):
     """The cone, the engine's exact hyperplanes, the generators it was given, and the
     float normals, as wrench_cone computed them."""
     cone = wrench_cone(a)
-    snapped = snap_contacts(a)[0]
+    snapped = a
     ex = exact_generators(snapped)
     rows = ex.matrix()
     res, given = _engine(cone.G, rows, cone.dim, snapped, ex, 60.0)
@@ -364,7 +355,7 @@ def test_facets_equal_the_brute_force_exact_ones(seed, n, layout):
     a = random_assembly(rng, n, layout)
     cone, rows, given, res, A = _engine_data(a)
     assert cone.verification.ok
-    cols = exact_normalized_generators(snap_contacts(a)[0])
+    cols = exact_normalized_generators(a)
     if len(cols) > 12:
         return
     ref = ExactCone(cols)
@@ -391,7 +382,16 @@ def test_facets_agree_with_the_float_double_description(seed, n, layout):
     exact = {frozenset(np.flatnonzero(np.abs(r @ Z) <= 1e-9)) for r in cone.A}
     flt = {frozenset(np.flatnonzero(np.abs(r @ Z) <= 1e-7)) for r in B}
     assert flt <= exact  # cddlib may miss facets (issue 13), never invent one
-    assert len(exact) - len(flt) <= 0.05 * len(exact)
+    # Contacts are read exactly (issue 21): a rigid motion's round-off breaks coincidences
+    # of the drawing and makes facets on which other generators are off by ~1e-16 (tight in
+    # floats, not exactly), which a float engine cannot see. It must find nearly all others.
+    from stable_transport.facets import int_matmul
+
+    _, rows, _, res, _ = _engine_data(a)
+    tight = int_matmul(res.hyperplanes, rows) == 0
+    clear = {frozenset(np.flatnonzero(t)) for t in tight}
+    clear = {key for key in clear if key in exact}
+    assert len(clear - flt) <= 0.05 * max(len(clear), 1)
 
 
 def test_margins_are_positive_only_inside_the_exact_cone():
