@@ -433,12 +433,14 @@ def store_object(obj, *, kind: str, key: str, version: str) -> str | None:
 # --------------------------------------------------------------------------- wrench cones
 
 
-def cone_problem(cone: WrenchCone, assembly: Assembly) -> str | None:
+def cone_problem(cone: WrenchCone, assembly: Assembly, *, prove: bool = True) -> str | None:
     """Why a cached cone is not this assembly's wrench cone, or None: the part count, ``T``,
     ``G`` and the dimension of lin(K) must equal a fresh (cheap, facet-free) computation; then
     :func:`stable_transport.cone.check_cone` (shapes, finite numbers, bases, generators on the
     closed side of every facet, and whatever else it certifies); and every facet must be tight
-    at no fewer than ``dim - 1`` generators (a facet, not just a valid inequality)."""
+    at no fewer than ``dim - 1`` generators (a facet, not just a valid inequality); and with
+    ``prove`` (every load) :func:`stable_transport.cone.prove_facets`: the exact engine's
+    facets, recomputed from the contacts, must be the loaded list (issue 20, High-1)."""
     if not isinstance(cone, WrenchCone):
         return "not a wrench cone"
     if cone.n_parts != assembly.n_parts:
@@ -461,7 +463,9 @@ def cone_problem(cone: WrenchCone, assembly: Assembly) -> str | None:
         tight = (cone.A @ (cone.U.T @ cone.G)) >= -TIGHT_TOL
         if np.any(tight.sum(axis=1) < k - 1):
             return "a facet normal touches fewer than dim - 1 generators"
-    return None
+    # Proven, not trusted (issue 20, High-1): the facets recomputed exactly from the contacts
+    # must be the loaded ones (a forger can recompute the digest and checksum).
+    return cone_module.prove_facets(cone, assembly) if prove else None
 
 
 def cached_wrench_cone(assembly: Assembly) -> WrenchCone:
@@ -481,7 +485,7 @@ def cached_wrench_cone(assembly: Assembly) -> WrenchCone:
         return cone
     cone = wrench_cone(assembly)
     # a timed-out double description is not worth keeping, nor a cone failing its own check
-    if cone.A is not None and cone_problem(cone, assembly) is None:
+    if cone.A is not None and cone_problem(cone, assembly, prove=False) is None:
         _note(store_object(cone, kind=CONE_KIND, key=key, version=CONE_VERSION))
     return cone
 
@@ -583,7 +587,13 @@ def cached_control_set(assembly: Assembly, speed_linear: float, speed_angular: f
             margin(assembly, cs.generators[:1])
         except StableTransportError:  # no facets, so no margins: the structural checks only
             return control_set_problem(cs, min_margin)
-        return control_set_problem(cs, min_margin, lambda t: margin(assembly, t))
+        why = control_set_problem(cs, min_margin, lambda t: margin(assembly, t))
+        if why is None:  # re-certify what it claims (issue 20, High-2)
+            from .control_set import recertify_problem
+
+            why = recertify_problem(cs, assembly, min_margin, lambda t: margin(assembly, t),
+                                    coverage=build is None)
+        return why
 
     cs, note = load_object(CONTROL_SET_KIND, key, version, ControlSet, check)
     _note(note)

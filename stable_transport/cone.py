@@ -461,3 +461,50 @@ def _p_assembly(assembly: Assembly) -> tuple[Assembly | None, str]:
     if inner is None:
         note += " (no narrowed cone is free of it: no twist is labelled P)"
     return inner, note
+
+
+PROOF_TIGHT = 1e-9
+"""A loaded facet is tight at a generator when ``|a . g| <= PROOF_TIGHT`` (unit vectors)."""
+
+
+def prove_facets(cone: WrenchCone, assembly: Assembly,
+                 time_limit: float | None = None) -> str | None:
+    """Why the facet list of ``cone`` (read from a cache) is not proven to be this assembly's,
+    or None (issue 20, High-1: a checksum protects against damage, not against a writer).
+
+    Nothing of the entry is trusted: the exact generators are rebuilt from the assembly and
+    the exact engine recomputes the support hyperplanes; each is checked valid in exact
+    integers (every generator on its closed side), the equations must number 3n - k, and the
+    loaded list must be that list: as many facets, and the same set of generators on each
+    (exact for the recomputed hyperplanes, |a . g| <= PROOF_TIGHT for the loaded normals),
+    so no facet is missing, extra or moved. The float normals' accuracy is check_cone's."""
+    from .exact import exact_generators
+    from .facets import int_matmul
+
+    if cone.A is None:
+        return "it has no facets"
+    k = cone.U.shape[1]
+    if k == 0:
+        return None if len(cone.A) == 0 else "facets listed for K = {0}"
+    ex = exact_generators(assembly)
+    rows = ex.matrix()
+    limit = FACET_TIME_LIMIT if time_limit is None else time_limit
+    cols = list(dict.fromkeys(c for c in ex.columns if any(c)))  # no pruning LPs: all of them
+    try:
+        res = _facets(cols, k, limit)
+    except SolverError as exc:
+        return f"its facets could not be recomputed to prove it ({exc})"
+    if res is None:
+        return f"its facets could not be recomputed within {limit:g} s to prove it"
+    if len(res.equations) != 3 * assembly.n_parts - k:
+        return "the recomputed equations do not match lin(K)"
+    H = int_matmul(res.hyperplanes, rows) if res.hyperplanes else np.zeros((0, ex.n), int)
+    if len(H) and (H < 0).any():
+        return "a recomputed hyperplane is not valid (engine failure)"
+    exact = {frozenset(np.flatnonzero(h == 0).tolist()) for h in H}
+    Z = cone.U.T @ cone.G
+    loaded = [frozenset(np.flatnonzero(np.abs(a @ Z) <= PROOF_TIGHT).tolist()) for a in cone.A]
+    if len(loaded) != len(exact) or set(loaded) != exact:
+        return (f"its {len(cone.A)} facets are not the {len(exact)} facets recomputed from "
+                "the contacts (a forged or foreign entry)")
+    return None

@@ -305,7 +305,7 @@ def _analyzer():
 
 def _margins(analyzer, assembly, twists) -> np.ndarray:
     """Margins only (the facet test; no LP is needed to tell P from not P)."""
-    if isinstance(analyzer, _Restricted):
+    if isinstance(analyzer, (_Restricted, _FromMargins)):
         return analyzer.margins(assembly, twists)
     if isinstance(analyzer, types.ModuleType):  # stable_transport.labels
         m = analyzer.margin(assembly, twists)
@@ -516,3 +516,61 @@ def nearest_certified_twist(control_set: ControlSet, twist, *, solver: str = "pr
         best = _scaled(control_set.generators[:1], ell)[0]  # the whole cone is "behind" t
     out = np.array([best[0], best[1], best[2] / ell])
     return scale_to_speed(out, control_set.speed_linear, control_set.speed_angular)[0]
+
+
+def turning_radii(cs: ControlSet) -> tuple[float, float]:
+    """(clockwise, counter-clockwise) least turning radius of the cone's boundary, from its
+    polygon alone (as :func:`build_control_set` computes it); (inf, inf) for a line."""
+    if cs.kind == "line":
+        return (math.inf, math.inf)
+    bnd, _ = _fan_samples(np.asarray(cs.polygon), per_edge=64, rings=1)
+    bt = _chart_to_twist(bnd, np.asarray(cs.basis), cs.length_scale)
+    radius = np.linalg.norm(bt[:, :2], axis=1) / np.maximum(np.abs(bt[:, 2]), 1e-300)
+    return tuple(float(radius[bt[:, 2] * s > 1e-12].min(initial=np.inf)) for s in (-1, 1))
+
+
+def recertify_problem(cs: ControlSet, assembly: Assembly, min_margin: float, margins,
+                      *, coverage: bool = True) -> str | None:
+    """Why a control set read from a cache does not hold what it claims, or None (issue 20,
+    High-2: re-certify what is loaded, trust nothing but the assembly). ``margins(twists)``
+    labels twists now. Re-derived and compared: the certification samples of the cone (the
+    fan of :func:`build_control_set`, and their negations with ``reverse``) keep
+    ``min_margin``, ``certified_margin`` is not above their least margin, ``n_certified``
+    counts them, the turning radii are those of the polygon, and (``coverage``: built with
+    the plain labels) the coverage is recomputed."""
+    if cs.kind == "cone":
+        pts, _ = _fan_samples(np.asarray(cs.polygon), per_edge=12, rings=6)
+        t = _chart_to_twist(pts, np.asarray(cs.basis), cs.length_scale)
+        t = np.vstack([t, -t]) if cs.reverse else t
+        n_cert = len(t)
+    else:
+        t = np.asarray(cs.generators)
+        n_cert = 2 if cs.reverse else 1
+    m = np.asarray(margins(t), dtype=float)
+    if not np.all(m >= min_margin * (1 - 1e-9)):
+        return "a certified sample of the cone is not P with the required margin (re-labelled)"
+    if cs.certified_margin > float(m.min()) * (1 + 1e-9) + 1e-12:
+        return "the certified margin is larger than the re-labelled samples' least margin"
+    if cs.n_certified != n_cert:
+        return f"n_certified is {cs.n_certified}, the cone has {n_cert} certification samples"
+    want = turning_radii(cs)
+    if not all((a == b) or math.isclose(a, b, rel_tol=1e-9) for a, b in
+               zip(cs.min_turning_radius, want, strict=True)):
+        return (f"min_turning_radius {cs.min_turning_radius} is not the polygon's "
+                f"({want[0]:.6g}, {want[1]:.6g})")
+    if coverage:
+        cover = 1.0 if cs.kind == "line" else _coverage(cs, assembly, _FromMargins(margins),
+                                                        min_margin)
+        if not math.isclose(cs.coverage, cover, abs_tol=1e-12):
+            return f"coverage {cs.coverage:.6g} is not the re-measured {cover:.6g}"
+    return None
+
+
+class _FromMargins:
+    """An analyzer from a margins function (for :func:`_coverage` on re-certification)."""
+
+    def __init__(self, margins):
+        self._m = margins
+
+    def margins(self, assembly, twists) -> np.ndarray:
+        return np.asarray(self._m(twists), dtype=float)
