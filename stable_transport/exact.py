@@ -271,9 +271,14 @@ def _edges(c: Contact) -> list[tuple[Fraction, Fraction]]:
 def fragility(assembly: Assembly) -> Fragility:
     """Pairs of contacts on the same parts (both on the pusher and part i, or both between
     parts i and j) with an edge of one within the tolerance of opposite to an edge of the
-    other, but not exactly opposite in the exact reading (:func:`rational`)."""
+    other. Exactly opposite (in the exact reading, :func:`rational`) counts too when a friction
+    edge is involved: a rounding of the same drawing in another frame (the unit edges
+    ``cos(g) n +- sin(g) t`` as floats, a rotation) makes them not quite opposite, and the
+    cone jumps (an axis-aligned L corner with mu = 1 is force closure exactly, not after a
+    rotation). Two frictionless normals exactly opposite are the input's own coincidence."""
     tol = fragility_tolerance(assembly)
     groups: dict[tuple, list] = {}
+    frictional = [c.mu > 0 for c in assembly.contacts]
     for ci, c in enumerate(assembly.contacts):
         if c.other == PUSHER:
             key, sign, on = (c.part,), 1, (c.part,)
@@ -294,8 +299,8 @@ def fragility(assembly: Assembly) -> Fragility:
                     for bx, by in eb:
                         cross = ax * by - ay * bx
                         dot = ax * bx + ay * by
-                        if dot >= 0 or cross == 0:
-                            continue
+                        if dot >= 0 or (cross == 0 and not (frictional[ia] or frictional[ib])):
+                            continue  # exactly opposite normals alone: not decided by round-off
                         angle = abs(math.atan2(float(cross), float(-dot)))
                         dev = angle * (1.0 + max(la, lb))
                         if dev <= tol and (worst is None or dev > worst):
@@ -308,13 +313,16 @@ def fragility(assembly: Assembly) -> Fragility:
 def narrowed(assembly: Assembly, frag: Fragility) -> Assembly | None:
     """A sub-cone assembly for fragile geometry: each contact of a fragile pair with friction
     gets its friction angle narrowed by ``2 tol / (1 + |p - c| / r)`` (its edges turn towards
-    its normal: their cone is a subset of the old one), a frictionless one is dropped (its
-    generator removed: a subset too). So its wrench cone lies inside the given one, and a P
-    there is a P of the given contacts. None when the result is still fragile."""
+    its normal: their cone is a subset of the old one); a pair of frictionless normals is
+    dropped (their generators removed: a subset too). So its wrench cone lies inside the
+    given one, and a P there is a P of the given contacts. None when the result is still fragile."""
     if not frag.any:
         return assembly
     out = []
-    flagged = set(frag.contacts())
+    flagged = set()
+    for p in frag.pairs:  # narrow the frictional ones; drop a pair of frictionless normals
+        fr = [i for i in (p.a, p.b) if assembly.contacts[i].mu > 0]
+        flagged |= set(fr or (p.a, p.b))
     for ci, c in enumerate(assembly.contacts):
         if ci not in flagged:
             out.append(c)

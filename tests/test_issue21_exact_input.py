@@ -149,3 +149,17 @@ def test_plan_warns_on_fragile_geometry(monkeypatch, capsys):
 
     plan_module.run_plan_cli(Args())
     assert "warning: fragile geometry" in capsys.readouterr().err
+
+
+def test_exactly_opposite_friction_edges_are_fragile_too():
+    """Found by the random search: friction edges exactly opposite in the exact reading (the
+    cone is all of R^3 exactly) but not after any rounding of the same drawing; P came out
+    where the exact oracle (float unit edges) said not P. Now flagged and narrowed."""
+    a = load_scenario(DATA / "search_exact_opposite.yaml").assembly
+    assert wrench_cone(a).full and fragility(a).any
+    t = _sample(a, np.random.default_rng(62), 24)
+    oracle = ExactProblem(a)
+    labels = analyze(a, t).labels
+    assert "U" in labels.tolist()
+    for j in np.flatnonzero(labels == "P"):
+        assert oracle.exact_p(t[j]), t[j]
