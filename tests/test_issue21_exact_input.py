@@ -163,3 +163,23 @@ def test_exactly_opposite_friction_edges_are_fragile_too():
     assert "U" in labels.tolist()
     for j in np.flatnonzero(labels == "P"):
         assert oracle.exact_p(t[j]), t[j]
+
+
+@pytest.mark.parametrize("name", ["cad_l_pusher", "l_corner_ill_posed",
+                                  "search_exact_opposite"])
+def test_red_team_facets_equal_an_independent_exact_enumeration(name):
+    """A second exact computation of K for the issue's inputs (floats read as the rationals
+    they are): every facet by brute force over generator subsets in Fraction arithmetic
+    (tests/test_cone_exactness.ExactCone, independent of Normaliz and of exact.py's integer
+    columns). The engine's facets (exact tight sets) must be exactly those."""
+    from test_cone_exactness import ExactCone, _engine_data, exact_normalized_generators
+
+    from stable_transport.facets import int_matmul
+
+    a = load_scenario(DATA / f"{name}.yaml").assembly
+    cone, rows, _, res, _ = _engine_data(a)
+    assert cone.verification.ok
+    ref = ExactCone(exact_normalized_generators(a))
+    assert ref.k == cone.dim
+    tight = int_matmul(res.hyperplanes, rows) == 0 if res.hyperplanes else np.zeros((0, 1))
+    assert {frozenset(np.flatnonzero(t)) for t in tight} == {key for _, key in ref.facets}
