@@ -96,7 +96,7 @@ def main(argv=None) -> int:
         lp = analyze(a, t[tr], method="lp").labels
         f = res.labels[tr]
         stats["lp_disagree"] += int(np.sum(((f == "P") & (lp == "I")) | ((f == "I") & (lp == "P"))))
-        if (i + 1) % 200 == 0:
+        if (i + 1) % 25 == 0:
             print(f"{i + 1}: {stats} ({time.perf_counter() - t0:.0f} s)", flush=True)
     print(f"done: {stats} in {time.perf_counter() - t0:.0f} s")
     return 1 if stats["false_p"] or stats["lp_disagree"] else 0
