@@ -312,29 +312,36 @@ def fragility(assembly: Assembly) -> Fragility:
 
 def narrowed(assembly: Assembly, frag: Fragility) -> Assembly | None:
     """A sub-cone assembly for fragile geometry: each contact of a fragile pair with friction
-    gets its friction angle narrowed by ``2 tol / (1 + |p - c| / r)`` (its edges turn towards
-    its normal: their cone is a subset of the old one); a pair of frictionless normals is
-    dropped (their generators removed: a subset too). So its wrench cone lies inside the
-    given one, and a P there is a P of the given contacts. None when the result is still fragile."""
+    gets its friction angle narrowed by ``2 (1 + j) tol / (1 + |p - c| / r)`` (j: its place
+    among those contacts, so that two edges that were exactly opposite do not stay so; its
+    edges turn towards its normal: their cone is a subset of the old one); a pair of
+    frictionless normals is dropped (their generators removed: a subset too). So its wrench
+    cone lies inside the given one, and a P there is a P of the given contacts. Tried with
+    the steps doubled up to 3 times; None when the result stays fragile."""
     if not frag.any:
         return assembly
-    out = []
-    flagged = set()
+    flagged: list[int] = []
     for p in frag.pairs:  # narrow the frictional ones; drop a pair of frictionless normals
         fr = [i for i in (p.a, p.b) if assembly.contacts[i].mu > 0]
-        flagged |= set(fr or (p.a, p.b))
-    for ci, c in enumerate(assembly.contacts):
-        if ci not in flagged:
-            out.append(c)
-            continue
-        if c.mu == 0:
-            continue
-        on = (c.part,) if c.other == PUSHER else (c.part, c.other)
-        lever = max(float(np.hypot(*(c.point - assembly.parts[i].cm)))
-                    / assembly.parts[i].support_radius for i in on)
-        g = math.atan(c.mu) - 2.0 * frag.tolerance / (1.0 + lever)
-        mu = math.tan(g) * (1 - 1e-12) if g > 0 else 0.0
-        if mu > 0:
-            out.append(Contact(c.part, c.other, c.point, c.normal, mu))
-    inner = Assembly(assembly.parts, assembly.pusher, out, assembly.gravity)
-    return None if fragility(inner).any else inner
+        flagged += [i for i in (fr or (p.a, p.b)) if i not in flagged]
+    place = {ci: j for j, ci in enumerate(sorted(flagged))}
+    for attempt in range(4):
+        out = []
+        for ci, c in enumerate(assembly.contacts):
+            if ci not in place:
+                out.append(c)
+                continue
+            if c.mu == 0:
+                continue
+            on = (c.part,) if c.other == PUSHER else (c.part, c.other)
+            lever = max(float(np.hypot(*(c.point - assembly.parts[i].cm)))
+                        / assembly.parts[i].support_radius for i in on)
+            step = 2.0 * (1 + place[ci]) * (2 ** attempt) * frag.tolerance / (1.0 + lever)
+            g = math.atan(c.mu) - step
+            mu = math.tan(g) * (1 - 1e-12) if g > 0 else 0.0
+            if mu > 0:
+                out.append(Contact(c.part, c.other, c.point, c.normal, mu))
+        inner = Assembly(assembly.parts, assembly.pusher, out, assembly.gravity)
+        if not fragility(inner).any:
+            return inner
+    return None
