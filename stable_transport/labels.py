@@ -51,7 +51,7 @@ from .cone import WrenchCone, wrench_cone
 from .errors import StableTransportError
 from .lp import LP, ConeMembership, gap_lps, solve, translation_extreme
 from .model import Assembly
-from .support import normalized_support_corners
+from .support import normalized_support_corners, support_values
 from .twist import as_twists, is_translation
 
 TOL = 1e-6
@@ -107,26 +107,41 @@ class FacetValues:
 
 
 def normalized_corners(assembly: Assembly, twists) -> np.ndarray:
-    """Support corners of N twists in the cone's normalized coordinates, (N, n, 3, 8)."""
+    """Support corners of N twists in the cone's normalized coordinates, (N, n, 3, K):
+    K = 8 for the paper's model, 24 when a part uses the footprint model (support/)."""
     return normalized_support_corners(assembly, twists)
 
 
-def _sum_max_min(plan, Xn: np.ndarray):
+def _sum_max_min(plan, Xn: np.ndarray, values=None):
     """For the rows w of a ``RowPlan`` (R, 3n): sum_i max_k and sum_i min_k of
     w_i . x^{ik}, each (N, R). Per part, one matrix product against its distinct unit
-    directions, reductions over the 8 corners, then a gather scaled per row."""
-    N = Xn.shape[0]
+    directions, reductions over the K corners, then a gather scaled per row. ``values``
+    (support.support_values): parts whose model bounds its support function directly
+    (footprint) use those bounds instead of their corners (tighter, still upper bounds)."""
+    N, K = Xn.shape[0], Xn.shape[3]
+    smax = np.zeros((N, plan.W.shape[0]))
+    smin = np.zeros_like(smax)
+    direct = set() if values is None else set(values.parts)
+    for i in direct:
+        u = plan.dirs[i]
+        hi = values(i, np.vstack([u, -u]))
+        smax += hi[:, :len(u)][:, plan.index[i]] * plan.scale[i]
+        smin -= hi[:, len(u):][:, plan.index[i]] * plan.scale[i]
+    if len(direct) == len(plan.dirs):
+        return smax, smin
     R = plan.W.shape[0]
     smax = np.zeros((N, R))
     smin = np.zeros((N, R))
     width = max(len(d) for d in plan.dirs) + R
-    step = max(1, _CHUNK // max(1, 8 * width))
+    step = max(1, _CHUNK // max(1, K * width))
     for s in range(0, N, step):
-        x = Xn[s:s + step]  # (c, n, 3, 8)
+        x = Xn[s:s + step]  # (c, n, 3, K)
         c = len(x)
         for i, u in enumerate(plan.dirs):
-            v = (np.ascontiguousarray(x[:, i].transpose(2, 0, 1)).reshape(8 * c, 3) @ u.T)
-            v = v.reshape(8, c, len(u))
+            if i in direct:
+                continue
+            v = (np.ascontiguousarray(x[:, i].transpose(2, 0, 1)).reshape(K * c, 3) @ u.T)
+            v = v.reshape(K, c, len(u))
             sc = plan.scale[i]
             idx = plan.index[i]
             smax[s:s + c] += v.max(axis=0)[:, idx] * sc
@@ -134,9 +149,10 @@ def _sum_max_min(plan, Xn: np.ndarray):
     return smax, smin
 
 
-def facet_values(cone: WrenchCone, Xn: np.ndarray) -> FacetValues:
+def facet_values(cone: WrenchCone, Xn: np.ndarray, values=None) -> FacetValues:
     """Margin and I certificate of every twist from the cone's facets, batched (``Xn``: the
-    normalized corners, :func:`normalized_corners`)."""
+    normalized corners, :func:`normalized_corners`; ``values``: the direct support-function
+    bounds of :func:`stable_transport.support.support_values`, or None)."""
     n = cone.n_parts
     N = Xn.shape[0]
     margin = np.full(N, np.inf)
@@ -159,7 +175,7 @@ def facet_values(cone: WrenchCone, Xn: np.ndarray) -> FacetValues:
         feasible &= off <= EQ_TOL
     if cone.A is not None and len(cone.A):
         W = cone.facet_plan.W  # facet normals in the full space (F, 3n)
-        hmax, hmin = _sum_max_min(cone.facet_plan, Xn)
+        hmax, hmin = _sum_max_min(cone.facet_plan, Xn, values)
         l1 = np.abs(W).sum(axis=1)
         margin = np.minimum(margin, (-hmax).min(axis=1))
         cert = np.maximum(cert, (hmin / l1).max(axis=1))
@@ -246,8 +262,8 @@ def _lp_p_test(robust: _RobustMembership, Xn_one: np.ndarray, translation: bool
                ) -> bool | None:
     """Every corner combination (8^n; one for a translation), grown by the robust ball, is
     generatable: True, False, or None when an LP stayed undecided (then not P)."""
-    n = Xn_one.shape[0]
-    choices = [range(1)] * n if translation else [range(8)] * n
+    n, K = Xn_one.shape[0], Xn_one.shape[2]
+    choices = [range(1)] * n if translation else [range(K)] * n
     for combo in itertools.product(*choices):
         x = np.concatenate([Xn_one[i][:, k] for i, k in enumerate(combo)])
         r = robust.test(x)
@@ -260,7 +276,7 @@ def _diagonal_p_test(robust: _RobustMembership, Xn_one: np.ndarray) -> bool | No
     """A necessary condition for P: the 8 combinations taking the same corner index k in
     every part (a few LPs; screens rotations before the decision-rule LP)."""
     n = Xn_one.shape[0]
-    for k in range(8):
+    for k in range(Xn_one.shape[2]):
         r = robust.test(np.concatenate([Xn_one[i][:, k] for i in range(n)]), ball=False)
         if r is not True:
             return r
@@ -303,12 +319,12 @@ def analyze(assembly: Assembly, twists, *, method: str = "facets") -> Classifica
     solves = 0
     notes = []
     use_facets = method == "facets" and cone.A is not None
-    n = assembly.n_parts
+    n, K = assembly.n_parts, Xn.shape[3]
     if method == "facets" and cone.A is None:
         notes.append("the wrench cone's facets could not be computed (double description "
                      "timed out or failed numerically); fell back to linear programs")
     if use_facets:
-        fv = facet_values(cone, Xn)
+        fv = facet_values(cone, Xn, support_values(assembly, t))
         margin = fv.margin
         p = margin > TOL
         labels[p] = "P"
@@ -318,16 +334,16 @@ def analyze(assembly: Assembly, twists, *, method: str = "facets") -> Classifica
         todo = np.flatnonzero(~p & ~certain_i & ~fv.feasible)
         todo = todo[~_feasible_search(cone, Xn[todo])]
     else:
-        enumerate_p = (8 ** n <= MAX_LP_COMBINATIONS if method == "lp"
-                       else 8 ** n * 2 * max(cone.dim, 1) <= FALLBACK_LPS)
+        enumerate_p = (K ** n <= MAX_LP_COMBINATIONS if method == "lp"
+                       else K ** n * 2 * max(cone.dim, 1) <= FALLBACK_LPS)
         if not enumerate_p and method == "lp":
             raise StableTransportError(
-                f"method='lp' enumerates 8^{n} = {8 ** n} corner combinations per twist; "
+                f"method='lp' enumerates {K}^{n} = {K ** n} corner combinations per twist; "
                 "use method='facets'")
         rule = (not enumerate_p) and int((~trans).sum()) <= FALLBACK_RULE_TWISTS
         if not enumerate_p:
             notes.append(
-                f"the P test would need 8^{n} = {8 ** n} LP blocks per twist, so rotations "
+                f"the P test would need {K}^{n} = {K ** n} LP blocks per twist, so rotations "
                 + ("are P only where one decision-rule LP proves it (sufficient, not "
                    "necessary: some U may be P)" if rule else
                    "are labelled I or U only (never P)"))
@@ -361,7 +377,7 @@ def analyze(assembly: Assembly, twists, *, method: str = "facets") -> Classifica
         if method == "lp":  # margins come from the facets, when they can be had
             fcone = wrench_cone(assembly)
             if fcone.A is not None:
-                margin = facet_values(fcone, Xn).margin
+                margin = facet_values(fcone, Xn, support_values(assembly, t)).margin
     solves += _i_test(cone, Xn, todo, labels, notes)
     return Classification(twists=t, labels=labels, margin=margin, method=method,
                           lp_solves=solves, note=_join(*notes))
@@ -387,7 +403,8 @@ def margin(assembly: Assembly, twists) -> np.ndarray:
     cone = wrench_cone(assembly)
     if cone.A is None:
         raise StableTransportError("the wrench cone has too many facets to compute margins")
-    return facet_values(cone, normalized_corners(assembly, t)).margin
+    return facet_values(cone, normalized_corners(assembly, t),
+                        support_values(assembly, t)).margin
 
 
 # --------------------------------------------------------------------------- certificate
@@ -468,7 +485,7 @@ def _affine_p_test(cone: WrenchCone, X: np.ndarray, radius: float) -> bool | Non
         return False
     targets = []
     for i in range(n):
-        T = np.zeros((D, 8))
+        T = np.zeros((D, X.shape[2]))
         T[3 * i:3 * i + 3] = X[i]
         targets.append(T)
     targets.append(radius * np.hstack([cone.U, -cone.U]))  # ball vertices (D, 2k)
@@ -516,7 +533,7 @@ def certify(assembly: Assembly, twists) -> Certificate:
     n = assembly.n_parts
     radius = _robust_radius(cone)
     robust = _RobustMembership(cone, radius)
-    per_twist = 8 ** n * 2 * max(cone.dim, 1)
+    per_twist = Xn.shape[3] ** n * 2 * max(cone.dim, 1)
     n_rot = int((~trans).sum())
     paper = n_rot * per_twist <= CERTIFY_LPS
     labels = np.full(len(t), "U", dtype="<U1")

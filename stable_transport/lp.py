@@ -270,20 +270,20 @@ class Gaps:
 
 def _gap_lp(X: np.ndarray, G: np.ndarray) -> LP:
     """The slack I LP of ``support_gaps`` for a chunk of twists, block diagonal."""
-    b, n = X.shape[:2]
+    b, n, _, K = X.shape
     D, M = G.shape
-    na = 8 * n
+    na = K * n
     R, C = 2 * D + n, na + M + 1
     tmpl = np.zeros((R, C))
     tmpl[:D, na:na + M] = -G
     tmpl[D:2 * D, na:na + M] = G
     tmpl[:2 * D, -1] = -1.0
     for i in range(n):
-        tmpl[2 * D + i, 8 * i:8 * i + 8] = 1.0
+        tmpl[2 * D + i, K * i:K * i + K] = 1.0
     blocks = np.broadcast_to(tmpl, (b, R, C)).copy()
     S = np.zeros((b, D, na))
     for i in range(n):
-        S[:, 3 * i:3 * i + 3, 8 * i:8 * i + 8] = X[:, i]
+        S[:, 3 * i:3 * i + 3, K * i:K * i + K] = X[:, i]
     blocks[:, :D, :na] = S
     blocks[:, D:2 * D, :na] = -S
     bj, r, c = np.nonzero(blocks)
@@ -298,14 +298,14 @@ def _gap_lp(X: np.ndarray, G: np.ndarray) -> LP:
 
 def _gap_of(x: np.ndarray, X: np.ndarray, G: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(LP's t, recomputed L-inf residual) per twist of a chunk solution ``x``."""
-    b, n = X.shape[:2]
+    b, n, _, K = X.shape
     M = G.shape[1]
-    C = 8 * n + M + 1
+    C = K * n + M + 1
     x = x.reshape(b, C)
-    a = np.clip(x[:, :8 * n], 0.0, None).reshape(b, n, 8)
+    a = np.clip(x[:, :K * n], 0.0, None).reshape(b, n, K)
     a = a / np.where(a.sum(axis=2, keepdims=True) > 0, a.sum(axis=2, keepdims=True), 1.0)
     s = np.einsum("bnjk,bnk->bnj", X, a).reshape(b, -1)
-    w = np.clip(x[:, 8 * n:8 * n + M], 0.0, None) @ G.T
+    w = np.clip(x[:, K * n:K * n + M], 0.0, None) @ G.T
     return x[:, -1], np.abs(s - w).max(axis=1)
 
 
@@ -318,8 +318,8 @@ def gap_lps(Xn: np.ndarray, G: np.ndarray, *, chunk: int = 128) -> Gaps:
     """L-infinity distance between each twist's support polyhedra and the wrench cone.
 
     The I test of Section V-A with a slack: ``min t`` over ``a^i`` (one simplex per part over
-    its 8 corners) and ``b >= 0`` subject to ``|S a - G b| <= t`` componentwise; zero means
-    feasible (not I). ``Xn`` (B, n, 3, 8) normalized corners, ``G`` (3n, M) generators.
+    its K corners) and ``b >= 0`` subject to ``|S a - G b| <= t`` componentwise; zero means
+    feasible (not I). ``Xn`` (B, n, 3, K) normalized corners, ``G`` (3n, M) generators.
     Twists are solved ``chunk`` at a time as one block-diagonal LP (the blocks share no
     variable, so minimizing the sum of the t's minimizes each); a chunk that no attempt
     solves is split down to single twists. The optimum's primal solution is checked (its

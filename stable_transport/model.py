@@ -12,6 +12,9 @@ import numpy as np
 
 from .errors import ModelError
 
+SUPPORT_MODELS = ("paper", "footprint")
+"""Support wrench models of a part (stable_transport/support/)."""
+
 PUSHER = -1
 """Index used for ``Contact.other`` when the other body is the pusher."""
 
@@ -69,7 +72,14 @@ class Part:
     """A rigid planar part sliding on the support plane (Section II).
 
     ``support_radius`` is r of Section IV: the distance from the CM to the farthest point of
-    the support area (default: the farthest polygon vertex from the CM).
+    the support area (default: the farthest vertex of the support area from the CM).
+
+    ``support_model``: ``"paper"`` (Section IV's 8 corners over the disk of radius r) or
+    ``"footprint"`` (a proven outer polytope of the exact support wrench set over the
+    support area, stable_transport/support/footprint.py). ``support_area``: ``None`` (the
+    part's polygon), ``"disk"`` (the disk of radius r about the CM) or a polygon (e.g. the
+    feet of a crate); it must lie inside the part and contain the CM (checked by the
+    scenario loader).
     """
 
     name: str
@@ -78,10 +88,22 @@ class Part:
     mu_support: float
     cm: np.ndarray = None  # type: ignore[assignment]
     support_radius: float = None  # type: ignore[assignment]
+    support_model: str = "paper"
+    support_area: object = None
 
     def __post_init__(self):
         poly = _frozen(_ccw(self.polygon), (2,), f"part {self.name!r} polygon")
         object.__setattr__(self, "polygon", poly)
+        if self.support_model not in SUPPORT_MODELS:
+            raise ModelError(f"part {self.name!r}: support_model must be one of "
+                             f"{', '.join(SUPPORT_MODELS)}, got {self.support_model!r}")
+        area = self.support_area
+        if area is not None and not (isinstance(area, str) and area == "disk"):
+            if isinstance(area, str):
+                raise ModelError(f"part {self.name!r}: support_area must be 'disk' or a "
+                                 f"polygon, got {area!r}")
+            area = _frozen(_ccw(area), (2,), f"part {self.name!r} support_area")
+            object.__setattr__(self, "support_area", area)
         if not (self.mass > 0):
             raise ModelError(f"part {self.name!r}: mass must be positive, got {self.mass}")
         if not (self.mu_support > 0):
@@ -90,7 +112,8 @@ class Part:
         cm = polygon_centroid(poly) if self.cm is None else self.cm
         object.__setattr__(self, "cm", _frozen(cm, (2,), f"part {self.name!r} cm"))
         if self.support_radius is None:
-            r = float(np.max(np.linalg.norm(poly - self.cm, axis=1)))
+            ref = area if isinstance(area, np.ndarray) else poly
+            r = float(np.max(np.linalg.norm(ref - self.cm, axis=1)))
             object.__setattr__(self, "support_radius", r)
         elif not (self.support_radius > 0):
             raise ModelError(f"part {self.name!r}: support_radius must be positive, "
@@ -193,9 +216,10 @@ class Assembly:
 
 
 def assembly_key(assembly: Assembly) -> str:
-    """sha256 of an assembly's content (parts' polygons, masses, support friction, CMs and
-    support radii; the pusher; the contacts; gravity), memoized on the assembly: the one key
-    of the caches, of ``Scenario.content_hash`` and of a trajectory CSV's metadata line."""
+    """sha256 of an assembly's content (parts' polygons, masses, support friction, CMs,
+    support radii and, unless ``paper``, support model and area; the pusher; the contacts;
+    gravity), memoized on the assembly: the one key of the caches, of
+    ``Scenario.content_hash`` and of a trajectory CSV's metadata line."""
 
     def make() -> str:
         h = hashlib.sha256()
@@ -207,6 +231,11 @@ def assembly_key(assembly: Assembly) -> str:
         for p in assembly.parts:
             put(p.polygon)
             put([p.mass, p.mu_support, p.support_radius, *p.cm])
+            if p.support_model != "paper":  # paper-model keys stay what they were
+                poly = isinstance(p.support_area, np.ndarray)
+                h.update(f"{p.support_model}:{'poly' if poly else p.support_area}".encode())
+                if poly:
+                    put(p.support_area)
         put(assembly.pusher.polygon)
         for c in assembly.contacts:
             put([c.part, c.other, *c.point, *c.normal, c.mu])

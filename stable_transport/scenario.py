@@ -10,7 +10,10 @@ A scenario is a YAML mapping; every coordinate is in the assembly frame fixed to
     parts:
       - {name: block, polygon: [[x, y], ...], mass: 1.0, mu_support: 0.3,
          cm: [x, y],                          # default: polygon centroid; must lie in the part
-         support_radius: 206.2}               # default: farthest vertex from the CM (Sec. IV r)
+         support_radius: 206.2,               # default: farthest vertex from the CM (Sec. IV r)
+         support_model: footprint,            # default: the top-level support_model
+         support_area: [[x, y], ...]}         # footprint: default the part's polygon; or disk
+    support_model: paper                      # paper (Sec. IV, default) or footprint
     contact_mu: 0.0                           # pushing friction of auto contacts (default 0)
     contact_tolerance: 1.0e-3                 # default 1e-6 x assembly size (bounding box diag.)
     contacts: auto                            # default; or a list of
@@ -59,7 +62,16 @@ from shapely.geometry import Point, Polygon, box
 
 from . import geometry, limits
 from .errors import ModelError, ScenarioError
-from .model import PUSHER, Assembly, Contact, Part, Pusher, assembly_key
+from .model import (
+    PUSHER,
+    SUPPORT_MODELS,
+    Assembly,
+    Contact,
+    Part,
+    Pusher,
+    assembly_key,
+    polygon_centroid,
+)
 
 PLANNERS = ("rrt", "kpiece1", "est", "sst")
 METRES_PER_UNIT = {"m": 1.0, "cm": 0.01, "mm": 0.001}
@@ -68,8 +80,9 @@ GRAVITY_BY_LENGTH = {"m": 9.81, "cm": 981.0, "mm": 9810.0}
 DEFAULT_RELATIVE_TOLERANCE = 1e-6
 
 _TOP = ("name", "description", "units", "gravity", "pusher", "parts", "contact_mu",
-        "contact_tolerance", "contacts", "planning", "map", "sweep")
-_PART = ("name", "polygon", "mass", "mu_support", "cm", "support_radius")
+        "contact_tolerance", "contacts", "planning", "map", "sweep", "support_model")
+_PART = ("name", "polygon", "mass", "mu_support", "cm", "support_radius", "support_model",
+         "support_area")
 _CONTACT = ("part", "other", "point", "normal", "mu")
 _PLANNING = ("workspace", "obstacles", "start", "goal", "goal_tolerance", "speed", "planner",
              "time_limit", "seed", "min_margin", "require_unique", "steps")
@@ -464,7 +477,9 @@ def _build(data, *, file: str, path: Path | None) -> Scenario:
     contact_mu = (rd.number(top["contact_mu"], "contact_mu", nonneg=True)
                   if "contact_mu" in top else 0.0)
 
-    parts = _parts(rd, parts_raw, polys, tol)
+    model = (_support_model(rd, top["support_model"], "support_model")
+             if "support_model" in top else "paper")
+    parts = _parts(rd, parts_raw, polys, tol, model)
     _check_assembly_limits(rd, top, pusher_poly, parts, size, tol, gravity)
     pusher = Pusher(pusher_poly)
     _check_overlaps(rd, parts, pusher, tol * size)
@@ -503,7 +518,32 @@ def _gravity(rd: _Reader, top: Mapping, units: dict) -> float:
                               f"units.length m, cm or mm; got {length!r})")
 
 
-def _parts(rd: _Reader, parts_raw: list, polys: list, tol: float) -> list[Part]:
+def _support_model(rd: _Reader, value, key: str) -> str:
+    if value not in SUPPORT_MODELS:
+        raise rd.error(key, f"must be one of {', '.join(SUPPORT_MODELS)}, got {_kind(value)}")
+    return value
+
+
+def _support_area(rd: _Reader, value, key: str, poly: np.ndarray, cm, tol: float):
+    """``disk`` or a simple polygon inside the part's polygon that contains the CM."""
+    if isinstance(value, str):
+        if value != "disk":
+            raise rd.error(key, f"must be 'disk' or a polygon [[x, y], ...], got {value!r}")
+        return "disk"
+    area = rd.polygon(value, key)
+    outside = Polygon(area).difference(Polygon(poly).buffer(tol)).area
+    if outside > tol * Polygon(poly).length:
+        raise rd.error(key, f"support area reaches outside the part's polygon (by area "
+                            f"{_fmt(outside)}); keep it within the part")
+    c = polygon_centroid(poly) if cm is None else cm
+    if geometry.inside_distance(area, c) > tol:
+        raise rd.error(key, f"support area does not contain the centre of mass {_pt(c)}; "
+                            "pressure with its centre at the CM needs the CM inside it")
+    return area
+
+
+def _parts(rd: _Reader, parts_raw: list, polys: list, tol: float,
+           model: str = "paper") -> list[Part]:
     parts, seen = [], {}
     for i, (raw, poly) in enumerate(zip(parts_raw, polys, strict=True)):
         key = f"parts[{i}]"
@@ -522,8 +562,13 @@ def _parts(rd: _Reader, parts_raw: list, polys: list, tol: float) -> list[Part]:
         if cm is not None and geometry.inside_distance(poly, cm) > tol:
             raise rd.error(f"{key}.cm", f"centre of mass {_pt(cm)} lies outside the part's "
                                         "polygon; move it inside")
+        pm = (_support_model(rd, raw["support_model"], f"{key}.support_model")
+              if "support_model" in raw else model)
+        area = (_support_area(rd, raw["support_area"], f"{key}.support_area", poly, cm, tol)
+                if "support_area" in raw else None)
         try:
-            parts.append(Part(name, poly, mass, mu_s, cm=cm, support_radius=r))
+            parts.append(Part(name, poly, mass, mu_s, cm=cm, support_radius=r,
+                              support_model=pm, support_area=area))
         except ModelError as exc:
             raise rd.error(key, str(exc)) from None
     return parts

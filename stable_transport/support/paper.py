@@ -30,8 +30,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .model import Assembly
-from .twist import as_twists, twist_cor
+from ..model import Assembly
+from ..twist import as_twists, twist_cor
 
 # Corner order: k = 4*iF + 2*iRho + iTheta with F in (lower, upper/sin(alpha_min)),
 # rho in (-r^2/d, 0), theta in (alpha_min, pi - alpha_min).

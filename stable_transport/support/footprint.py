@@ -1,0 +1,347 @@
+"""The ``footprint`` support model: a proven outer polytope of the exact support wrench set.
+
+For a part with support area F, CM c, support radius r and a rotation with velocity field
+``V(x) = V(c) + w J (x - c)``, unit pressure at x applies to the plane the normalized wrench
+``w(x) = (u(x), (x - c) x u(x) / r)``, ``u = V / |V|``. The support wrenches are exactly
+``W = { E_p w(x) : p a probability measure on F, E_p x = c }`` (times f_max), a convex set,
+and its support function in a direction a is the concave envelope of ``g_a = a . w`` over F
+at c. By duality (docs/derivations.md, Section 4), for **every** lambda in R^2,
+
+    h_W(a) <= max_{x in F} [ g_a(x) - lambda . (x - c) ],
+
+so any bound of the right-hand side is a certified upper bound. It is bounded on a grid of
+squares of half-side h covering F: on a square at distance rho > 0 from the COR,
+``|d^2 g_a / dt^2| <= |a_f| 3/rho^2 + |a_tau| (2/rho + 3 R/rho^2) / r`` along any segment
+(R: the square's largest distance from c), so the square's maximum is at most the largest
+corner value plus ``h^2`` times that bound (bilinear interpolation); on a square near the
+COR, ``g_a(x) <= |a_f + a_tau J(x - c)/r|``, a convex function, whose maximum over the square
+is at its corners. Each bound is evaluated at the grid's vertices, batched over twists.
+
+Directions, in the frame of the CM's motion (``e_y`` along ``u(c)``, torque third): the six
+axes give a box ``[lo, hi]``; the eight diagonals ``b / D`` (``b = (+-1, +-1, +-1)``,
+``D = (hi - lo)/2``) cut its corners, each cut clamped to at most half an edge (``eta >= 2``
+in the box's unit coordinates) so the cuts never meet. The polytope is then the box minus
+eight corner tetrahedra, whose 24 vertices are the corners returned (a superset of W).
+Translations: the unique wrench ``(d, 0)``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..model import Assembly, Part
+from ..twist import as_twists, is_translation
+
+N_FOOTPRINT_CORNERS = 24
+TARGET_CELLS = 80
+"""Squares covering a part's support area (the bound's resolution)."""
+NEAR_CELLS = 3.0
+"""A square closer than this many half-sides to the COR uses the convex |v| bound."""
+FLOOR = 1e-12
+"""Smallest half-width of the box (normalized units)."""
+_CHUNK = 256
+
+
+@dataclass(frozen=True)
+class Cover:
+    """Squares of half-side ``h`` covering a support area: their centres relative to the CM,
+    the grid vertices relative to the CM, the 4 vertices of each square and the squares at
+    each vertex (index ``C`` = none)."""
+
+    h: float
+    r: float
+    centers: np.ndarray  # (C, 2)
+    vertices: np.ndarray  # (V, 2)
+    cell_vertices: np.ndarray  # (C, 4)
+    vertex_cells: np.ndarray  # (V, 4)
+    reach: np.ndarray  # (C,) largest |x - c| over the square
+    basis0: np.ndarray  # (3,) vertices whose triangle contains the CM
+
+
+def support_region(part: Part):
+    """('disk', r) or ('polygon', vertices) of a part's support area."""
+    area = part.support_area
+    if isinstance(area, str) and area == "disk":
+        return "disk", float(part.support_radius)
+    if area is None:
+        return "polygon", np.asarray(part.polygon)
+    return "polygon", np.asarray(area)
+
+
+def make_cover(part: Part, target: int = TARGET_CELLS) -> Cover:
+    """The squares of a grid meeting the part's support area (closed), about ``target``."""
+    import shapely
+
+    kind, region = support_region(part)
+    c = np.asarray(part.cm, dtype=float)
+    r = float(part.support_radius)
+    if kind == "disk":
+        lo, hi, area = c - region, c + region, np.pi * region ** 2
+    else:
+        lo, hi = region.min(axis=0), region.max(axis=0)
+        area = shapely.Polygon(region).area
+    side = float(np.sqrt(area / target))
+    nx = max(1, int(np.ceil((hi[0] - lo[0]) / side)))
+    ny = max(1, int(np.ceil((hi[1] - lo[1]) / side)))
+    side = max((hi[0] - lo[0]) / nx, (hi[1] - lo[1]) / ny)
+    h = 0.5 * side
+    mid = 0.5 * (lo + hi)
+    x0 = mid - 0.5 * side * np.array([nx, ny])
+    ii, jj = np.meshgrid(np.arange(nx), np.arange(ny), indexing="ij")
+    ii, jj = ii.ravel(), jj.ravel()
+    centers = x0 + side * (np.column_stack([ii, jj]) + 0.5)
+    if kind == "disk":
+        d = np.clip(np.abs(centers - c) - h, 0.0, None)
+        keep = np.hypot(d[:, 0], d[:, 1]) <= region * (1 + 1e-9)
+    else:
+        poly = shapely.Polygon(region).buffer(1e-9 * side)
+        boxes = shapely.box(centers[:, 0] - h, centers[:, 1] - h, centers[:, 0] + h,
+                            centers[:, 1] + h)
+        keep = shapely.intersects(boxes, poly)
+    ii, jj, centers = ii[keep], jj[keep], centers[keep]
+    # grid vertices (i, j) .. (i+1, j+1) of the kept squares
+    corner = np.stack([np.column_stack([ii + di, jj + dj]) for di in (0, 1) for dj in (0, 1)],
+                      axis=1)  # (C, 4, 2)
+    keys = corner[..., 0] * (ny + 1) + corner[..., 1]
+    uniq, inv = np.unique(keys.ravel(), return_inverse=True)
+    cell_vertices = inv.reshape(-1, 4)
+    V, C = len(uniq), len(centers)
+    vertices = x0 + side * np.column_stack([uniq // (ny + 1), uniq % (ny + 1)])
+    vertex_cells = np.full((V, 4), C, dtype=int)
+    fill = np.zeros(V, dtype=int)
+    for k in range(4):  # each square once per corner slot: no vertex sees a square twice
+        v = cell_vertices[:, k]
+        vertex_cells[v, fill[v]] = np.arange(C)
+        fill[v] += 1
+    reach = np.linalg.norm(centers - c, axis=1) + np.sqrt(2.0) * h
+    xi = vertices - c
+    return Cover(h=h, r=r, centers=centers - c, vertices=xi,
+                 cell_vertices=cell_vertices, vertex_cells=vertex_cells, reach=reach,
+                 basis0=_triangle_around_cm(xi, cell_vertices, centers - c, h))
+
+
+def _triangle_around_cm(xi, cell_vertices, centers, h) -> np.ndarray:
+    """Three vertices of the square holding the CM (the origin of ``xi``) whose triangle
+    contains it: the start of the dual simplex (the corners of a square are ordered
+    (i, j), (i, j+1), (i+1, j), (i+1, j+1))."""
+    k = int(np.argmin(np.abs(centers).max(axis=1)))
+    v00, v01, v10, v11 = cell_vertices[k]
+    for tri in ((v00, v10, v11), (v00, v11, v01), (v00, v10, v01), (v10, v11, v01)):
+        a, b, c = xi[list(tri)]
+        M = np.array([[1.0, 1.0, 1.0], [a[0], b[0], c[0]], [a[1], b[1], c[1]]])
+        lam = np.linalg.solve(M, [1.0, 0.0, 0.0])
+        if np.all(lam >= -1e-12):
+            return np.array(tri, dtype=np.int64)
+    raise AssertionError("no triangle of the CM's square contains the CM")
+
+
+def part_cover(assembly: Assembly, i: int) -> Cover:
+    """:func:`make_cover` of part i, memoized on the assembly."""
+    return assembly.cached(("footprint_cover", i), lambda: make_cover(assembly.parts[i]))
+
+
+_SIGNS = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)],
+                  dtype=float)
+LAMBDA_SCALES = (1.0, 0.5, 0.0)
+"""numpy reference: multipliers tried, these multiples of the gradient of g_a at the CM."""
+MAX_PIVOTS = 60
+"""Dual simplex pivots per support value (the compiled kernel; any multiplier is sound)."""
+
+
+def part_corners(cover: Cover, twists: np.ndarray, *, compiled: bool = True) -> np.ndarray:
+    """Normalized corners (N, 3, 24) of one part's outer polytope for N rotations (w != 0),
+    ``twists`` given with the CM's velocity: rows ``(V_x(c), V_y(c), w)``. ``compiled``:
+    the numba kernel (default) or the numpy reference (same arithmetic, in chunks)."""
+    N = len(twists)
+    if not compiled:
+        out = np.empty((N, 3, N_FOOTPRINT_CORNERS))
+        for s in range(0, N, _CHUNK):
+            out[s:s + _CHUNK] = _part_corners(cover, twists[s:s + _CHUNK])
+        return out
+    from ._kernel import footprint_bounds
+
+    t = np.ascontiguousarray(twists, dtype=float)
+    sp = np.hypot(t[:, 0], t[:, 1])
+    e1 = np.where(sp[:, None] > 0, t[:, :2] / np.where(sp > 0, sp, 1.0)[:, None], [0.0, 1.0])
+    m, D, eta = np.empty((N, 3)), np.empty((N, 3)), np.empty((N, 8))
+    footprint_bounds(sp, np.ascontiguousarray(t[:, 2]), np.ascontiguousarray(e1),
+                     cover.vertices, cover.centers, cover.reach, cover.vertex_cells,
+                     cover.h, cover.r, NEAR_CELLS, cover.basis0, MAX_PIVOTS, _SIGNS, FLOOR,
+                     m, D, eta)
+    return _polytope(m, D, eta, e1)
+
+
+def part_support(cover: Cover, twists: np.ndarray, U: np.ndarray) -> np.ndarray:
+    """Upper bounds (N, R) of the support function of one part's normalized support wrench
+    set in the directions ``U`` (R, 3), assembly frame, for N rotations (rows
+    ``(V_x(c), V_y(c), w)``): each a certified bound of the concave envelope at the CM
+    (module docstring), tighter than the 24-corner polytope's."""
+    from ._kernel import footprint_support
+
+    t = np.ascontiguousarray(twists, dtype=float)
+    sp = np.hypot(t[:, 0], t[:, 1])
+    e1 = np.where(sp[:, None] > 0, t[:, :2] / np.where(sp > 0, sp, 1.0)[:, None], [0.0, 1.0])
+    out = np.empty((len(t), len(U)))
+    footprint_support(sp, np.ascontiguousarray(t[:, 2]), np.ascontiguousarray(e1),
+                      cover.vertices, cover.centers, cover.reach, cover.vertex_cells,
+                      cover.h, cover.r, NEAR_CELLS, cover.basis0, MAX_PIVOTS,
+                      np.ascontiguousarray(U, dtype=float), out)
+    return out
+
+
+def footprint_support_values(assembly: Assembly, i: int, twists, U) -> np.ndarray:
+    """Upper bounds (N, R) of part i's normalized support function in directions U (R, 3)
+    for N twists (translations: the unique wrench's value)."""
+    t = as_twists(twists)
+    U = np.asarray(U, dtype=float)
+    c = assembly.parts[i].cm
+    w = t[:, 2]
+    vc = np.column_stack([t[:, 0] - w * c[1], t[:, 1] + w * c[0]])
+    out = np.empty((len(t), len(U)))
+    trans = is_translation(t)
+    if trans.any():
+        d = vc[trans] / np.linalg.norm(vc[trans], axis=1, keepdims=True)
+        out[trans] = d @ U[:, :2].T
+    rot = ~trans
+    if rot.any():
+        out[rot] = part_support(part_cover(assembly, i), np.column_stack([vc[rot], w[rot]]), U)
+    return out
+
+
+def _polytope(m, D, eta, e1) -> np.ndarray:
+    """The 24 corners (B, 3, 24), assembly frame, of the box ``m +- D`` (local frame, about
+    ``(0, 1, 0)``) with its corners cut by the diagonal planes at ``eta``."""
+    B = len(m)
+    ex = np.column_stack([e1[:, 1], -e1[:, 0]])
+    eta = np.clip(eta, 2.0, 3.0)  # cuts of at most half an edge never meet
+    # corner s: t = (1,1,1) with component j set to eta - 2; z = s * t
+    tt = np.ones((B, 8, 3, 3))  # (B, corner, which, component)
+    for j in range(3):
+        tt[:, :, j, j] = eta - 2.0
+    z = tt * _SIGNS[None, :, None, :]
+    loc = (m[:, None, None, :] + D[:, None, None, :] * z).reshape(B, 24, 3)
+    fy = loc[..., 1] + 1.0
+    fx = loc[..., 0]
+    out = np.empty((B, 3, 24))
+    out[:, 0] = fx * ex[:, None, 0] + fy * e1[:, None, 0]
+    out[:, 1] = fx * ex[:, None, 1] + fy * e1[:, None, 1]
+    out[:, 2] = loc[..., 2]
+    return out
+
+
+def _masked_max(x: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """max over the last axis of x (B, k, V) where mask (B, V); -inf where none."""
+    return np.where(mask[:, None, :], x, -np.inf).max(axis=2)
+
+
+def _part_corners(cover: Cover, t: np.ndarray) -> np.ndarray:
+    B = len(t)
+    r, h = cover.r, cover.h
+    h2 = h * h
+    Vc = t[:, :2]
+    w = t[:, 2]
+    sp = np.hypot(Vc[:, 0], Vc[:, 1])
+    e1 = np.where(sp[:, None] > 0, Vc / np.where(sp > 0, sp, 1.0)[:, None], [0.0, 1.0])
+    ex = np.column_stack([e1[:, 1], -e1[:, 0]])
+    # vertices in the local frame (x along ex, y along e1 = u(c))
+    X = cover.vertices
+    xl = np.stack([ex @ X.T, e1 @ X.T], axis=-1)  # (B, V, 2)
+    # velocity at the vertices, local frame: V = |V(c)| e_y + w J xi
+    vx = -w[:, None] * xl[..., 1]
+    vy = sp[:, None] + w[:, None] * xl[..., 0]
+    nv = np.hypot(vx, vy)
+    ok = nv > 0
+    inv = np.where(ok, 1.0 / np.where(ok, nv, 1.0), 0.0)
+    ux, uy = vx * inv, vy * inv
+    # u_y - 1, precise for nearly translating parts: u_y - 1 = -u_x^2 / (1 + u_y)
+    dy = np.where(uy > 0, -(ux * ux) / np.where(uy > 0, 1.0 + uy, 1.0), uy - 1.0)
+    tau = (xl[..., 0] * uy - xl[..., 1] * ux) / r
+    base = np.stack([ux, np.where(ok, dy, -1.0), tau], axis=1)  # w(x) - (0, 1, 0), (B,3,V)
+    # -lambda . xi for lambda = grad g_a(c) = (a_tau / r, -kappa a_x): a . delta
+    kappa = np.where(sp > 0, w / np.where(sp > 0, sp, 1.0), 0.0)  # sign(w) / d
+    delta = np.stack([kappa[:, None] * xl[..., 1], np.zeros_like(vx), -xl[..., 0] / r],
+                     axis=1)
+    # distance from the COR to each square: q - c = J V(c) / w (assembly frame)
+    q = np.column_stack([-Vc[:, 1], Vc[:, 0]]) / w[:, None]
+    dd = np.clip(np.abs(q[:, None, :] - cover.centers[None]) - h, 0.0, None)
+    rho = np.hypot(dd[..., 0], dd[..., 1])  # (B, C)
+    nearc = rho < NEAR_CELLS * h
+    with np.errstate(divide="ignore"):
+        rs = np.where(nearc, np.inf, rho)
+        Pc = 3.0 / rs ** 2
+        Qc = (2.0 / rs + 3.0 * cover.reach[None] / rs ** 2) / r
+    pad = np.zeros((B, 1))
+    vc_ = cover.vertex_cells
+    Pv = h2 * np.concatenate([Pc, pad], axis=1)[:, vc_].max(axis=2)
+    Qv = h2 * np.concatenate([Qc, pad], axis=1)[:, vc_].max(axis=2)
+    valid = vc_ < len(cover.centers)  # (V, 4)
+    nc = np.concatenate([nearc, np.zeros((B, 1), bool)], axis=1)[:, vc_]
+    near = (nc & valid).any(axis=2)
+    far = ((~nc) & valid).any(axis=2)
+    any_near = bool(near.any())
+    rxi = np.hypot(xl[..., 0], xl[..., 1]) / r
+
+    # stage 1: the six axes (a = +-e_j: |a_f| = 1 for j < 2, |a_tau| = 1 for j = 2)
+    curv = np.stack([Pv, Pv, Qv], axis=1)  # (B, 3, V)
+    fb_p = np.stack([np.ones_like(rxi), np.zeros_like(rxi), rxi], axis=1)  # |v| - a_y, +e_j
+    fb_m = np.stack([np.ones_like(rxi), np.full_like(rxi, 2.0), rxi], axis=1)  # -e_j
+    hp = np.full((B, 3), np.inf)
+    hm = np.full((B, 3), np.inf)
+    for ts in LAMBDA_SCALES:
+        L = base + ts * delta
+        vp = _masked_max(L + curv, far)
+        vm = _masked_max(-L + curv, far)
+        if any_near:
+            vp = np.maximum(vp, _masked_max(fb_p + ts * delta, near))
+            vm = np.maximum(vm, _masked_max(fb_m - ts * delta, near))
+        hp = np.minimum(hp, vp)
+        hm = np.minimum(hm, vm)
+    hp += 1e-12 * (1.0 + np.abs(hp))
+    hm += 1e-12 * (1.0 + np.abs(hm))
+    hi, lo = hp, -hm
+    m = 0.5 * (hi + lo)
+    D = np.maximum(0.5 * (hi - lo), FLOOR)
+
+    # stage 2: the eight diagonals a = s / D
+    alpha = np.hypot(1.0 / D[:, 0], 1.0 / D[:, 1])
+    beta = 1.0 / D[:, 2]
+    curv2 = (Pv * alpha[:, None] + Qv * beta[:, None])[:, None, :]  # (B, 1, V)
+    if any_near:
+        fb2 = np.empty((B, 8, vx.shape[1]))
+        for k, sg in enumerate(_SIGNS):
+            ax = sg[0] / D[:, 0, None] - sg[2] / D[:, 2, None] * xl[..., 1] / r
+            ay = sg[1] / D[:, 1, None] + sg[2] / D[:, 2, None] * xl[..., 0] / r
+            fb2[:, k] = np.hypot(ax, ay) - sg[1] / D[:, 1, None]
+    hd = np.full((B, 8), np.inf)
+    for ts in LAMBDA_SCALES:
+        Y = (base + ts * delta) / D[:, :, None]
+        L = _SIGNS @ Y  # (B, 8, V)
+        v = _masked_max(L + curv2, far)
+        if any_near:
+            v = np.maximum(v, _masked_max(fb2 + ts * (_SIGNS @ (delta / D[:, :, None])),
+                                          near))
+        hd = np.minimum(hd, v)
+    hd += 1e-12 * (1.0 + np.abs(hd))
+    eta = hd - (m / D) @ _SIGNS.T
+    return _polytope(m, D, eta, e1)
+
+
+def footprint_corners(assembly: Assembly, i: int, twists) -> np.ndarray:
+    """Normalized corners (N, 3, 24) of part i's footprint polytope for N twists."""
+    t = as_twists(twists)
+    c = assembly.parts[i].cm
+    N = len(t)
+    out = np.empty((N, 3, N_FOOTPRINT_CORNERS))
+    w = t[:, 2]
+    vc = np.column_stack([t[:, 0] - w * c[1], t[:, 1] + w * c[0]])
+    trans = is_translation(t)
+    if trans.any():
+        d = vc[trans] / np.linalg.norm(vc[trans], axis=1, keepdims=True)
+        out[trans] = np.concatenate([d, np.zeros((len(d), 1))], axis=1)[:, :, None]
+    rot = ~trans
+    if rot.any():
+        out[rot] = part_corners(part_cover(assembly, i),
+                                np.column_stack([vc[rot], w[rot]]))
+    return out
