@@ -41,7 +41,6 @@ NEAR_CELLS = 3.0
 """A square closer than this many half-sides to the COR uses the convex |v| bound."""
 FLOOR = 1e-12
 """Smallest half-width of the box (normalized units)."""
-_CHUNK = 256
 
 
 @dataclass(frozen=True)
@@ -144,22 +143,14 @@ def part_cover(assembly: Assembly, i: int) -> Cover:
 
 _SIGNS = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)],
                   dtype=float)
-LAMBDA_SCALES = (1.0, 0.5, 0.0)
-"""numpy reference: multipliers tried, these multiples of the gradient of g_a at the CM."""
 MAX_PIVOTS = 60
 """Dual simplex pivots per support value (the compiled kernel; any multiplier is sound)."""
 
 
-def part_corners(cover: Cover, twists: np.ndarray, *, compiled: bool = True) -> np.ndarray:
+def part_corners(cover: Cover, twists: np.ndarray) -> np.ndarray:
     """Normalized corners (N, 3, 24) of one part's outer polytope for N rotations (w != 0),
-    ``twists`` given with the CM's velocity: rows ``(V_x(c), V_y(c), w)``. ``compiled``:
-    the numba kernel (default) or the numpy reference (same arithmetic, in chunks)."""
+    ``twists`` given with the CM's velocity: rows ``(V_x(c), V_y(c), w)``."""
     N = len(twists)
-    if not compiled:
-        out = np.empty((N, 3, N_FOOTPRINT_CORNERS))
-        for s in range(0, N, _CHUNK):
-            out[s:s + _CHUNK] = _part_corners(cover, twists[s:s + _CHUNK])
-        return out
     from ._kernel import footprint_bounds
 
     t = np.ascontiguousarray(twists, dtype=float)
@@ -229,103 +220,6 @@ def _polytope(m, D, eta, e1) -> np.ndarray:
     out[:, 1] = fx * ex[:, None, 1] + fy * e1[:, None, 1]
     out[:, 2] = loc[..., 2]
     return out
-
-
-def _masked_max(x: np.ndarray, mask: np.ndarray) -> np.ndarray:
-    """max over the last axis of x (B, k, V) where mask (B, V); -inf where none."""
-    return np.where(mask[:, None, :], x, -np.inf).max(axis=2)
-
-
-def _part_corners(cover: Cover, t: np.ndarray) -> np.ndarray:
-    B = len(t)
-    r, h = cover.r, cover.h
-    h2 = h * h
-    Vc = t[:, :2]
-    w = t[:, 2]
-    sp = np.hypot(Vc[:, 0], Vc[:, 1])
-    e1 = np.where(sp[:, None] > 0, Vc / np.where(sp > 0, sp, 1.0)[:, None], [0.0, 1.0])
-    ex = np.column_stack([e1[:, 1], -e1[:, 0]])
-    # vertices in the local frame (x along ex, y along e1 = u(c))
-    X = cover.vertices
-    xl = np.stack([ex @ X.T, e1 @ X.T], axis=-1)  # (B, V, 2)
-    # velocity at the vertices, local frame: V = |V(c)| e_y + w J xi
-    vx = -w[:, None] * xl[..., 1]
-    vy = sp[:, None] + w[:, None] * xl[..., 0]
-    nv = np.hypot(vx, vy)
-    ok = nv > 0
-    inv = np.where(ok, 1.0 / np.where(ok, nv, 1.0), 0.0)
-    ux, uy = vx * inv, vy * inv
-    # u_y - 1, precise for nearly translating parts: u_y - 1 = -u_x^2 / (1 + u_y)
-    dy = np.where(uy > 0, -(ux * ux) / np.where(uy > 0, 1.0 + uy, 1.0), uy - 1.0)
-    tau = (xl[..., 0] * uy - xl[..., 1] * ux) / r
-    base = np.stack([ux, np.where(ok, dy, -1.0), tau], axis=1)  # w(x) - (0, 1, 0), (B,3,V)
-    # -lambda . xi for lambda = grad g_a(c) = (a_tau / r, -kappa a_x): a . delta
-    kappa = np.where(sp > 0, w / np.where(sp > 0, sp, 1.0), 0.0)  # sign(w) / d
-    delta = np.stack([kappa[:, None] * xl[..., 1], np.zeros_like(vx), -xl[..., 0] / r],
-                     axis=1)
-    # distance from the COR to each square: q - c = J V(c) / w (assembly frame)
-    q = np.column_stack([-Vc[:, 1], Vc[:, 0]]) / w[:, None]
-    dd = np.clip(np.abs(q[:, None, :] - cover.centers[None]) - h, 0.0, None)
-    rho = np.hypot(dd[..., 0], dd[..., 1])  # (B, C)
-    nearc = rho < NEAR_CELLS * h
-    with np.errstate(divide="ignore"):
-        rs = np.where(nearc, np.inf, rho)
-        Pc = 3.0 / rs ** 2
-        Qc = (2.0 / rs + 3.0 * cover.reach[None] / rs ** 2) / r
-    pad = np.zeros((B, 1))
-    vc_ = cover.vertex_cells
-    Pv = h2 * np.concatenate([Pc, pad], axis=1)[:, vc_].max(axis=2)
-    Qv = h2 * np.concatenate([Qc, pad], axis=1)[:, vc_].max(axis=2)
-    valid = vc_ < len(cover.centers)  # (V, 4)
-    nc = np.concatenate([nearc, np.zeros((B, 1), bool)], axis=1)[:, vc_]
-    near = (nc & valid).any(axis=2)
-    far = ((~nc) & valid).any(axis=2)
-    any_near = bool(near.any())
-    rxi = np.hypot(xl[..., 0], xl[..., 1]) / r
-
-    # stage 1: the six axes (a = +-e_j: |a_f| = 1 for j < 2, |a_tau| = 1 for j = 2)
-    curv = np.stack([Pv, Pv, Qv], axis=1)  # (B, 3, V)
-    fb_p = np.stack([np.ones_like(rxi), np.zeros_like(rxi), rxi], axis=1)  # |v| - a_y, +e_j
-    fb_m = np.stack([np.ones_like(rxi), np.full_like(rxi, 2.0), rxi], axis=1)  # -e_j
-    hp = np.full((B, 3), np.inf)
-    hm = np.full((B, 3), np.inf)
-    for ts in LAMBDA_SCALES:
-        L = base + ts * delta
-        vp = _masked_max(L + curv, far)
-        vm = _masked_max(-L + curv, far)
-        if any_near:
-            vp = np.maximum(vp, _masked_max(fb_p + ts * delta, near))
-            vm = np.maximum(vm, _masked_max(fb_m - ts * delta, near))
-        hp = np.minimum(hp, vp)
-        hm = np.minimum(hm, vm)
-    hp += 1e-12 * (1.0 + np.abs(hp))
-    hm += 1e-12 * (1.0 + np.abs(hm))
-    hi, lo = hp, -hm
-    m = 0.5 * (hi + lo)
-    D = np.maximum(0.5 * (hi - lo), FLOOR)
-
-    # stage 2: the eight diagonals a = s / D
-    alpha = np.hypot(1.0 / D[:, 0], 1.0 / D[:, 1])
-    beta = 1.0 / D[:, 2]
-    curv2 = (Pv * alpha[:, None] + Qv * beta[:, None])[:, None, :]  # (B, 1, V)
-    if any_near:
-        fb2 = np.empty((B, 8, vx.shape[1]))
-        for k, sg in enumerate(_SIGNS):
-            ax = sg[0] / D[:, 0, None] - sg[2] / D[:, 2, None] * xl[..., 1] / r
-            ay = sg[1] / D[:, 1, None] + sg[2] / D[:, 2, None] * xl[..., 0] / r
-            fb2[:, k] = np.hypot(ax, ay) - sg[1] / D[:, 1, None]
-    hd = np.full((B, 8), np.inf)
-    for ts in LAMBDA_SCALES:
-        Y = (base + ts * delta) / D[:, :, None]
-        L = _SIGNS @ Y  # (B, 8, V)
-        v = _masked_max(L + curv2, far)
-        if any_near:
-            v = np.maximum(v, _masked_max(fb2 + ts * (_SIGNS @ (delta / D[:, :, None])),
-                                          near))
-        hd = np.minimum(hd, v)
-    hd += 1e-12 * (1.0 + np.abs(hd))
-    eta = hd - (m / D) @ _SIGNS.T
-    return _polytope(m, D, eta, e1)
 
 
 def footprint_corners(assembly: Assembly, i: int, twists) -> np.ndarray:
