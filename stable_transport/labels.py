@@ -290,13 +290,13 @@ def _unknown_note(count: int, what: str, detail: str) -> str:
 
 
 def _i_test(cone: WrenchCone, Xn: np.ndarray, todo: np.ndarray, labels: np.ndarray,
-            notes: list) -> int:
+            notes: list, tol: float = TOL) -> int:
     """Section V-A's slack LP for the twists ``todo``: I where the gap exceeds TOL, else U
     (``labels`` set in place, a note for undecided LPs); returns the LPs solved."""
     if not len(todo):
         return 0
     gaps = gap_lps(Xn[todo], cone.G)
-    labels[todo] = np.where(gaps.gap > TOL, "I", "U")
+    labels[todo] = np.where(gaps.gap > tol, "I", "U")
     if gaps.unknown.any():
         notes.append(_unknown_note(int(gaps.unknown.sum()), "I test (slack LP)", gaps.detail))
     return len(todo)
@@ -307,7 +307,29 @@ def _join(*notes: str) -> str:
 
 
 def analyze(assembly: Assembly, twists, *, method: str = "facets") -> Classification:
-    """Label N twists (N, 3) P, I or U, with their margins (see the module docstring)."""
+    """Label N twists (N, 3) P, I or U, with their margins (see the module docstring).
+
+    Intervals (docs/derivations.md Section 5): mass and support-friction intervals enter
+    through the support sets (support/, ``conv(s_lo W u s_hi W)``); with contact-friction
+    intervals, P (and the margin) comes from every contact at the low end of its interval
+    (K is smallest there) and I from the high end (K largest): P for every value in the box,
+    I for every value, U otherwise. A box's thresholds are ``TOL`` times the largest
+    ``f_hi / f_max`` (a value's own normalized coordinates shrink by at most that factor),
+    so P and I hold with each value's own margin ``TOL``."""
+    sc = assembly.force_scales
+    tol = TOL * (1.0 if sc is None else max(1.0, float(sc[:, 1].max())))
+    if assembly.has_contact_ranges:
+        lo = _analyze(assembly.contact_extreme(0), twists, method=method, tol=tol)
+        hi = _analyze(assembly.contact_extreme(1), twists, method=method, tol=tol)
+        labels = np.where(lo.labels == "P", "P", np.where(hi.labels == "I", "I", "U"))
+        return Classification(twists=lo.twists, labels=labels, margin=lo.margin,
+                              method=method, lp_solves=lo.lp_solves + hi.lp_solves,
+                              note=_join(lo.note, hi.note))
+    return _analyze(assembly, twists, method=method, tol=tol)
+
+
+def _analyze(assembly: Assembly, twists, *, method: str = "facets",
+             tol: float = TOL) -> Classification:
     if method not in ("facets", "lp"):
         raise ValueError(f"method must be 'facets' or 'lp', got {method!r}")
     t = as_twists(twists)
@@ -326,9 +348,9 @@ def analyze(assembly: Assembly, twists, *, method: str = "facets") -> Classifica
     if use_facets:
         fv = facet_values(cone, Xn, support_values(assembly, t))
         margin = fv.margin
-        p = margin > TOL
+        p = margin > tol
         labels[p] = "P"
-        certain_i = ~p & (fv.certificate > TOL)
+        certain_i = ~p & (fv.certificate > tol)
         labels[certain_i] = "I"
         # U where a support wrench combination is generatable (not I) and not P: no LP needed
         todo = np.flatnonzero(~p & ~certain_i & ~fv.feasible)
@@ -378,7 +400,7 @@ def analyze(assembly: Assembly, twists, *, method: str = "facets") -> Classifica
             fcone = wrench_cone(assembly)
             if fcone.A is not None:
                 margin = facet_values(fcone, Xn, support_values(assembly, t)).margin
-    solves += _i_test(cone, Xn, todo, labels, notes)
+    solves += _i_test(cone, Xn, todo, labels, notes, tol)
     return Classification(twists=t, labels=labels, margin=margin, method=method,
                           lp_solves=solves, note=_join(*notes))
 
@@ -398,7 +420,10 @@ def classify(assembly: Assembly, twists, *, method: str = "facets") -> np.ndarra
 
 
 def margin(assembly: Assembly, twists) -> np.ndarray:
-    """Signed, scale-free robustness margin of N twists (Section VIII), from the facets."""
+    """Signed, scale-free robustness margin of N twists (Section VIII), from the facets
+    (contact-friction intervals: at their low ends, where it is least)."""
+    if assembly.has_contact_ranges:
+        assembly = assembly.contact_extreme(0)
     t = as_twists(twists)
     cone = wrench_cone(assembly)
     if cone.A is None:
@@ -523,8 +548,17 @@ def certify(assembly: Assembly, twists) -> Certificate:
     contact generators G, with no facet list involved.
 
     The facet labels and margins come from :func:`analyze`; ``agree`` compares them with
-    this check's labels.
+    this check's labels. Contact-friction intervals: P checked at their low ends, I at their
+    high ends (as :func:`analyze`).
     """
+    if assembly.has_contact_ranges:
+        lo = certify(assembly.contact_extreme(0), twists)
+        hi = certify(assembly.contact_extreme(1), twists)
+        ref = analyze(assembly, twists)
+        labels = np.where(lo.labels == "P", "P", np.where(hi.labels == "I", "I", "U"))
+        return Certificate(twists=lo.twists, labels=labels, facet_labels=ref.labels,
+                           margins=np.asarray(ref.margin, dtype=float), check=lo.check,
+                           lp_solves=lo.lp_solves + hi.lp_solves, note=_join(lo.note, hi.note))
     t = as_twists(twists)
     trans = is_translation(t)
     ref = analyze(assembly, t)
@@ -653,22 +687,50 @@ def _angle(d: np.ndarray) -> float:
 
 
 def stable_translations(assembly: Assembly, *, method: str = "facets") -> TranslationSet:
-    """The P translation directions (Section V-C), with the margin of ``TOL`` applied."""
-    if method == "lp":
+    """The P translation directions (Section V-C), with the margin of ``TOL`` applied.
+
+    Intervals: contact friction at the low ends; mass and support-friction intervals scale
+    each part's (normalized) translation wrench by ``s_i in [s_lo, s_hi]``, and P for every
+    value is P at every corner of that box (K is convex): the facet constraints of all
+    ``2^n`` corners together (docs/derivations.md Section 5)."""
+    if assembly.has_contact_ranges:
+        assembly = assembly.contact_extreme(0)
+    sc = assembly.force_scales
+    if method == "lp" and sc is None:
         return _stable_translations_lp(assembly)
     cone = wrench_cone(assembly)
     if cone.A is None:
-        return _stable_translations_lp(assembly)
-    F = _translation_matrix(assembly.n_parts)
-    rank, d0 = _allowed_line(cone, F)
-    B = -(cone.A @ cone.U.T @ F) if len(cone.A) else np.zeros((0, 2))
-    tau = np.full(len(cone.A), TOL)
+        if sc is None:
+            return _stable_translations_lp(assembly)
+        return TranslationSet("empty", (), "the wrench cone's facets are needed for the P "
+                                           "translations of an interval box; none claimed")
+    F0 = _translation_matrix(assembly.n_parts)
+    Fs = [F0]
+    if sc is not None:
+        n = assembly.n_parts
+        Fs = [F0 * np.repeat([sc[i, k] for i, k in enumerate(corner)], 3)[:, None]
+              for corner in itertools.product((0, 1), repeat=n)]
+    # every corner's equality rows must vanish on d: N^T F_c d = 0
+    Cn = np.vstack([cone.N.T @ Fc for Fc in Fs]) if cone.N.shape[1] else np.zeros((0, 2))
+    rank, d0 = _allowed_line_rows(Cn)
+    B = (np.vstack([-(cone.A @ cone.U.T @ Fc) for Fc in Fs]) if len(cone.A)
+         else np.zeros((0, 2)))
+    tau = np.full(len(B), TOL)
     if rank >= 2:
         return TranslationSet("empty", ())
     if rank == 1:
         return _antipodal_or_arc([_angle(sg * d0) for sg in (1.0, -1.0)
                                   if np.all(B @ (sg * d0) >= tau)])
     return _arc_from_constraints(B, tau)
+
+
+def _allowed_line_rows(Cn: np.ndarray) -> tuple[int, np.ndarray | None]:
+    """:func:`_allowed_line` for the stacked rows ``N^T F`` (they must vanish on d)."""
+    if not Cn.size:
+        return 0, None
+    _, s, vt = np.linalg.svd(Cn)
+    rank = int(np.sum(s > EQ_TOL))
+    return rank, (vt[-1] if rank == 1 else None)
 
 
 def _stable_translations_lp(assembly: Assembly) -> TranslationSet:

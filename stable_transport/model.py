@@ -90,6 +90,11 @@ class Part:
     support_radius: float = None  # type: ignore[assignment]
     support_model: str = "paper"
     support_area: object = None
+    mass_range: tuple | None = None
+    mu_support_range: tuple | None = None
+    """Intervals ``(lo, hi)`` of what is not known exactly (``mass`` and ``mu_support`` are
+    then nominal values inside them, the normalization of the wrench coordinates): a label
+    holds for every value in the box (labels.py, docs/derivations.md Section 5)."""
 
     def __post_init__(self):
         poly = _frozen(_ccw(self.polygon), (2,), f"part {self.name!r} polygon")
@@ -120,6 +125,16 @@ class Part:
                              f"got {self.support_radius}")
         object.__setattr__(self, "mass", float(self.mass))
         object.__setattr__(self, "mu_support", float(self.mu_support))
+        for key in ("mass_range", "mu_support_range"):
+            rng = getattr(self, key)
+            if rng is None:
+                continue
+            lo, hi = (float(x) for x in rng)
+            nominal = getattr(self, key[:-6])
+            if not (0 < lo <= nominal <= hi):
+                raise ModelError(f"part {self.name!r}: {key} must be 0 < lo <= "
+                                 f"{key[:-6]} <= hi, got ({lo}, {hi}) and {nominal}")
+            object.__setattr__(self, key, (lo, hi))
         object.__setattr__(self, "support_radius", float(self.support_radius))
 
 
@@ -146,6 +161,8 @@ class Contact:
     point: np.ndarray
     normal: np.ndarray
     mu: float = 0.0
+    mu_range: tuple | None = None
+    """``(lo, hi)``: the contact's friction is only known to lie in it (``mu`` nominal)."""
 
     def __post_init__(self):
         object.__setattr__(self, "point", _frozen(self.point, (2,), "contact point"))
@@ -159,6 +176,12 @@ class Contact:
         if self.part == self.other:
             raise ModelError(f"a contact joins two different bodies, got part {self.part} twice")
         object.__setattr__(self, "mu", float(self.mu))
+        if self.mu_range is not None:
+            lo, hi = (float(x) for x in self.mu_range)
+            if not (0 <= lo <= self.mu <= hi):
+                raise ModelError(f"contact mu_range must be 0 <= lo <= mu <= hi, got "
+                                 f"({lo}, {hi}) and {self.mu}")
+            object.__setattr__(self, "mu_range", (lo, hi))
 
 
 @dataclass(frozen=True)
@@ -202,6 +225,36 @@ class Assembly:
         """Support radii r, (n,)."""
         return np.array([p.support_radius for p in self.parts])
 
+    @property
+    def force_scales(self) -> np.ndarray | None:
+        """Per part ``(f_lo, f_hi) / f_max`` (n, 2) when some mass or support friction is an
+        interval (``f = mu_s m g`` ranges over the product of the intervals), else None."""
+        if all(p.mass_range is None and p.mu_support_range is None for p in self.parts):
+            return None
+        out = np.ones((self.n_parts, 2))
+        for i, p in enumerate(self.parts):
+            m = p.mass_range or (p.mass, p.mass)
+            u = p.mu_support_range or (p.mu_support, p.mu_support)
+            out[i] = (m[0] * u[0] / (p.mass * p.mu_support), m[1] * u[1] / (p.mass * p.mu_support))
+        return out
+
+    @property
+    def has_contact_ranges(self) -> bool:
+        return any(c.mu_range is not None for c in self.contacts)
+
+    def contact_extreme(self, end: int) -> Assembly:
+        """This assembly with every contact friction at the low (``end`` 0) or high (1) end
+        of its interval (parts unchanged): K grows with friction (Section 5)."""
+        import dataclasses
+
+        def at(c: Contact) -> Contact:
+            if c.mu_range is None:
+                return c
+            return dataclasses.replace(c, mu=c.mu_range[end], mu_range=None)
+
+        return self.cached(("contact_extreme", end), lambda: Assembly(
+            self.parts, self.pusher, tuple(at(c) for c in self.contacts), self.gravity))
+
     def part_index(self, name: str) -> int:
         for i, p in enumerate(self.parts):
             if p.name == name:
@@ -231,6 +284,9 @@ def assembly_key(assembly: Assembly) -> str:
         for p in assembly.parts:
             put(p.polygon)
             put([p.mass, p.mu_support, p.support_radius, *p.cm])
+            if p.mass_range is not None or p.mu_support_range is not None:
+                h.update(b"ranges")
+                put([*(p.mass_range or (0, 0)), *(p.mu_support_range or (0, 0))])
             if p.support_model != "paper":  # paper-model keys stay what they were
                 poly = isinstance(p.support_area, np.ndarray)
                 h.update(f"{p.support_model}:{'poly' if poly else p.support_area}".encode())
@@ -239,6 +295,8 @@ def assembly_key(assembly: Assembly) -> str:
         put(assembly.pusher.polygon)
         for c in assembly.contacts:
             put([c.part, c.other, *c.point, *c.normal, c.mu])
+            if c.mu_range is not None:
+                put([*c.mu_range])
         put([assembly.gravity])
         return h.hexdigest()
 

@@ -15,6 +15,8 @@ A scenario is a YAML mapping; every coordinate is in the assembly frame fixed to
          support_area: [[x, y], ...]}         # footprint: default the part's polygon; or disk
     support_model: paper                      # paper (Sec. IV, default) or footprint
     contact_mu: 0.0                           # pushing friction of auto contacts (default 0)
+    # mass, mu_support, contact_mu and a contact's mu may be intervals [lo, hi]: labels then
+    # hold for every value in the box (P for all, I for all, else U; derivations.md Sec. 5)
     contact_tolerance: 1.0e-3                 # default 1e-6 x assembly size (bounding box diag.)
     contacts: auto                            # default; or a list of
       # - {part: block, other: pusher, point: [x, y], normal: [nx, ny], mu: 0.0}
@@ -474,7 +476,7 @@ def _build(data, *, file: str, path: Path | None) -> Scenario:
         tol = rd.number(top["contact_tolerance"], "contact_tolerance", positive=True)
     else:
         tol = DEFAULT_RELATIVE_TOLERANCE * size
-    contact_mu = (rd.number(top["contact_mu"], "contact_mu", nonneg=True)
+    contact_mu = (_interval(rd, top["contact_mu"], "contact_mu", positive=False)
                   if "contact_mu" in top else 0.0)
 
     model = (_support_model(rd, top["support_model"], "support_model")
@@ -554,8 +556,11 @@ def _parts(rd: _Reader, parts_raw: list, polys: list, tol: float,
             raise rd.error(f"{key}.name",
                            f"duplicate part name {name!r} (also parts[{seen[name]}])")
         seen[name] = i
-        mass = rd.number(raw["mass"], f"{key}.mass", positive=True)
-        mu_s = rd.number(raw["mu_support"], f"{key}.mu_support", positive=True)
+        mass = _interval(rd, raw["mass"], f"{key}.mass", positive=True)
+        mu_s = _interval(rd, raw["mu_support"], f"{key}.mu_support", positive=True)
+        ranges = {"mass_range": mass[1] if isinstance(mass, tuple) else None,
+                  "mu_support_range": mu_s[1] if isinstance(mu_s, tuple) else None}
+        mass, mu_s = _nominal(mass), _nominal(mu_s)
         cm = rd.vector(raw["cm"], f"{key}.cm", 2) if "cm" in raw else None
         r = (rd.number(raw["support_radius"], f"{key}.support_radius", positive=True)
              if "support_radius" in raw else None)
@@ -568,7 +573,7 @@ def _parts(rd: _Reader, parts_raw: list, polys: list, tol: float,
                 if "support_area" in raw else None)
         try:
             parts.append(Part(name, poly, mass, mu_s, cm=cm, support_radius=r,
-                              support_model=pm, support_area=area))
+                              support_model=pm, support_area=area, **ranges))
         except ModelError as exc:
             raise rd.error(key, str(exc)) from None
     return parts
@@ -616,7 +621,8 @@ def _contacts(rd: _Reader, value, parts: list[Part], pusher: Pusher, contact_mu:
         if not np.linalg.norm(normal) > 1e-12:
             raise rd.error(f"{key}.normal", "normal has zero length; give the direction "
                                             f"pointing into part {part_name!r}")
-        mu = rd.number(c["mu"], f"{key}.mu", nonneg=True) if "mu" in c else contact_mu
+        mu = (_interval(rd, c["mu"], f"{key}.mu", positive=False) if "mu" in c
+              else contact_mu)
         for body, label in ((i, f"part {part_name!r}"), (j, _body_label(other_name))):
             d = geometry.boundary_distance(polys[body], point)
             if d > tol:
@@ -634,7 +640,7 @@ def _contacts(rd: _Reader, value, parts: list[Part], pusher: Pusher, contact_mu:
             raise rd.error(f"{key}.normal", f"normal {_pt(normal)} points out of part "
                                             f"{part_name!r}; the normal points into 'part' "
                                             f"(flip its sign)")
-        out.append(Contact(i, j, point, normal, mu))
+        out.append(Contact(i, j, point, normal, **_mu_args(mu)))
     return out
 
 
@@ -655,8 +661,32 @@ def _auto_contacts(rd: _Reader, parts: list[Part], pusher: Pusher, mu: float,
             raise rd.error("contacts", f"part {names[i]!r} is loose: 'auto' found no contact "
                                        f"within tolerance {_fmt(tol)}; move it against the "
                                        "pusher or another part, or raise contact_tolerance")
-    return [Contact(c.body, PUSHER if c.other == n else c.other, c.point, c.normal, mu)
-            for c in found]
+    return [Contact(c.body, PUSHER if c.other == n else c.other, c.point, c.normal,
+                    **_mu_args(mu)) for c in found]
+
+
+def _interval(rd: _Reader, value, key: str, *, positive: bool):
+    """A number, or an interval ``[lo, hi]`` (0 < lo <= hi; friction: 0 <= lo <= hi) read as
+    ``(nominal, (lo, hi))`` with the midpoint as nominal value (docs/derivations.md
+    Section 5: labels hold for every value in the box)."""
+    if not isinstance(value, (list, tuple)):
+        return rd.number(value, key, positive=positive, nonneg=not positive)
+    if len(value) != 2:
+        raise rd.error(key, f"an interval is [lo, hi] (2 numbers), got {len(value)} items")
+    lo = rd.number(value[0], f"{key}[0]", positive=positive, nonneg=not positive)
+    hi = rd.number(value[1], f"{key}[1]", positive=positive, nonneg=not positive)
+    if lo > hi:
+        raise rd.error(key, f"interval [{_fmt(lo)}, {_fmt(hi)}] has lo > hi; write [lo, hi]")
+    return (0.5 * (lo + hi), (lo, hi))
+
+
+def _nominal(x):
+    """The nominal value of a number or of an ``_interval`` pair."""
+    return x[0] if isinstance(x, tuple) else x
+
+
+def _mu_args(mu) -> dict:
+    return {"mu": mu[0], "mu_range": mu[1]} if isinstance(mu, tuple) else {"mu": mu}
 
 
 def _check_connected(rd: _Reader, parts: list[Part], contacts: list[Contact], key: str) -> None:
@@ -835,10 +865,12 @@ def _check_assembly_limits(rd: _Reader, top: Mapping, pusher_poly: np.ndarray,
         rd.within(gravity, "gravity", *limits.GRAVITY_RANGE, "limits.GRAVITY_RANGE",
                   "give gravity in the scenario's length unit per second squared")
     for i, p in enumerate(parts):
-        rd.within(p.mass, f"parts[{i}].mass", *limits.MASS_RANGE, "limits.MASS_RANGE",
-                  "use another mass unit")
-        rd.within(p.mu_support, f"parts[{i}].mu_support", *limits.MU_SUPPORT_RANGE,
-                  "limits.MU_SUPPORT_RANGE", "give a friction coefficient")
+        for x in (p.mass, *(p.mass_range or ())):
+            rd.within(x, f"parts[{i}].mass", *limits.MASS_RANGE, "limits.MASS_RANGE",
+                      "use another mass unit")
+        for x in (p.mu_support, *(p.mu_support_range or ())):
+            rd.within(x, f"parts[{i}].mu_support", *limits.MU_SUPPORT_RANGE,
+                      "limits.MU_SUPPORT_RANGE", "give a friction coefficient")
         if "support_radius" in top["parts"][i]:
             rd.within(p.support_radius, f"parts[{i}].support_radius", size / ratio,
                       size * ratio, "limits.LENGTH_RATIO times the assembly size",
@@ -857,8 +889,9 @@ def _check_contact_limits(rd: _Reader, top: Mapping, contacts: list[Contact]) ->
     listed = isinstance(top.get("contacts", "auto"), list)
     for k, c in enumerate(contacts):
         key = f"contacts[{k}].mu" if listed and "mu" in top["contacts"][k] else "contact_mu"
-        rd.within(c.mu, key, 0.0, limits.MAX_CONTACT_MU, "limits.MAX_CONTACT_MU",
-                  "give a friction coefficient")
+        for x in (c.mu, *(c.mu_range or ())):
+            rd.within(x, key, 0.0, limits.MAX_CONTACT_MU, "limits.MAX_CONTACT_MU",
+                      "give a friction coefficient")
 
 
 def _check_planning_limits(rd: _Reader, spec: PlanningSpec | None, size: float) -> None:

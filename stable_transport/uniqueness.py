@@ -265,6 +265,12 @@ def uniqueness(assembly: Assembly, twists, *, labels=None,
     p = np.flatnonzero(labels == "P")
     if not len(p):
         return Uniqueness(unique=unique, reason=tuple(reason), witness=witness, modes=modes)
+    if assembly.has_contact_ranges:
+        # the modes' cones move with friction in no monotone way: not decided over a box
+        for j in p:
+            reason[j] = ("contact friction is an interval: uniqueness over the box is not "
+                         "checked (it is not monotone in friction)")
+        return Uniqueness(unique=unique, reason=tuple(reason), witness=witness, modes=modes)
     if not modes.complete:
         for j in p:
             reason[j] = modes.reason

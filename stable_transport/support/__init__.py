@@ -51,8 +51,20 @@ def n_corners(assembly: Assembly) -> int:
 def normalized_support_corners(assembly: Assembly, twists) -> np.ndarray:
     """Corners of every part's support wrench polytope in normalized units (the wrench
     cone's coordinates): per part ``(f_x / f_max, f_y / f_max, tau_cm / (f_max r))``,
-    ``(N, n, 3, K)`` with K from :func:`n_corners`."""
-    t = as_twists(twists)
+    ``(N, n, 3, K)`` with K from :func:`n_corners`.
+
+    With mass or support-friction intervals (``Assembly.force_scales``), each part's set is
+    ``conv(s_lo W u s_hi W)`` = the union of ``s W`` over ``s in [s_lo, s_hi]``
+    (docs/derivations.md Section 5): the corners scaled by both ends, 2K in all."""
+    X = _corners(assembly, as_twists(twists))
+    sc = assembly.force_scales
+    if sc is None:
+        return X
+    return np.concatenate([X * sc[None, :, 0, None, None], X * sc[None, :, 1, None, None]],
+                          axis=3)
+
+
+def _corners(assembly: Assembly, t: np.ndarray) -> np.ndarray:
     K = n_corners(assembly)
     if K == N_CORNERS:
         return paper_normalized_corners(assembly, t)
@@ -80,7 +92,12 @@ class SupportValues:
         self.parts = parts
 
     def __call__(self, i: int, U) -> np.ndarray:
-        return footprint_support_values(self.assembly, i, self.twists, U)
+        h = footprint_support_values(self.assembly, i, self.twists, U)
+        sc = self.assembly.force_scales
+        if sc is None:
+            return h
+        # support function of conv(s_lo W u s_hi W): max(s_lo h, s_hi h)
+        return np.maximum(sc[i, 0] * h, sc[i, 1] * h)
 
 
 def support_values(assembly: Assembly, twists) -> SupportValues | None:
