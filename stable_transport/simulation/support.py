@@ -95,8 +95,16 @@ def _recentre(points: np.ndarray, weights: np.ndarray, cm: np.ndarray) -> np.nda
     return w / w.sum()
 
 
+def _area(part: Part) -> Polygon:
+    """Where a part's pressure may be: its ``support_area`` polygon (e.g. a crate's feet)
+    when it has one, else the part's polygon (also for ``support_area: disk``, a bound's
+    model: pressure is only under the part)."""
+    area = part.support_area
+    return Polygon(area if isinstance(area, np.ndarray) else part.polygon)
+
+
 def _uniform(part: Part, cells: int) -> tuple[np.ndarray, np.ndarray]:
-    poly = Polygon(part.polygon)
+    poly = _area(part)
     pts, area = _grid(poly, cells)
     w = area / area.sum()
     cm = np.asarray(part.cm)
@@ -122,7 +130,7 @@ def _feet(part: Part, k: int, angle: float) -> tuple[np.ndarray, np.ndarray]:
     cm = np.asarray(part.cm)
     a = angle + 2 * np.pi * np.arange(k) / k
     dirs = np.column_stack([np.cos(a), np.sin(a)])
-    s = _reach(Polygon(part.polygon), cm, dirs)
+    s = _reach(_area(part), cm, dirs)
     return cm + s * dirs, np.full(k, 1.0 / k)
 
 
