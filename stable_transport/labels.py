@@ -149,6 +149,22 @@ def _sum_max_min(plan, Xn: np.ndarray, values=None):
     return smax, smin
 
 
+def _facet_values_direct(cone: WrenchCone, Xn: np.ndarray, values, tol: float) -> FacetValues:
+    """:func:`facet_values` with the direct support bounds (``values``), computed only for
+    the twists that the corners alone do not prove I (the direct bounds are tighter, so
+    they keep every such I; the margins of the others are the corners' lower bounds)."""
+    fv = facet_values(cone, Xn)
+    if values is None:
+        return fv
+    todo = np.flatnonzero(~(fv.certificate > tol))
+    if not len(todo):
+        return fv
+    sub = facet_values(cone, Xn[todo], values.subset(todo))
+    margin, cert, feas = fv.margin.copy(), fv.certificate.copy(), fv.feasible.copy()
+    margin[todo], cert[todo], feas[todo] = sub.margin, sub.certificate, sub.feasible
+    return FacetValues(margin=margin, certificate=cert, feasible=feas)
+
+
 def facet_values(cone: WrenchCone, Xn: np.ndarray, values=None) -> FacetValues:
     """Margin and I certificate of every twist from the cone's facets, batched (``Xn``: the
     normalized corners, :func:`normalized_corners`; ``values``: the direct support-function
@@ -346,7 +362,7 @@ def _analyze(assembly: Assembly, twists, *, method: str = "facets",
         notes.append("the wrench cone's facets could not be computed (double description "
                      "timed out or failed numerically); fell back to linear programs")
     if use_facets:
-        fv = facet_values(cone, Xn, support_values(assembly, t))
+        fv = _facet_values_direct(cone, Xn, support_values(assembly, t), tol)
         margin = fv.margin
         p = margin > tol
         labels[p] = "P"

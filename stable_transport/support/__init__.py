@@ -91,6 +91,10 @@ class SupportValues:
         self.twists = twists
         self.parts = parts
 
+    def subset(self, index) -> SupportValues:
+        """The same bounds for the twists ``twists[index]``."""
+        return SupportValues(self.assembly, self.twists[index], self.parts)
+
     def __call__(self, i: int, U) -> np.ndarray:
         h = footprint_support_values(self.assembly, i, self.twists, U)
         sc = self.assembly.force_scales
