@@ -446,6 +446,7 @@ def cmd_classify(args: argparse.Namespace) -> int:
         "solver_status": "ok",  # a solver failure is an error (exit 1), never a label
         "lp_solves": int(getattr(result, "lp_solves", 0)),
         "note": result.note or None,
+        "support_models": {p.name: p.support_model for p in scenario.assembly.parts},
     }
     from .uniqueness import uniqueness  # is sticking the only consistent contact mode?
 

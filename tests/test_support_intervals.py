@@ -165,3 +165,15 @@ def test_bad_input_is_one_line_exit_2(text, key, tmp_path, capsys):
     out, err = capsys.readouterr()
     assert rc == 2 and out == ""
     assert len(err.strip().splitlines()) == 1 and key in err and str(path) in err
+
+
+def test_classify_json_names_the_support_models(tmp_path, capsys):
+    path = tmp_path / "s.yaml"
+    path.write_text(BLOCK_ON_FENCE + "support_model: footprint\n")
+    assert main(["classify", str(path), "--cor", "200", "-2000", "--sense", "cw",
+                 "--json"]) == 0
+    out = capsys.readouterr().out
+    import json
+
+    data = json.loads(out)
+    assert data["support_models"] == {"block": "footprint"} and data["label"] in "PIU"
