@@ -10,7 +10,11 @@ steps: reproducible). Also where U remains: U samples binned by the COR's distan
 nearest part, the same for every model.
 
     nice .venv/bin/python benchmarks/bench_support_models.py [--steps 6000] [--no-plan]
-         [--scenarios paper_fig9 paper_fig11 ...] [--json out.json]
+         [--scenarios paper_fig9 paper_fig11 ...] [--json out.json] [--inner 150]
+
+``--inner N``: N random U samples of the footprint+polygon map are labelled with an inner
+polytope of the exact sets (real support wrenches): where even that is U, the U is inherent
+(no sound model can remove it), which bounds what any tighter bound could gain.
 
 Timings depend on the machine's load (``uptime`` is printed beside them).
 """
@@ -66,12 +70,68 @@ def map_stats(sc) -> dict:
             "map_seconds": round(dt, 3), "u_by_distance": hist}
 
 
+def inner_check(sc, count: int, seed: int = 0) -> dict:
+    """Is the U of the footprint map inherent? For ``count`` random U samples, an INNER
+    polytope of each part's exact set (the wrenches of the dense-LP optimal distributions in
+    30 directions: real support wrenches) is labelled: where even it is U (not inside K,
+    not separated from K), no tighter sound bound can make the sample P or I."""
+    from scipy.optimize import linprog
+
+    from stable_transport.cone import wrench_cone
+    from stable_transport.labels import TOL, facet_values
+    from stable_transport.lp import gap_lps
+
+    a = sc.assembly
+    spec = sc.map
+    kw = {} if spec is None else {"region": spec.region, "resolution": spec.resolution}
+    m = cor_map(a, **kw)
+    rng = np.random.default_rng(seed)
+    U = np.flatnonzero(m.label == "U")
+    sel = rng.choice(U, min(count, len(U)), replace=False)
+    s = m.sense[sel]
+    t = np.column_stack([s * m.cor_y[sel], -s * m.cor_x[sel], s])
+    dirs = np.vstack([np.eye(3), -np.eye(3), _signs(), rng.normal(size=(16, 3))])
+    dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
+    inner = np.zeros((len(t), a.n_parts, 3, len(dirs)))
+    for i, p in enumerate(a.parts):
+        lo, hi = p.polygon.min(0), p.polygon.max(0)
+        nx, ny = (max(5, int(x / 20) + 1) for x in hi - lo)
+        g = np.stack(np.meshgrid(np.linspace(lo[0], hi[0], nx), np.linspace(lo[1], hi[1], ny)),
+                     -1).reshape(-1, 2)
+        g = g[shapely.contains_xy(shapely.Polygon(p.polygon).buffer(1e-9), g[:, 0], g[:, 1])]
+        A_eq = np.vstack([np.ones(len(g)), (g - p.cm).T])
+        for j, tw in enumerate(t):
+            V = np.column_stack([tw[0] - tw[2] * g[:, 1], tw[1] + tw[2] * g[:, 0]])
+            nv = np.linalg.norm(V, axis=1, keepdims=True)
+            u = np.where(nv > 0, V / np.where(nv > 0, nv, 1), 0)
+            xi = g - p.cm
+            W = np.column_stack([u, (xi[:, 0] * u[:, 1] - xi[:, 1] * u[:, 0]) / p.support_radius])
+            for k, d in enumerate(dirs):
+                res = linprog(-(W @ d), A_eq=A_eq, b_eq=[1, 0, 0], bounds=(0, None),
+                              method="highs")
+                inner[j, i, :, k] = res.x @ W
+    cone = wrench_cone(a)
+    fv = facet_values(cone, inner)
+    p_ = fv.margin > TOL
+    i_ = ~p_ & (fv.certificate > TOL)
+    rest = np.flatnonzero(~p_ & ~i_)
+    i_[rest] = gap_lps(inner[rest], cone.G).gap > TOL
+    return {"samples": len(t), "inner_P": int(p_.sum()), "inner_I": int(i_.sum()),
+            "inherent_U": int(len(t) - p_.sum() - i_.sum())}
+
+
+def _signs():
+    return np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenarios", nargs="*", default=list(DEFAULT))
     ap.add_argument("--steps", type=int, default=6000)
     ap.add_argument("--no-plan", action="store_true")
     ap.add_argument("--json", type=Path)
+    ap.add_argument("--inner", type=int, default=0,
+                    help="U samples of the footprint+polygon map checked for being inherent")
     args = ap.parse_args(argv)
     print(f"load: {os.getloadavg()}")
     print("U by COR distance to the nearest part, bins", BINS)
@@ -91,6 +151,9 @@ def main(argv=None) -> int:
                 row["error"] = f"{type(exc).__name__}: {exc}"
             if sc.planning is not None:
                 row["seed"], row["steps"] = sc.planning.seed, args.steps
+            if args.inner and model == "footprint+polygon":
+                row["inner_check"] = inner_check(sc, args.inner)
+                print(f"  inner check of U samples: {row['inner_check']}", flush=True)
             rows.append(row)
             c = row["counts"]
             print(f"{name:20s} {model:18s} cw P {c['cw']['P']:4d} U {c['cw']['U']:4d} "
