@@ -130,8 +130,6 @@ def _sum_max_min(plan, Xn: np.ndarray, values=None):
     if len(direct) == len(plan.dirs):
         return smax, smin
     R = plan.W.shape[0]
-    smax = np.zeros((N, R))
-    smin = np.zeros((N, R))
     width = max(len(d) for d in plan.dirs) + R
     step = max(1, _CHUNK // max(1, K * width))
     for s in range(0, N, step):

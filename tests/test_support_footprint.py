@@ -240,3 +240,34 @@ def test_footprint_is_odd_in_the_twist_and_scale_free(area):
     # ccw about the same COR: the support set is negated, so h(a) becomes h(-a)
     np.testing.assert_allclose(footprint_support_values(a, 0, -t, -U), h, atol=1e-9)
     assert EQ_TOL > 0
+
+
+def test_mixed_models_sum_both_kinds_of_parts():
+    """A part on the paper model beside footprint parts: every facet row's sum takes the
+    paper part's corner maximum and the footprint parts' direct bounds (each part once)."""
+    from stable_transport.labels import _sum_max_min
+
+    rng = np.random.default_rng(11)
+    a = base_assembly(rng, 3)
+    parts = list(a.parts)
+    parts[1] = dataclasses.replace(parts[1], support_model="footprint")
+    mixed = Assembly(parts, a.pusher, a.contacts, a.gravity)
+    t = random_twists(rng, mixed, 20, 2)
+    cone = wrench_cone(mixed)
+    plan = cone.facet_plan
+    Xn = normalized_support_corners(mixed, t)
+    hmax, hmin = _sum_max_min(plan, Xn, support_values(mixed, t))
+    want_max = np.zeros_like(hmax)
+    want_min = np.zeros_like(hmin)
+    for i in range(3):
+        u = plan.dirs[i]
+        if i == 1:
+            hi = footprint_support_values(mixed, 1, t, u)[:, plan.index[i]]
+            lo = -footprint_support_values(mixed, 1, t, -u)[:, plan.index[i]]
+        else:
+            v = np.einsum("kj,njc->nkc", u, Xn[:, i])
+            hi, lo = v.max(axis=2)[:, plan.index[i]], v.min(axis=2)[:, plan.index[i]]
+        want_max += hi * plan.scale[i]
+        want_min += lo * plan.scale[i]
+    np.testing.assert_allclose(hmax, want_max, atol=1e-12)
+    np.testing.assert_allclose(hmin, want_min, atol=1e-12)
