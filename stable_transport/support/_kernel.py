@@ -84,12 +84,11 @@ def cav_bound(G, xi, b, maxit):  # pragma: no cover
 
 
 @nb.njit(cache=True)
-def footprint_bounds(sp, w, e1, verts, centers, reach, vertex_cells, h, r, near_cells,
+def footprint_bounds(sp, w, e1, verts, centers, reach, factor, vertex_cells, h, r, near_cells,
                      basis0, maxit, signs, floor, out_m, out_D, out_eta):  # pragma: no cover
     B = sp.shape[0]
     V = verts.shape[0]
     C = centers.shape[0]
-    h2 = h * h
     P = np.empty(C)
     Q = np.empty(C)
     nearc = np.empty(C, dtype=np.bool_)
@@ -121,8 +120,8 @@ def footprint_bounds(sp, w, e1, verts, centers, reach, vertex_cells, h, r, near_
                 Q[k] = 0.0
             else:
                 nearc[k] = False
-                P[k] = 3.0 / (rho * rho)
-                Q[k] = (2.0 / rho + 3.0 * reach[k] / (rho * rho)) / r
+                P[k] = factor[k] * 3.0 / (rho * rho)
+                Q[k] = factor[k] * (2.0 / rho + 3.0 * reach[k] / (rho * rho)) / r
         for v in range(V):
             x0 = ex0 * verts[v, 0] + ex1 * verts[v, 1]
             x1 = ey0 * verts[v, 0] + ey1 * verts[v, 1]
@@ -149,7 +148,7 @@ def footprint_bounds(sp, w, e1, verts, centers, reach, vertex_cells, h, r, near_
             qm = 0.0
             fa = False
             ne = False
-            for j in range(4):
+            for j in range(vertex_cells.shape[1]):
                 k = vertex_cells[v, j]
                 if k >= C:
                     continue
@@ -159,8 +158,8 @@ def footprint_bounds(sp, w, e1, verts, centers, reach, vertex_cells, h, r, near_
                     fa = True
                     pm = max(pm, P[k])
                     qm = max(qm, Q[k])
-            Pv[v] = h2 * pm
-            Qv[v] = h2 * qm
+            Pv[v] = pm
+            Qv[v] = qm
             far[v] = fa
             near[v] = ne
         # stage 1: the six axes a = +-e_j
@@ -214,13 +213,12 @@ def footprint_bounds(sp, w, e1, verts, centers, reach, vertex_cells, h, r, near_
 
 
 @nb.njit(cache=True)
-def _vertex_terms(b, sp, w, e1, verts, centers, reach, vertex_cells, h, r, near_cells,
-                  P, Q, nearc, base, Pv, Qv, far, near, xl):  # pragma: no cover
+def _vertex_terms(b, sp, w, e1, verts, centers, reach, factor, vertex_cells, h, r,
+                  near_cells, P, Q, nearc, base, Pv, Qv, far, near, xl):  # pragma: no cover
     """Per-vertex data of twist b (see footprint_bounds): w(x) - (0, 1, 0) in the local
     frame, curvature terms h^2 P, h^2 Q, near/far flags, local coordinates."""
     V = verts.shape[0]
     C = centers.shape[0]
-    h2 = h * h
     ey0, ey1 = e1[b, 0], e1[b, 1]
     ex0, ex1 = ey1, -ey0
     wb = w[b]
@@ -237,8 +235,8 @@ def _vertex_terms(b, sp, w, e1, verts, centers, reach, vertex_cells, h, r, near_
             Q[k] = 0.0
         else:
             nearc[k] = False
-            P[k] = 3.0 / (rho * rho)
-            Q[k] = (2.0 / rho + 3.0 * reach[k] / (rho * rho)) / r
+            P[k] = factor[k] * 3.0 / (rho * rho)
+            Q[k] = factor[k] * (2.0 / rho + 3.0 * reach[k] / (rho * rho)) / r
     for v in range(V):
         x0 = ex0 * verts[v, 0] + ex1 * verts[v, 1]
         x1 = ey0 * verts[v, 0] + ey1 * verts[v, 1]
@@ -265,7 +263,7 @@ def _vertex_terms(b, sp, w, e1, verts, centers, reach, vertex_cells, h, r, near_
         qm = 0.0
         fa = False
         ne = False
-        for j in range(4):
+        for j in range(vertex_cells.shape[1]):
             k = vertex_cells[v, j]
             if k >= C:
                 continue
@@ -275,15 +273,15 @@ def _vertex_terms(b, sp, w, e1, verts, centers, reach, vertex_cells, h, r, near_
                 fa = True
                 pm = max(pm, P[k])
                 qm = max(qm, Q[k])
-        Pv[v] = h2 * pm
-        Qv[v] = h2 * qm
+        Pv[v] = pm
+        Qv[v] = qm
         far[v] = fa
         near[v] = ne
 
 
 @nb.njit(cache=True)
-def footprint_support(sp, w, e1, verts, centers, reach, vertex_cells, h, r, near_cells,
-                      basis0, maxit, U, out):  # pragma: no cover
+def footprint_support(sp, w, e1, verts, centers, reach, factor, vertex_cells, h, r,
+                      near_cells, basis0, maxit, U, out):  # pragma: no cover
     """Upper bounds out[b, k] of the support function of the normalized support wrench set
     in the directions U[k] (assembly frame), twist by twist."""
     B = sp.shape[0]
@@ -304,8 +302,8 @@ def footprint_support(sp, w, e1, verts, centers, reach, vertex_cells, h, r, near
     for k in range(R):
         bases[k] = basis0
     for b in range(B):
-        _vertex_terms(b, sp, w, e1, verts, centers, reach, vertex_cells, h, r, near_cells,
-                      P, Q, nearc, base, Pv, Qv, far, near, xl)
+        _vertex_terms(b, sp, w, e1, verts, centers, reach, factor, vertex_cells, h, r,
+                      near_cells, P, Q, nearc, base, Pv, Qv, far, near, xl)
         ey0, ey1 = e1[b, 0], e1[b, 1]
         ex0, ex1 = ey1, -ey0
         for k in range(R):

@@ -45,16 +45,16 @@ FLOOR = 1e-12
 
 @dataclass(frozen=True)
 class Cover:
-    """Squares of half-side ``h`` covering a support area: their centres relative to the CM,
-    the grid vertices relative to the CM, the 4 vertices of each square and the squares at
-    each vertex (index ``C`` = none)."""
+    """Squares of half-side ``h`` covering a support area, each clipped to it: the squares'
+    centres relative to the CM, the vertices of the clipped cells relative to the CM, each
+    cell's curvature factor and the cells at each vertex (index ``C`` = none)."""
 
     h: float
     r: float
     centers: np.ndarray  # (C, 2)
-    vertices: np.ndarray  # (V, 2)
-    cell_vertices: np.ndarray  # (C, 4)
-    vertex_cells: np.ndarray  # (V, 4)
+    vertices: np.ndarray  # (V, 2): vertices of the squares clipped to the area
+    factor: np.ndarray  # (C,) curvature factor: h^2 (whole square) or diam^2 / 2 (clipped)
+    vertex_cells: np.ndarray  # (V, k) the cells at each vertex (C = none)
     reach: np.ndarray  # (C,) largest |x - c| over the square
     basis0: np.ndarray  # (3,) vertices whose triangle contains the CM
 
@@ -100,40 +100,73 @@ def make_cover(part: Part, target: int = TARGET_CELLS) -> Cover:
                             centers[:, 1] + h)
         keep = shapely.intersects(boxes, poly)
     ii, jj, centers = ii[keep], jj[keep], centers[keep]
-    # grid vertices (i, j) .. (i+1, j+1) of the kept squares
-    corner = np.stack([np.column_stack([ii + di, jj + dj]) for di in (0, 1) for dj in (0, 1)],
-                      axis=1)  # (C, 4, 2)
-    keys = corner[..., 0] * (ny + 1) + corner[..., 1]
-    uniq, inv = np.unique(keys.ravel(), return_inverse=True)
-    cell_vertices = inv.reshape(-1, 4)
-    V, C = len(uniq), len(centers)
-    vertices = x0 + side * np.column_stack([uniq // (ny + 1), uniq % (ny + 1)])
-    vertex_cells = np.full((V, 4), C, dtype=int)
-    fill = np.zeros(V, dtype=int)
-    for k in range(4):  # each square once per corner slot: no vertex sees a square twice
-        v = cell_vertices[:, k]
-        vertex_cells[v, fill[v]] = np.arange(C)
-        fill[v] += 1
+    # each square clipped to the area: the vertices of (square ∩ area) carry its bound
+    if kind == "disk":  # a circumscribed 128-gon holds the disk
+        ang = np.linspace(0.0, 2 * np.pi, 128, endpoint=False)
+        ring = c + region / np.cos(np.pi / 128) * np.column_stack([np.cos(ang), np.sin(ang)])
+        shape = shapely.Polygon(ring)
+    else:
+        shape = shapely.Polygon(region)
+    boxes = shapely.box(centers[:, 0] - h, centers[:, 1] - h, centers[:, 0] + h,
+                        centers[:, 1] + h)
+    pieces = shapely.intersection(boxes, shape)
+    pts, owner, factor = [], [], np.empty(len(centers))
+    for k, (piece, ctr) in enumerate(zip(pieces, centers, strict=True)):
+        full = np.array([[ctr[0] + sx * h, ctr[1] + sy * h] for sx in (-1, 1) for sy in (-1, 1)])
+        if piece.is_empty or abs(piece.area - side * side) <= 1e-12 * side * side:
+            q, factor[k] = full, h * h  # the whole square: bilinear bound, M h^2
+        elif abs(piece.area - shapely.envelope(piece).area) <= 1e-12 * side * side:
+            # an axis-aligned rectangle of half-sides (a, b): bilinear bound, M (a^2 + b^2)/2
+            x_0, y_0, x_1, y_1 = piece.bounds
+            q = np.array([[x_0, y_0], [x_0, y_1], [x_1, y_0], [x_1, y_1]])
+            factor[k] = 0.125 * ((x_1 - x_0) ** 2 + (y_1 - y_0) ** 2)
+        else:
+            q = np.asarray(shapely.get_coordinates(piece), dtype=float)
+            if len(q) == 0:
+                q = full
+            # max over conv(q) <= max over q + (M/2) diam^2 (Caratheodory, docs 4.3)
+            dq = q[:, None, :] - q[None, :, :]
+            factor[k] = 0.5 * float((dq ** 2).sum(axis=2).max()) if len(q) > 1 else 0.0
+        pts.append(q)
+        owner.append(np.full(len(q), k))
+    P = np.concatenate(pts)
+    own = np.concatenate(owner)
+    key = np.round((P - x0) / (1e-9 * side)).astype(np.int64)
+    _, first, inv = np.unique(key, axis=0, return_index=True, return_inverse=True)
+    inv = inv.reshape(-1)
+    vertices = P[first]
+    V, C = len(vertices), len(centers)
+    pairs = np.unique(np.column_stack([inv, own]), axis=0)  # (vertex, cell), each once
+    count = np.bincount(pairs[:, 0], minlength=V)
+    vertex_cells = np.full((V, int(count.max())), C, dtype=np.int64)
+    slot = np.zeros(V, dtype=int)
+    for v, k in pairs:
+        vertex_cells[v, slot[v]] = k
+        slot[v] += 1
+    cells = [np.unique(inv[own == k]) for k in range(C)]
     reach = np.linalg.norm(centers - c, axis=1) + np.sqrt(2.0) * h
     xi = vertices - c
-    return Cover(h=h, r=r, centers=centers - c, vertices=xi,
-                 cell_vertices=cell_vertices, vertex_cells=vertex_cells, reach=reach,
-                 basis0=_triangle_around_cm(xi, cell_vertices, centers - c, h))
+    return Cover(h=h, r=r, centers=centers - c, vertices=xi, factor=factor,
+                 vertex_cells=vertex_cells, reach=reach,
+                 basis0=_triangle_around_cm(xi, cells, centers - c, h))
 
 
-def _triangle_around_cm(xi, cell_vertices, centers, h) -> np.ndarray:
-    """Three vertices of the square holding the CM (the origin of ``xi``) whose triangle
-    contains it: the start of the dual simplex (the corners of a square are ordered
-    (i, j), (i, j+1), (i+1, j), (i+1, j+1))."""
-    k = int(np.argmin(np.abs(centers).max(axis=1)))
-    v00, v01, v10, v11 = cell_vertices[k]
-    for tri in ((v00, v10, v11), (v00, v11, v01), (v00, v10, v01), (v10, v11, v01)):
-        a, b, c = xi[list(tri)]
-        M = np.array([[1.0, 1.0, 1.0], [a[0], b[0], c[0]], [a[1], b[1], c[1]]])
-        lam = np.linalg.solve(M, [1.0, 0.0, 0.0])
-        if np.all(lam >= -1e-12):
-            return np.array(tri, dtype=np.int64)
-    raise AssertionError("no triangle of the CM's square contains the CM")
+def _triangle_around_cm(xi, cells, centers, h) -> np.ndarray:
+    """Three vertices of the cell holding the CM (the origin of ``xi``) whose triangle
+    contains it: the start of the dual simplex (any cell containing the CM will do)."""
+    from itertools import combinations
+
+    near = np.flatnonzero(np.abs(centers).max(axis=1) <= h * (1 + 1e-9))
+    for k in near:
+        for tri in combinations(cells[k], 3):
+            a, b, c = xi[list(tri)]
+            M = np.array([[1.0, 1.0, 1.0], [a[0], b[0], c[0]], [a[1], b[1], c[1]]])
+            if abs(np.linalg.det(M)) <= 1e-12 * h * h:
+                continue
+            lam = np.linalg.solve(M, [1.0, 0.0, 0.0])
+            if np.all(lam >= -1e-12):
+                return np.array(tri, dtype=np.int64)
+    raise AssertionError("no triangle of the CM's cell contains the CM")
 
 
 def part_cover(assembly: Assembly, i: int) -> Cover:
@@ -158,8 +191,9 @@ def part_corners(cover: Cover, twists: np.ndarray) -> np.ndarray:
     e1 = np.where(sp[:, None] > 0, t[:, :2] / np.where(sp > 0, sp, 1.0)[:, None], [0.0, 1.0])
     m, D, eta = np.empty((N, 3)), np.empty((N, 3)), np.empty((N, 8))
     footprint_bounds(sp, np.ascontiguousarray(t[:, 2]), np.ascontiguousarray(e1),
-                     cover.vertices, cover.centers, cover.reach, cover.vertex_cells,
-                     cover.h, cover.r, NEAR_CELLS, cover.basis0, MAX_PIVOTS, _SIGNS, FLOOR,
+                     cover.vertices, cover.centers, cover.reach, cover.factor,
+                     cover.vertex_cells, cover.h, cover.r, NEAR_CELLS, cover.basis0,
+                     MAX_PIVOTS, _SIGNS, FLOOR,
                      m, D, eta)
     return _polytope(m, D, eta, e1)
 
@@ -176,8 +210,9 @@ def part_support(cover: Cover, twists: np.ndarray, U: np.ndarray) -> np.ndarray:
     e1 = np.where(sp[:, None] > 0, t[:, :2] / np.where(sp > 0, sp, 1.0)[:, None], [0.0, 1.0])
     out = np.empty((len(t), len(U)))
     footprint_support(sp, np.ascontiguousarray(t[:, 2]), np.ascontiguousarray(e1),
-                      cover.vertices, cover.centers, cover.reach, cover.vertex_cells,
-                      cover.h, cover.r, NEAR_CELLS, cover.basis0, MAX_PIVOTS,
+                      cover.vertices, cover.centers, cover.reach, cover.factor,
+                      cover.vertex_cells, cover.h, cover.r, NEAR_CELLS, cover.basis0,
+                      MAX_PIVOTS,
                       np.ascontiguousarray(U, dtype=float), out)
     return out
 
