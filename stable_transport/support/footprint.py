@@ -10,7 +10,9 @@ at c. By duality (docs/derivations.md, Section 4), for **every** lambda in R^2,
     h_W(a) <= max_{x in F} [ g_a(x) - lambda . (x - c) ],
 
 so any bound of the right-hand side is a certified upper bound. It is bounded on a grid of
-squares of half-side h covering F: on a square at distance rho > 0 from the COR,
+squares of half-side h covering F, each clipped to F (its vertices are those of the square
+∩ F; a clipped cell that is not a rectangle adds ``M diam^2 / 2`` instead of ``M h^2``):
+on a square at distance rho > 0 from the COR,
 ``|d^2 g_a / dt^2| <= |a_f| 3/rho^2 + |a_tau| (2/rho + 3 R/rho^2) / r`` along any segment
 (R: the square's largest distance from c), so the square's maximum is at most the largest
 corner value plus ``h^2`` times that bound (bilinear interpolation); on a square near the
