@@ -494,6 +494,7 @@ def cmd_classify(args: argparse.Namespace) -> int:
         "lp_solves": int(getattr(result, "lp_solves", 0)),
         "note": result.note or None,
         "fragile": getattr(result, "fragile", "") or None,
+        "support_models": {p.name: p.support_model for p in scenario.assembly.parts},
     }
     from .uniqueness import uniqueness  # is sticking the only consistent contact mode?
 

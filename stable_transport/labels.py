@@ -52,7 +52,7 @@ from .cone import WrenchCone, p_assembly, wrench_cone
 from .errors import StableTransportError
 from .lp import LP, ConeMembership, gap_lps, solve, translation_extreme
 from .model import Assembly
-from .support import normalized_support_corners
+from .support import normalized_support_corners, support_values
 from .twist import as_twists, is_translation
 
 TOL = 1e-6
@@ -111,26 +111,39 @@ class FacetValues:
 
 
 def normalized_corners(assembly: Assembly, twists) -> np.ndarray:
-    """Support corners of N twists in the cone's normalized coordinates, (N, n, 3, 8)."""
+    """Support corners of N twists in the cone's normalized coordinates, (N, n, 3, K):
+    K = 8 for the paper's model, 24 when a part uses the footprint model (support/)."""
     return normalized_support_corners(assembly, twists)
 
 
-def _sum_max_min(plan, Xn: np.ndarray):
+def _sum_max_min(plan, Xn: np.ndarray, values=None):
     """For the rows w of a ``RowPlan`` (R, 3n): sum_i max_k and sum_i min_k of
     w_i . x^{ik}, each (N, R). Per part, one matrix product against its distinct unit
-    directions, reductions over the 8 corners, then a gather scaled per row."""
-    N = Xn.shape[0]
+    directions, reductions over the K corners, then a gather scaled per row. ``values``
+    (support.support_values): parts whose model bounds its support function directly
+    (footprint) use those bounds instead of their corners (tighter, still upper bounds)."""
+    N, K = Xn.shape[0], Xn.shape[3]
+    smax = np.zeros((N, plan.W.shape[0]))
+    smin = np.zeros_like(smax)
+    direct = set() if values is None else set(values.parts)
+    for i in direct:
+        u = plan.dirs[i]
+        hi = values(i, np.vstack([u, -u]))
+        smax += hi[:, :len(u)][:, plan.index[i]] * plan.scale[i]
+        smin -= hi[:, len(u):][:, plan.index[i]] * plan.scale[i]
+    if len(direct) == len(plan.dirs):
+        return smax, smin
     R = plan.W.shape[0]
-    smax = np.zeros((N, R))
-    smin = np.zeros((N, R))
     width = max(len(d) for d in plan.dirs) + R
-    step = max(1, _CHUNK // max(1, 8 * width))
+    step = max(1, _CHUNK // max(1, K * width))
     for s in range(0, N, step):
-        x = Xn[s:s + step]  # (c, n, 3, 8)
+        x = Xn[s:s + step]  # (c, n, 3, K)
         c = len(x)
         for i, u in enumerate(plan.dirs):
-            v = (np.ascontiguousarray(x[:, i].transpose(2, 0, 1)).reshape(8 * c, 3) @ u.T)
-            v = v.reshape(8, c, len(u))
+            if i in direct:
+                continue
+            v = (np.ascontiguousarray(x[:, i].transpose(2, 0, 1)).reshape(K * c, 3) @ u.T)
+            v = v.reshape(K, c, len(u))
             sc = plan.scale[i]
             idx = plan.index[i]
             smax[s:s + c] += v.max(axis=0)[:, idx] * sc
@@ -138,9 +151,26 @@ def _sum_max_min(plan, Xn: np.ndarray):
     return smax, smin
 
 
-def facet_values(cone: WrenchCone, Xn: np.ndarray) -> FacetValues:
+def _facet_values_direct(cone: WrenchCone, Xn: np.ndarray, values, tol: float) -> FacetValues:
+    """:func:`facet_values` with the direct support bounds (``values``), computed only for
+    the twists that the corners alone do not prove I (the direct bounds are tighter, so
+    they keep every such I; the margins of the others are the corners' lower bounds)."""
+    fv = facet_values(cone, Xn)
+    if values is None:
+        return fv
+    todo = np.flatnonzero(~(fv.certificate > tol))
+    if not len(todo):
+        return fv
+    sub = facet_values(cone, Xn[todo], values.subset(todo))
+    margin, cert, feas = fv.margin.copy(), fv.certificate.copy(), fv.feasible.copy()
+    margin[todo], cert[todo], feas[todo] = sub.margin, sub.certificate, sub.feasible
+    return FacetValues(margin=margin, certificate=cert, feasible=feas)
+
+
+def facet_values(cone: WrenchCone, Xn: np.ndarray, values=None) -> FacetValues:
     """Margin and I certificate of every twist from the cone's facets, batched (``Xn``: the
-    normalized corners, :func:`normalized_corners`)."""
+    normalized corners, :func:`normalized_corners`; ``values``: the direct support-function
+    bounds of :func:`stable_transport.support.support_values`, or None)."""
     n = cone.n_parts
     N = Xn.shape[0]
     margin = np.full(N, np.inf)
@@ -163,7 +193,7 @@ def facet_values(cone: WrenchCone, Xn: np.ndarray) -> FacetValues:
         feasible &= off <= EQ_TOL
     if cone.A is not None and len(cone.A):
         W = cone.facet_plan.W  # facet normals in the full space (F, 3n)
-        hmax, hmin = _sum_max_min(cone.facet_plan, Xn)
+        hmax, hmin = _sum_max_min(cone.facet_plan, Xn, values)
         l1 = np.abs(W).sum(axis=1)
         margin = np.minimum(margin, (-hmax).min(axis=1))
         cert = np.maximum(cert, (hmin / l1).max(axis=1))
@@ -250,8 +280,8 @@ def _lp_p_test(robust: _RobustMembership, Xn_one: np.ndarray, translation: bool
                ) -> bool | None:
     """Every corner combination (8^n; one for a translation), grown by the robust ball, is
     generatable: True, False, or None when an LP stayed undecided (then not P)."""
-    n = Xn_one.shape[0]
-    choices = [range(1)] * n if translation else [range(8)] * n
+    n, K = Xn_one.shape[0], Xn_one.shape[2]
+    choices = [range(1)] * n if translation else [range(K)] * n
     for combo in itertools.product(*choices):
         x = np.concatenate([Xn_one[i][:, k] for i, k in enumerate(combo)])
         r = robust.test(x)
@@ -264,7 +294,7 @@ def _diagonal_p_test(robust: _RobustMembership, Xn_one: np.ndarray) -> bool | No
     """A necessary condition for P: the 8 combinations taking the same corner index k in
     every part (a few LPs; screens rotations before the decision-rule LP)."""
     n = Xn_one.shape[0]
-    for k in range(8):
+    for k in range(Xn_one.shape[2]):
         r = robust.test(np.concatenate([Xn_one[i][:, k] for i in range(n)]), ball=False)
         if r is not True:
             return r
@@ -278,13 +308,13 @@ def _unknown_note(count: int, what: str, detail: str) -> str:
 
 
 def _i_test(cone: WrenchCone, Xn: np.ndarray, todo: np.ndarray, labels: np.ndarray,
-            notes: list) -> int:
+            notes: list, tol: float = TOL) -> int:
     """Section V-A's slack LP for the twists ``todo``: I where the gap exceeds TOL, else U
     (``labels`` set in place, a note for undecided LPs); returns the LPs solved."""
     if not len(todo):
         return 0
     gaps = gap_lps(Xn[todo], cone.G)
-    labels[todo] = np.where(gaps.gap > TOL, "I", "U")
+    labels[todo] = np.where(gaps.gap > tol, "I", "U")
     if gaps.unknown.any():
         notes.append(_unknown_note(int(gaps.unknown.sum()), "I test (slack LP)", gaps.detail))
     return len(todo)
@@ -297,12 +327,35 @@ def _join(*notes: str) -> str:
 def analyze(assembly: Assembly, twists, *, method: str = "facets") -> Classification:
     """Label N twists (N, 3) P, I or U, with their margins (see the module docstring).
 
+    Intervals (docs/derivations.md Section 5): mass and support-friction intervals enter
+    through the support sets (support/, ``conv(s_lo W u s_hi W)``); with contact-friction
+    intervals, P (and the margin) comes from every contact at the low end of its interval
+    (K is smallest there) and I from the high end (K largest): P for every value in the box,
+    I for every value, U otherwise. A box's thresholds are ``TOL`` times the largest
+    ``f_hi / f_max`` (a value's own normalized coordinates shrink by at most that factor),
+    so P and I hold with each value's own margin ``TOL``.
+
     Fragile geometry (:func:`stable_transport.cone.p_assembly`): P only where the narrowed
     cone inside K proves it (its margins are reported), I only where a verified facet of K
     itself certifies it (a float LP cannot see a force closure that rests on the last bits
     of the input), everything else U; ``fragile`` holds the one-line note naming the
     contacts. Both methods follow the same rule, so they cannot disagree P against I."""
-    cls = _analyze(assembly, twists, method=method)
+    sc = assembly.force_scales
+    tol = TOL * (1.0 if sc is None else max(1.0, float(sc[:, 1].max())))
+    if assembly.has_contact_ranges:
+        lo = _analyze_as_given(assembly.contact_extreme(0), twists, method=method, tol=tol)
+        hi = _analyze_as_given(assembly.contact_extreme(1), twists, method=method, tol=tol)
+        labels = np.where(lo.labels == "P", "P", np.where(hi.labels == "I", "I", "U"))
+        return Classification(twists=lo.twists, labels=labels, margin=lo.margin,
+                              method=method, lp_solves=lo.lp_solves + hi.lp_solves,
+                              note=_join(lo.note, hi.note), fragile=_join(lo.fragile, hi.fragile))
+    return _analyze_as_given(assembly, twists, method=method, tol=tol)
+
+
+def _analyze_as_given(assembly: Assembly, twists, *, method: str, tol: float) -> Classification:
+    """:func:`analyze` of one assembly (no contact-friction intervals), fragile geometry
+    included."""
+    cls = _analyze(assembly, twists, method=method, tol=tol)
     inner, note = p_assembly(assembly)
     if not note:
         return cls
@@ -312,19 +365,19 @@ def analyze(assembly: Assembly, twists, *, method: str = "facets") -> Classifica
     if inner is None:
         margin = np.full(len(t), -np.inf)
     else:
-        ic = _analyze(inner, t, method=method)
+        ic = _analyze(inner, t, method=method, tol=tol)
         labels[ic.labels == "P"] = "P"
         margin, solves = ic.margin, solves + ic.lp_solves
     cone = wrench_cone(assembly)
     if cone.A is not None:
         cert = facet_values(cone, normalized_corners(assembly, t)).certificate
-        labels[(labels != "P") & (cert > TOL)] = "I"
+        labels[(labels != "P") & (cert > tol)] = "I"
     return dataclasses.replace(cls, labels=labels, margin=margin, lp_solves=solves,
                                note=_join(cls.note, note), fragile=note)
 
 
-def _analyze(assembly: Assembly, twists, *, method: str = "facets") -> Classification:
-    """:func:`analyze` for the cone of ``assembly`` itself."""
+def _analyze(assembly: Assembly, twists, *, method: str = "facets",
+             tol: float = TOL) -> Classification:
     if method not in ("facets", "lp"):
         raise ValueError(f"method must be 'facets' or 'lp', got {method!r}")
     t = as_twists(twists)
@@ -336,31 +389,31 @@ def _analyze(assembly: Assembly, twists, *, method: str = "facets") -> Classific
     solves = 0
     notes = []
     use_facets = method == "facets" and cone.A is not None
-    n = assembly.n_parts
+    n, K = assembly.n_parts, Xn.shape[3]
     if method == "facets" and cone.A is None:
         notes.append("the wrench cone's facets could not be computed (double description "
                      "timed out or failed numerically); fell back to linear programs")
     if use_facets:
-        fv = facet_values(cone, Xn)
+        fv = _facet_values_direct(cone, Xn, support_values(assembly, t), tol)
         margin = fv.margin
-        p = margin > TOL
+        p = margin > tol
         labels[p] = "P"
-        certain_i = ~p & (fv.certificate > TOL)
+        certain_i = ~p & (fv.certificate > tol)
         labels[certain_i] = "I"
         # U where a support wrench combination is generatable (not I) and not P: no LP needed
         todo = np.flatnonzero(~p & ~certain_i & ~fv.feasible)
         todo = todo[~_feasible_search(cone, Xn[todo])]
     else:
-        enumerate_p = (8 ** n <= MAX_LP_COMBINATIONS if method == "lp"
-                       else 8 ** n * 2 * max(cone.dim, 1) <= FALLBACK_LPS)
+        enumerate_p = (K ** n <= MAX_LP_COMBINATIONS if method == "lp"
+                       else K ** n * 2 * max(cone.dim, 1) <= FALLBACK_LPS)
         if not enumerate_p and method == "lp":
             raise StableTransportError(
-                f"method='lp' enumerates 8^{n} = {8 ** n} corner combinations per twist; "
+                f"method='lp' enumerates {K}^{n} = {K ** n} corner combinations per twist; "
                 "use method='facets'")
         rule = (not enumerate_p) and int((~trans).sum()) <= FALLBACK_RULE_TWISTS
         if not enumerate_p:
             notes.append(
-                f"the P test would need 8^{n} = {8 ** n} LP blocks per twist, so rotations "
+                f"the P test would need {K}^{n} = {K ** n} LP blocks per twist, so rotations "
                 + ("are P only where one decision-rule LP proves it (sufficient, not "
                    "necessary: some U may be P)" if rule else
                    "are labelled I or U only (never P)"))
@@ -394,8 +447,8 @@ def _analyze(assembly: Assembly, twists, *, method: str = "facets") -> Classific
         if method == "lp":  # margins come from the facets, when they can be had
             fcone = wrench_cone(assembly)
             if fcone.A is not None:
-                margin = facet_values(fcone, Xn).margin
-    solves += _i_test(cone, Xn, todo, labels, notes)
+                margin = facet_values(fcone, Xn, support_values(assembly, t)).margin
+    solves += _i_test(cone, Xn, todo, labels, notes, tol)
     return Classification(twists=t, labels=labels, margin=margin, method=method,
                           lp_solves=solves, note=_join(*notes))
 
@@ -416,7 +469,10 @@ def classify(assembly: Assembly, twists, *, method: str = "facets") -> np.ndarra
 
 def margin(assembly: Assembly, twists) -> np.ndarray:
     """Signed, scale-free robustness margin of N twists (Section VIII), from the facets (of
-    the narrowed cone when the geometry is fragile: cone.p_assembly; -inf when none)."""
+    the narrowed cone when the geometry is fragile: cone.p_assembly; -inf when none;
+    contact-friction intervals: at their low ends, where it is least)."""
+    if assembly.has_contact_ranges:
+        assembly = assembly.contact_extreme(0)
     t = as_twists(twists)
     inner, note = p_assembly(assembly)
     if inner is None:
@@ -426,7 +482,8 @@ def margin(assembly: Assembly, twists) -> np.ndarray:
     cone = wrench_cone(assembly)
     if cone.A is None:
         raise StableTransportError("the wrench cone has too many facets to compute margins")
-    return facet_values(cone, normalized_corners(assembly, t)).margin
+    return facet_values(cone, normalized_corners(assembly, t),
+                        support_values(assembly, t)).margin
 
 
 # --------------------------------------------------------------------------- certificate
@@ -507,7 +564,7 @@ def _affine_p_test(cone: WrenchCone, X: np.ndarray, radius: float) -> bool | Non
         return False
     targets = []
     for i in range(n):
-        T = np.zeros((D, 8))
+        T = np.zeros((D, X.shape[2]))
         T[3 * i:3 * i + 3] = X[i]
         targets.append(T)
     targets.append(radius * np.hstack([cone.U, -cone.U]))  # ball vertices (D, 2k)
@@ -545,8 +602,17 @@ def certify(assembly: Assembly, twists) -> Certificate:
     contact generators G, with no facet list involved.
 
     The facet labels and margins come from :func:`analyze`; ``agree`` compares them with
-    this check's labels.
+    this check's labels. Contact-friction intervals: P checked at their low ends, I at their
+    high ends (as :func:`analyze`).
     """
+    if assembly.has_contact_ranges:
+        lo = certify(assembly.contact_extreme(0), twists)
+        hi = certify(assembly.contact_extreme(1), twists)
+        ref = analyze(assembly, twists)
+        labels = np.where(lo.labels == "P", "P", np.where(hi.labels == "I", "I", "U"))
+        return Certificate(twists=lo.twists, labels=labels, facet_labels=ref.labels,
+                           margins=np.asarray(ref.margin, dtype=float), check=lo.check,
+                           lp_solves=lo.lp_solves + hi.lp_solves, note=_join(lo.note, hi.note))
     t = as_twists(twists)
     trans = is_translation(t)
     ref = analyze(assembly, t)
@@ -561,7 +627,7 @@ def certify(assembly: Assembly, twists) -> Certificate:
         skip = False
     radius = _robust_radius(cone)
     robust = _RobustMembership(cone, radius)
-    per_twist = 8 ** n * 2 * max(cone.dim, 1)
+    per_twist = Xn.shape[3] ** n * 2 * max(cone.dim, 1)
     n_rot = int((~trans).sum())
     paper = n_rot * per_twist <= CERTIFY_LPS
     labels = np.full(len(t), "U", dtype="<U1")
@@ -683,26 +749,55 @@ def _angle(d: np.ndarray) -> float:
 
 
 def stable_translations(assembly: Assembly, *, method: str = "facets") -> TranslationSet:
-    """The P translation directions (Section V-C), with the margin of ``TOL`` applied."""
-    inner, note = p_assembly(assembly)  # fragile geometry: P in the narrowed cone only
+    """The P translation directions (Section V-C), with the margin of ``TOL`` applied.
+
+    Intervals: contact friction at the low ends; mass and support-friction intervals scale
+    each part's (normalized) translation wrench by ``s_i in [s_lo, s_hi]``, and P for every
+    value is P at every corner of that box (K is convex): the facet constraints of all
+    ``2^n`` corners together (docs/derivations.md Section 5). Fragile geometry: P in the
+    narrowed cone only (cone.p_assembly)."""
+    if assembly.has_contact_ranges:
+        assembly = assembly.contact_extreme(0)
+    inner, note = p_assembly(assembly)
     if inner is None:
         return TranslationSet("empty", (), note)
     assembly = inner
-    if method == "lp":
+    sc = assembly.force_scales
+    if method == "lp" and sc is None:
         return _stable_translations_lp(assembly)
     cone = wrench_cone(assembly)
     if cone.A is None:
-        return _stable_translations_lp(assembly)
-    F = _translation_matrix(assembly.n_parts)
-    rank, d0 = _allowed_line(cone, F)
-    B = -(cone.A @ cone.U.T @ F) if len(cone.A) else np.zeros((0, 2))
-    tau = np.full(len(cone.A), TOL)
+        if sc is None:
+            return _stable_translations_lp(assembly)
+        return TranslationSet("empty", (), "the wrench cone's facets are needed for the P "
+                                           "translations of an interval box; none claimed")
+    F0 = _translation_matrix(assembly.n_parts)
+    Fs = [F0]
+    if sc is not None:
+        n = assembly.n_parts
+        Fs = [F0 * np.repeat([sc[i, k] for i, k in enumerate(corner)], 3)[:, None]
+              for corner in itertools.product((0, 1), repeat=n)]
+    # every corner's equality rows must vanish on d: N^T F_c d = 0
+    Cn = np.vstack([cone.N.T @ Fc for Fc in Fs]) if cone.N.shape[1] else np.zeros((0, 2))
+    rank, d0 = _allowed_line_rows(Cn)
+    B = (np.vstack([-(cone.A @ cone.U.T @ Fc) for Fc in Fs]) if len(cone.A)
+         else np.zeros((0, 2)))
+    tau = np.full(len(B), TOL)
     if rank >= 2:
         return TranslationSet("empty", ())
     if rank == 1:
         return _antipodal_or_arc([_angle(sg * d0) for sg in (1.0, -1.0)
                                   if np.all(B @ (sg * d0) >= tau)])
     return _arc_from_constraints(B, tau)
+
+
+def _allowed_line_rows(Cn: np.ndarray) -> tuple[int, np.ndarray | None]:
+    """:func:`_allowed_line` for the stacked rows ``N^T F`` (they must vanish on d)."""
+    if not Cn.size:
+        return 0, None
+    _, s, vt = np.linalg.svd(Cn)
+    rank = int(np.sum(s > EQ_TOL))
+    return rank, (vt[-1] if rank == 1 else None)
 
 
 def _stable_translations_lp(assembly: Assembly) -> TranslationSet:

@@ -12,6 +12,9 @@ import numpy as np
 
 from .errors import ModelError
 
+SUPPORT_MODELS = ("paper", "footprint")
+"""Support wrench models of a part (stable_transport/support/)."""
+
 PUSHER = -1
 """Index used for ``Contact.other`` when the other body is the pusher."""
 
@@ -69,7 +72,14 @@ class Part:
     """A rigid planar part sliding on the support plane (Section II).
 
     ``support_radius`` is r of Section IV: the distance from the CM to the farthest point of
-    the support area (default: the farthest polygon vertex from the CM).
+    the support area (default: the farthest vertex of the support area from the CM).
+
+    ``support_model``: ``"paper"`` (Section IV's 8 corners over the disk of radius r) or
+    ``"footprint"`` (a proven outer polytope of the exact support wrench set over the
+    support area, stable_transport/support/footprint.py). ``support_area``: ``None`` (the
+    part's polygon), ``"disk"`` (the disk of radius r about the CM) or a polygon (e.g. the
+    feet of a crate); it must lie inside the part and contain the CM (checked by the
+    scenario loader).
     """
 
     name: str
@@ -78,10 +88,27 @@ class Part:
     mu_support: float
     cm: np.ndarray = None  # type: ignore[assignment]
     support_radius: float = None  # type: ignore[assignment]
+    support_model: str = "paper"
+    support_area: object = None
+    mass_range: tuple | None = None
+    mu_support_range: tuple | None = None
+    """Intervals ``(lo, hi)`` of what is not known exactly (``mass`` and ``mu_support`` are
+    then nominal values inside them, the normalization of the wrench coordinates): a label
+    holds for every value in the box (labels.py, docs/derivations.md Section 5)."""
 
     def __post_init__(self):
         poly = _frozen(_ccw(self.polygon), (2,), f"part {self.name!r} polygon")
         object.__setattr__(self, "polygon", poly)
+        if self.support_model not in SUPPORT_MODELS:
+            raise ModelError(f"part {self.name!r}: support_model must be one of "
+                             f"{', '.join(SUPPORT_MODELS)}, got {self.support_model!r}")
+        area = self.support_area
+        if area is not None and not (isinstance(area, str) and area == "disk"):
+            if isinstance(area, str):
+                raise ModelError(f"part {self.name!r}: support_area must be 'disk' or a "
+                                 f"polygon, got {area!r}")
+            area = _frozen(_ccw(area), (2,), f"part {self.name!r} support_area")
+            object.__setattr__(self, "support_area", area)
         if not (self.mass > 0):
             raise ModelError(f"part {self.name!r}: mass must be positive, got {self.mass}")
         if not (self.mu_support > 0):
@@ -90,13 +117,24 @@ class Part:
         cm = polygon_centroid(poly) if self.cm is None else self.cm
         object.__setattr__(self, "cm", _frozen(cm, (2,), f"part {self.name!r} cm"))
         if self.support_radius is None:
-            r = float(np.max(np.linalg.norm(poly - self.cm, axis=1)))
+            ref = area if isinstance(area, np.ndarray) else poly
+            r = float(np.max(np.linalg.norm(ref - self.cm, axis=1)))
             object.__setattr__(self, "support_radius", r)
         elif not (self.support_radius > 0):
             raise ModelError(f"part {self.name!r}: support_radius must be positive, "
                              f"got {self.support_radius}")
         object.__setattr__(self, "mass", float(self.mass))
         object.__setattr__(self, "mu_support", float(self.mu_support))
+        for key in ("mass_range", "mu_support_range"):
+            rng = getattr(self, key)
+            if rng is None:
+                continue
+            lo, hi = (float(x) for x in rng)
+            nominal = getattr(self, key[:-6])
+            if not (0 < lo <= nominal <= hi):
+                raise ModelError(f"part {self.name!r}: {key} must be 0 < lo <= "
+                                 f"{key[:-6]} <= hi, got ({lo}, {hi}) and {nominal}")
+            object.__setattr__(self, key, (lo, hi))
         object.__setattr__(self, "support_radius", float(self.support_radius))
 
 
@@ -123,6 +161,8 @@ class Contact:
     point: np.ndarray
     normal: np.ndarray
     mu: float = 0.0
+    mu_range: tuple | None = None
+    """``(lo, hi)``: the contact's friction is only known to lie in it (``mu`` nominal)."""
 
     def __post_init__(self):
         object.__setattr__(self, "point", _frozen(self.point, (2,), "contact point"))
@@ -136,6 +176,12 @@ class Contact:
         if self.part == self.other:
             raise ModelError(f"a contact joins two different bodies, got part {self.part} twice")
         object.__setattr__(self, "mu", float(self.mu))
+        if self.mu_range is not None:
+            lo, hi = (float(x) for x in self.mu_range)
+            if not (0 <= lo <= self.mu <= hi):
+                raise ModelError(f"contact mu_range must be 0 <= lo <= mu <= hi, got "
+                                 f"({lo}, {hi}) and {self.mu}")
+            object.__setattr__(self, "mu_range", (lo, hi))
 
 
 @dataclass(frozen=True)
@@ -179,6 +225,36 @@ class Assembly:
         """Support radii r, (n,)."""
         return np.array([p.support_radius for p in self.parts])
 
+    @property
+    def force_scales(self) -> np.ndarray | None:
+        """Per part ``(f_lo, f_hi) / f_max`` (n, 2) when some mass or support friction is an
+        interval (``f = mu_s m g`` ranges over the product of the intervals), else None."""
+        if all(p.mass_range is None and p.mu_support_range is None for p in self.parts):
+            return None
+        out = np.ones((self.n_parts, 2))
+        for i, p in enumerate(self.parts):
+            m = p.mass_range or (p.mass, p.mass)
+            u = p.mu_support_range or (p.mu_support, p.mu_support)
+            out[i] = (m[0] * u[0] / (p.mass * p.mu_support), m[1] * u[1] / (p.mass * p.mu_support))
+        return out
+
+    @property
+    def has_contact_ranges(self) -> bool:
+        return any(c.mu_range is not None for c in self.contacts)
+
+    def contact_extreme(self, end: int) -> Assembly:
+        """This assembly with every contact friction at the low (``end`` 0) or high (1) end
+        of its interval (parts unchanged): K grows with friction (Section 5)."""
+        import dataclasses
+
+        def at(c: Contact) -> Contact:
+            if c.mu_range is None:
+                return c
+            return dataclasses.replace(c, mu=c.mu_range[end], mu_range=None)
+
+        return self.cached(("contact_extreme", end), lambda: Assembly(
+            self.parts, self.pusher, tuple(at(c) for c in self.contacts), self.gravity))
+
     def part_index(self, name: str) -> int:
         for i, p in enumerate(self.parts):
             if p.name == name:
@@ -193,9 +269,10 @@ class Assembly:
 
 
 def assembly_key(assembly: Assembly) -> str:
-    """sha256 of an assembly's content (parts' polygons, masses, support friction, CMs and
-    support radii; the pusher; the contacts; gravity), memoized on the assembly: the one key
-    of the caches, of ``Scenario.content_hash`` and of a trajectory CSV's metadata line."""
+    """sha256 of an assembly's content (parts' polygons, masses, support friction, CMs,
+    support radii and, unless ``paper``, support model and area; the pusher; the contacts;
+    gravity), memoized on the assembly: the one key of the caches, of
+    ``Scenario.content_hash`` and of a trajectory CSV's metadata line."""
 
     def make() -> str:
         h = hashlib.sha256()
@@ -207,9 +284,19 @@ def assembly_key(assembly: Assembly) -> str:
         for p in assembly.parts:
             put(p.polygon)
             put([p.mass, p.mu_support, p.support_radius, *p.cm])
+            if p.mass_range is not None or p.mu_support_range is not None:
+                h.update(b"ranges")
+                put([*(p.mass_range or (0, 0)), *(p.mu_support_range or (0, 0))])
+            if p.support_model != "paper":  # paper-model keys stay what they were
+                poly = isinstance(p.support_area, np.ndarray)
+                h.update(f"{p.support_model}:{'poly' if poly else p.support_area}".encode())
+                if poly:
+                    put(p.support_area)
         put(assembly.pusher.polygon)
         for c in assembly.contacts:
             put([c.part, c.other, *c.point, *c.normal, c.mu])
+            if c.mu_range is not None:
+                put([*c.mu_range])
         put([assembly.gravity])
         return h.hexdigest()
 
