@@ -5,6 +5,8 @@
 # obstacles simplified outward by 2.5 cm (never shrunk), cut into hole-free pieces, vertices rounded outward to 0.01 cm: 6 obstacles, 443 vertices.
 # Query (ours): a 96 x 96 cell crop of the street map (5 cm per cell): from the north-west around the
 # end of a long block and along the street (about 45 cm) between two blocks.
+# The map is from the Moving AI Lab's 2D street benchmark (https://www.movingai.com/benchmarks/street/index.html),
+# as Bench-MR's bin/moving_ai_scenarios/README.md credits it.
 # Tests: street map (grid cells, building blocks)
 # Expect: plan.
 # Assembly: the Section VII fixture of scenarios/open_floor.yaml (12 x 8 cm and 8 x 4 cm parts in

@@ -630,7 +630,7 @@ SPECS: tuple[MapScenario, ...] = (
         simplify=1.5,
         query_note="Query (ours): the south-west quarter of the Intel lab map (an occupancy "
                    "image, 1.5 cm per pixel):\nfrom the ring corridor into a side room "
-                   "through its door.",
+                   "through its door. Cells: grey <= 50% is occupied.",
         tests="indoor map from an occupancy image (noisy walls, door)"),
     MapScenario(
         name="berlin", title="MovingAI Berlin_0_256 (via Bench-MR): a street crop",
@@ -640,7 +640,9 @@ SPECS: tuple[MapScenario, ...] = (
         simplify=2.5,
         query_note="Query (ours): a 96 x 96 cell crop of the street map (5 cm per cell): from the "
                    "north-west around the\nend of a long block and along the street (about 45 cm) "
-                   "between two blocks.",
+                   "between two blocks.\nThe map is from the Moving AI Lab's 2D street "
+                   "benchmark (https://www.movingai.com/benchmarks/street/index.html),\nas "
+                   "Bench-MR's bin/moving_ai_scenarios/README.md credits it.",
         tests="street map (grid cells, building blocks)"),
     MapScenario(
         name="bugtrap_no_plan", title="OMPL.app BugTrap_planar, small: goal inside the trap",

@@ -4,7 +4,7 @@
 # Conversion (benchmarks/maps/convert.py): image read, crop 0..290 x 290..581 source units, moved to the origin and scaled 1.5 cm per unit (workspace 435 x 436.5 cm);
 # obstacles simplified outward by 1.5 cm (never shrunk), cut into hole-free pieces, vertices rounded outward to 0.01 cm: 57 obstacles, 661 vertices.
 # Query (ours): the south-west quarter of the Intel lab map (an occupancy image, 1.5 cm per pixel):
-# from the ring corridor into a side room through its door.
+# from the ring corridor into a side room through its door. Cells: grey <= 50% is occupied.
 # Tests: indoor map from an occupancy image (noisy walls, door)
 # Expect: plan.
 # Assembly: the Section VII fixture of scenarios/open_floor.yaml (12 x 8 cm and 8 x 4 cm parts in
