@@ -90,6 +90,29 @@ def test_map_loads_cites_its_source_and_its_poses_are_free(name):
     assert not ct.colliding(sc, poses).any()
 
 
+@pytest.mark.parametrize("name", [n for n in SUITE if n != "bugtrap_no_plan"])
+def test_solvable_maps_connect_start_and_goal_for_a_disc_that_holds_the_footprint(name):
+    """A sanity check of each query (not a proof of a pushing plan): the free space eroded by
+    the radius of the footprint's enclosing disc about its box centre connects the start's and
+    the goal's centres, so a robot that could turn in place would get through."""
+    sc = _load(name)
+    spec = sc.planning
+    fp = _footprint(sc)
+    centre = np.array(convert.FOOTPRINT_CENTRE)
+    r = float(np.max(np.linalg.norm(np.asarray(fp.exterior.coords) - centre, axis=1)))
+    free = box(*spec.workspace[0], *spec.workspace[1]).difference(
+        shapely.union_all([Polygon(o) for o in spec.obstacles])).buffer(-r)
+
+    def at(pose):
+        c, s = math.cos(pose[2]), math.sin(pose[2])
+        return Point(pose[0] + c * centre[0] - s * centre[1],
+                     pose[1] + s * centre[0] + c * centre[1])
+
+    a, b = at(spec.start), at(spec.goal)
+    piece = [p for p in getattr(free, "geoms", [free]) if p.distance(a) < 1e-9]
+    assert piece and piece[0].distance(b) < 1e-9
+
+
 def test_no_plan_goal_is_in_a_pocket_the_footprint_cannot_enter():
     """The goal of bugtrap_no_plan lies in the trap, whose only opening is a channel
     (source y -3..3 between the arms x 3..20, y +-3..6) of width w = 6 * 2.2 = 13.2 cm.

@@ -3,10 +3,10 @@
 # Licence of the source: MIT (LICENSE of the repository, Copyright (c) 2017 Eric Heiden).
 # Conversion (benchmarks/maps/convert.py): movingai read, crop 128..224 x 128..224 source units, moved to the origin and scaled 5 cm per unit (workspace 480 x 480 cm);
 # obstacles simplified outward by 2.5 cm (never shrunk), cut into hole-free pieces, vertices rounded outward to 0.01 cm: 6 obstacles, 443 vertices.
-# Query (ours): a 96 x 96 cell crop of the street map (5 cm per cell): from the north-west around the
-# end of a long block and along the street (about 45 cm) between two blocks.
-# The map is from the Moving AI Lab's 2D street benchmark (https://www.movingai.com/benchmarks/street/index.html),
-# as Bench-MR's bin/moving_ai_scenarios/README.md credits it.
+# Query (ours): a 96 x 96 cell crop of the street map (5 cm per cell): from the west, along the street
+# north of a long block (past a small block), then north between two blocks.
+# The map is from the Moving AI Lab's 2D street benchmark
+# (https://www.movingai.com/benchmarks/street/index.html), as Bench-MR's bin/moving_ai_scenarios/README.md credits it.
 # Tests: street map (grid cells, building blocks)
 # Expect: plan.
 # Assembly: the Section VII fixture of scenarios/open_floor.yaml (12 x 8 cm and 8 x 4 cm parts in
@@ -38,7 +38,7 @@ planning:
     - [[292.49, 12.51], [282.49, 12.51], [282.49, 7.51], [272.49, 7.51], [272.49, -2.51], [352.51, -2.51], [352.51, 2.49], [362.51, 2.49], [362.51, 7.49], [372.51, 7.49], [372.51, 12.49], [382.51, 12.49], [387.51, 22.49], [407.51, 27.49], [412.51, 37.49], [422.49, 37.49], [442.49, -2.51], [480, -2.51], [480.25, -2.5], [480.49, -2.46], [480.73, -2.4], [480.96, -2.32], [481.18, -2.21], [481.39, -2.09], [481.59, -1.94], [481.77, -1.77], [481.94, -1.59], [482.09, -1.39], [482.21, -1.18], [482.32, -0.96], [482.4, -0.73], [482.46, -0.49], [482.5, -0.25], [482.51, 0], [482.51, 22.51], [472.51, 27.51], [467.51, 47.51], [462.51, 47.51], [462.51, 57.51], [452.51, 62.51], [447.51, 82.51], [442.51, 82.51], [442.51, 92.51], [437.51, 92.51], [437.51, 97.51], [427.49, 97.51], [422.49, 87.51], [412.49, 87.51], [407.49, 77.51], [402.49, 77.51], [402.49, 72.51], [382.49, 67.51], [382.49, 62.51], [372.49, 62.51], [372.49, 57.51], [362.49, 57.51], [357.49, 47.51], [337.49, 42.51], [337.49, 37.51], [327.49, 37.51], [327.49, 32.51], [317.49, 32.51], [312.49, 22.51], [292.49, 17.51]]
     - [[442.49, 392.49], [442.49, 387.49], [452.51, 387.49], [452.51, 392.49], [462.51, 392.49], [462.51, 397.49], [472.51, 397.49], [472.51, 402.49], [482.51, 402.49], [482.51, 432.51], [472.51, 432.51], [472.51, 442.51], [467.51, 442.51], [467.51, 447.49], [482.51, 447.49], [482.51, 480], [482.5, 480.25], [482.46, 480.49], [482.4, 480.73], [482.32, 480.96], [482.21, 481.18], [482.09, 481.39], [481.94, 481.59], [481.77, 481.77], [481.59, 481.94], [481.39, 482.09], [481.22, 482.19], [462.49, 477.51], [457.49, 467.51], [447.49, 467.51], [442.49, 457.51], [432.49, 457.51], [427.49, 447.51], [417.49, 447.51], [417.49, 442.51], [412.49, 442.51], [417.49, 422.49], [427.49, 417.49], [427.49, 412.49], [432.49, 412.49], [432.49, 402.49], [437.49, 402.49], [437.49, 392.49]]
   start: [52.5, 363, 0]
-  goal: [397, 120.19, 30]
+  goal: [457, 327.5, 90]
   goal_tolerance: {position: 3, angle: 10}
   speed: {linear: 7, angular: 20}
   planner: sst

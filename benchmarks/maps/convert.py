@@ -626,7 +626,7 @@ SPECS: tuple[MapScenario, ...] = (
         name="intel_lab", title="Bench-MR intel-lab: from the corridor into a room",
         source="benchmr", path="bin/image_mazes/intel-lab.png", kind="image", scale=1.5,
         crop=(0, 290, 290, 581), start_centre=(120, 460, _D(0)),
-        goal_centre=(206.7, 422.3, _D(90)),
+        goal_centre=(181.3, 427.7, _D(0)),
         simplify=1.5,
         query_note="Query (ours): the south-west quarter of the Intel lab map (an occupancy "
                    "image, 1.5 cm per pixel):\nfrom the ring corridor into a side room "
@@ -636,12 +636,13 @@ SPECS: tuple[MapScenario, ...] = (
         name="berlin", title="MovingAI Berlin_0_256 (via Bench-MR): a street crop",
         source="benchmr", path="bin/moving_ai_scenarios/Berlin_0_256.map", kind="movingai",
         scale=5.0, crop=(128, 128, 224, 224), start_centre=(140, 150, _D(0)),
-        goal_centre=(208, 198, _D(30)),
+        goal_centre=(218, 157, _D(90)),
         simplify=2.5,
         query_note="Query (ours): a 96 x 96 cell crop of the street map (5 cm per cell): from the "
-                   "north-west around the\nend of a long block and along the street (about 45 cm) "
-                   "between two blocks.\nThe map is from the Moving AI Lab's 2D street "
-                   "benchmark (https://www.movingai.com/benchmarks/street/index.html),\nas "
+                   "west, along the street\nnorth of a long block "
+                   "(past a small block), then north between two blocks.\nThe map is from "
+                   "the Moving AI Lab's 2D street benchmark\n"
+                   "(https://www.movingai.com/benchmarks/street/index.html), as "
                    "Bench-MR's bin/moving_ai_scenarios/README.md credits it.",
         tests="street map (grid cells, building blocks)"),
     MapScenario(
