@@ -37,6 +37,7 @@ import datetime as dt
 import json
 import math
 import os
+import re
 import statistics
 import subprocess
 import sys
@@ -156,12 +157,20 @@ def _f(x, fmt="{:.2f}"):
     return "–" if x is None or (isinstance(x, float) and math.isnan(x)) else fmt.format(x)
 
 
+def _steps(rec: dict) -> int | None:
+    """Propagation steps of a run: its JSON's, else the count its failure message gives."""
+    if rec.get("propagations") is not None:
+        return int(rec["propagations"])
+    m = re.search(r"(\d+) propagation steps", rec.get("message") or "")
+    return int(m.group(1)) if m else None
+
+
 def table(records: list[dict]) -> str:
     """The markdown table per map and planner (module docstring)."""
     head = ("| map | planner | runs | success | median ratio | first solution, median s | "
             "timed / limit, median | timed / limit, max | over limit | whole command, "
-            "median s | loops | checker failures |")
-    lines = [head, "|" + "---|" * 12]
+            "median s | loops | checker failures | failed runs with 0 search steps |")
+    lines = [head, "|" + "---|" * 13]
     keys = sorted({(r["map"], r["planner"]) for r in records})
     for m, p in keys:
         rs = [r for r in records if r["map"] == m and r["planner"] == p]
@@ -177,12 +186,13 @@ def table(records: list[dict]) -> str:
         loops = sum(1 for r in found if (r.get("heading_range_deg") or 0.0) > 360.0)
         bad = sum(1 for r in found if r.get("check_ok") is False)
         first = _median([r.get("first_solution_time") for r in found])
+        zero = sum(1 for r in rs if not r.get("found") and _steps(r) == 0)
         lines.append(
             f"| {m}{'' if rs[0]['expect_plan'] else ' (no plan)'} | {p} | {n} | "
             f"{ok}/{n} | {_f(_median([r.get('ratio') for r in found]), '{:.3f}')} | "
             f"{_f(first)} | {_f(_median(timed))} | {_f(max(timed) if timed else None)} | "
             f"{over}/{len(timed)} | {_f(_median([r['wall'] for r in rs]), '{:.1f}')} | "
-            f"{loops} | {bad} |")
+            f"{loops} | {bad} | {zero} |")
     return "\n".join(lines)
 
 
