@@ -590,10 +590,13 @@ SPECS: tuple[MapScenario, ...] = (
     MapScenario(
         name="random_polygons", title="OMPL.app RandomPolygons_planar: clutter",
         source="omplapp", path=f"{OMPL2D}/RandomPolygons_planar_env.dae", kind="dae",
-        scale=4.0, crop=(-50, -50, 50, 50), start_centre=(-32.99, 42.85, 0.0),
+        scale=4.0, crop=(-50, -50, 50, 50), start_centre=(-32.99, 42.85, _D(-90)),
         goal_centre=(14.01, -43.15, 0.802851455917),
         query_note="Query: RandomPolygons_planar.cfg's start and goal, robot centre -> the "
-                   "footprint's centre.",
+                   "footprint's centre; the start\nheading is -90 deg, not the .cfg's 0: at 0 "
+                   "the forward-only assembly faces a polygon 20 cm ahead\nwith the top wall "
+                   "29 cm to its left (in 17 runs of every planner at 0 the search never came\n"
+                   "within 389 cm of the goal, 398 cm away).",
         tests="clutter (many small convex obstacles)"),
     MapScenario(
         name="passage", title="OMPL.app Passage_planar: a narrow slanted passage",

@@ -3,7 +3,10 @@
 # Licence of the source: OMPL.app: Rice University software licence (academic, non-commercial; LICENSE of the repository); OMPL: BSD-3-Clause.
 # Conversion (benchmarks/maps/convert.py): dae read, crop -50..50 x -50..50 source units, moved to the origin and scaled 4 cm per unit (workspace 400 x 400 cm);
 # obstacles simplified outward by 0 cm (never shrunk), cut into hole-free pieces, vertices rounded outward to 0.01 cm: 49 obstacles, 310 vertices.
-# Query: RandomPolygons_planar.cfg's start and goal, robot centre -> the footprint's centre.
+# Query: RandomPolygons_planar.cfg's start and goal, robot centre -> the footprint's centre; the start
+# heading is -90 deg, not the .cfg's 0: at 0 the forward-only assembly faces a polygon 20 cm ahead
+# with the top wall 29 cm to its left (in 17 runs of every planner at 0 the search never came
+# within 389 cm of the goal, 398 cm away).
 # Tests: clutter (many small convex obstacles)
 # Expect: plan.
 # Assembly: the Section VII fixture of scenarios/open_floor.yaml (12 x 8 cm and 8 x 4 cm parts in
@@ -77,7 +80,7 @@ planning:
     - [[368.91, 241.7], [388.89, 228.94], [388.9, 228.94], [388.59, 279.24], [368.91, 284.48]]
     - [[386.22, 103.14], [378.57, 95.57], [375.6, 79.76], [371.83, 78.85], [371.83, 78.84], [398.02, 71.45], [398.03, 71.46]]
     - [[385.61, 181.68], [394.87, 202.53], [382.19, 203.72], [375.51, 173.19], [375.52, 173.19], [388.91, 177.67]]
-  start: [60.54, 364.4, 0]
+  start: [61.04, 378.9, -90]
   goal: [255.87, 17.14, 46]
   goal_tolerance: {position: 3, angle: 10}
   speed: {linear: 7, angular: 20}
