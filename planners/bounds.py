@@ -19,8 +19,19 @@ never exceeds the true shortest length. When the origin lies outside the bodies 
 grown obstacles' vertices (exact for polygonal obstacles) with Dijkstra (scipy). The goal
 tolerance is subtracted only where the goal disk is clear of the grown obstacles (then every
 point of it is within ``tol_position`` of the goal along a free straight line); otherwise the
-straight-line distance minus the tolerance is used. Workspace walls are ignored (fewer
-constraints can only shorten ``G``).
+straight-line distance minus the tolerance is used.
+
+The workspace walls count (issue 22): every body lies inside the workspace rectangle, so with
+``r > 0`` the origin stays in the rectangle shrunk by ``r`` (with ``r < 0`` in the rectangle grown
+by ``|r|``); the outside of that rectangle is one more obstacle (a frame), merged with the
+obstacles that touch it, so a path cannot run round an obstacle through the wall.
+
+Cost bounded by the map (issue 22): the visibility graph keeps at most ``MAX_NODES`` vertices.
+On a larger map only the obstacle pieces nearest the straight start-goal segment are kept (in
+that order, the frame first, until the budget): a subset of the obstacles can only shorten the
+shortest path, so the bound stays proven, only less tight. The gate bound looks at most at
+``MAX_GATE_LINES`` candidate lines per axis (the widest obstacles across the axis) and only at the
+obstacles a gate's footprint can reach.
 
 Gates (the footprint and the heading together, :func:`gate_bound`): a line ``x = c`` with the
 start's and the goal's origin on either side is crossed by the origin, and the first crossings
@@ -39,6 +50,7 @@ bound counts; the ``MAX_GATES`` most restrictive lines of each axis are used.
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -64,6 +76,17 @@ MAX_GATE_CELLS = 60
 MAX_GATES = 3
 """Gate lines per axis: the obstacles' centre lines with the fewest free cells (any subset of
 the gates gives a valid bound)."""
+MAX_GATE_LINES = 8
+"""Candidate gate lines per axis examined (the centre lines of the obstacles widest across the
+axis): bounds the gate bound's work on maps with many obstacles."""
+MAX_NODES = 700
+"""At most this many vertices in the visibility graph (module docstring: nearest pieces
+first)."""
+NODE_BUDGETS = (100, 300, 900, 2700)
+"""Under a deadline the visibility graph is built for these vertex budgets in turn, while time
+remains (each result a proven bound; the largest completed one counts)."""
+CHUNK = 4000
+"""Segments tested per call between looks at the clock."""
 
 
 @dataclass(frozen=True)
@@ -97,13 +120,31 @@ def inscribed_radius(bodies) -> float:
     return -float(union.distance(o))
 
 
-def shortest_path(obstacles, start, goal) -> tuple[float, np.ndarray]:
+def shortest_path(obstacles, start, goal, max_nodes: int = MAX_NODES, deadline=None
+                  ) -> tuple[float, np.ndarray] | None:
     """Length and vertices of the shortest path from ``start`` to ``goal`` (2-D points) that
-    avoids the interiors of ``obstacles`` (shapely geometry): a visibility graph."""
+    avoids the interiors of ``obstacles`` (shapely geometry): a visibility graph of at most
+    ``max_nodes`` vertices (the pieces nearest the segment ``start``-``goal`` when there are
+    more: a lower bound on the true length then). None when the clock passes ``deadline``
+    (``time.perf_counter()``) before the graph is complete."""
     s, g = np.asarray(start, float)[:2], np.asarray(goal, float)[:2]
     if obstacles.is_empty:
         return float(np.hypot(*(g - s))), np.array([s, g])
-    polys = getattr(obstacles, "geoms", [obstacles])
+    polys = list(getattr(obstacles, "geoms", [obstacles]))
+    counts = [sum(len(r.coords) - 1 for r in (p.exterior, *p.interiors)) for p in polys]
+    if sum(counts) + 2 > max_nodes:  # nearest pieces first (a subset: still a lower bound)
+        seg = shapely.LineString([s, g]) if np.any(s != g) else shapely.Point(s)
+        dist = shapely.distance(np.array(polys, dtype=object), seg)
+        keep, used = [], 2
+        for k in np.argsort(dist, kind="stable"):
+            if used + counts[k] > max_nodes:
+                continue
+            keep.append(polys[k])
+            used += counts[k]
+        polys = keep  # disjoint pieces of one union: their collection is their union
+        obstacles = shapely.MultiPolygon(polys) if polys else shapely.Polygon()
+        if obstacles.is_empty:
+            return float(np.hypot(*(g - s))), np.array([s, g])
     nodes = [s, g]
     for p in polys:
         for ring in (p.exterior, *p.interiors):
@@ -114,8 +155,14 @@ def shortest_path(obstacles, start, goal) -> tuple[float, np.ndarray]:
     shapely.prepare(blocker)
     n = len(nodes)
     i, j = np.triu_indices(n, 1)
-    segs = shapely.linestrings(np.stack([nodes[i], nodes[j]], axis=1))
-    free = ~shapely.intersects(blocker, segs) if not blocker.is_empty else np.ones(len(i), bool)
+    free = np.ones(len(i), bool)
+    if not blocker.is_empty:
+        for a in range(0, len(i), CHUNK):
+            if deadline is not None and time.perf_counter() > deadline:
+                return None
+            segs = shapely.linestrings(np.stack([nodes[i[a:a + CHUNK]],
+                                                 nodes[j[a:a + CHUNK]]], axis=1))
+            free[a:a + CHUNK] = ~shapely.intersects(blocker, segs)
     w = np.hypot(*(nodes[i] - nodes[j]).T)
     keep = free & (w > 0)
     graph = csr_matrix((np.concatenate([w[keep], w[keep]]),
@@ -131,22 +178,82 @@ def shortest_path(obstacles, start, goal) -> tuple[float, np.ndarray]:
     return float(dist[1]), nodes[path[::-1]]
 
 
-def lower_bound(*, bodies, obstacles, start, goal, tol_position: float, tol_angle: float,
-                speed_linear: float, speed_angular: float, workspace=None) -> LowerBound:
-    """The duration bound of the module docstring for one query."""
-    start, goal = np.asarray(start, float), np.asarray(goal, float)
+def bound_geometry(bodies, obstacles, workspace=None, start=None, goal=None):
+    """``(r, pieces, union)``: the inscribed radius, the obstacles grown by it (shrunk when the
+    origin lies outside the bodies) and their union with the workspace frame (module
+    docstring): the map's part of :func:`lower_bound`, computed once per query."""
     r = inscribed_radius(bodies)
-    polys = [shapely.Polygon(o) for o in obstacles]
+    polys = shapely.polygons([np.asarray(o, float) for o in obstacles]) if len(obstacles) \
+        else np.array([], dtype=object)
     if r > 0:
-        grown = [p.buffer(r, quad_segs=PATH_QUAD_SEGS) for p in polys]
+        grown = list(shapely.buffer(polys, r, quad_segs=PATH_QUAD_SEGS))
     elif r < 0:  # shrink a little more than |r| (the buffer's chords cut corners)
-        grown = [p.buffer(r / math.cos(math.pi / (4 * PATH_QUAD_SEGS)), quad_segs=PATH_QUAD_SEGS)
-                 for p in polys]
+        grown = list(shapely.buffer(polys, r / math.cos(math.pi / (4 * PATH_QUAD_SEGS)),
+                                    quad_segs=PATH_QUAD_SEGS))
     else:
-        grown = polys
-    union = shapely.union_all(grown) if grown else shapely.Polygon()
-    length, pts = shortest_path(union, start, goal)
-    if union.is_empty or not shapely.intersects(union, shapely.Point(goal[:2]).buffer(
+        grown = list(polys)
+    frame = []
+    if workspace is not None:  # the origin stays in the workspace shrunk by r (grown by |r|)
+        ws = np.asarray(workspace, float)
+        inner = shapely.box(*(ws[0] + r), *(ws[1] - r))
+        if r < 0:  # the buffer's chords: grow a little more, as for the obstacles
+            k = 1 / math.cos(math.pi / (4 * PATH_QUAD_SEGS))
+            inner = shapely.box(*(ws[0] + r * k), *(ws[1] - r * k))
+        span = float(np.max(ws[1] - ws[0])) + abs(r) + 1.0
+        outer = shapely.box(*(ws[0] - span), *(ws[1] + span))
+        ends = [np.asarray(p, float)[:2] for p in (start, goal) if p is not None]
+        if not inner.is_empty and (not ends or inner.covers(shapely.MultiPoint(ends))):
+            frame = [outer.difference(inner)]
+    pieces = shapely.union_all(grown) if grown else shapely.Polygon()
+    if frame and not pieces.is_empty:  # merge only the pieces that touch the frame
+        parts = np.array(list(getattr(pieces, "geoms", [pieces])), dtype=object)
+        touch = shapely.intersects(frame[0], parts)
+        union = shapely.union_all([shapely.union_all([frame[0], *parts[touch]]),
+                                   *parts[~touch]]) if touch.any() else \
+            shapely.union_all([frame[0], *parts])
+    else:
+        union = frame[0] if frame else pieces
+    return r, pieces, union
+
+
+def _path_length(union, start, goal, deadline):
+    if deadline is None:
+        return shortest_path(union, start, goal)
+    # growing vertex budgets while the clock allows (each a proven bound)
+    length, pts = float(np.hypot(*(goal[:2] - start[:2]))), np.array([start[:2], goal[:2]])
+    for k, budget in enumerate(NODE_BUDGETS):
+        got = shortest_path(union, start, goal, budget, None if k == 0 else deadline)
+        if got is None:
+            break
+        if got[0] >= length:
+            length, pts = got
+        if not math.isfinite(length) or budget >= _node_count(union):
+            break
+    return length, pts
+
+
+def _node_count(geom) -> int:
+    return sum(len(r.coords) - 1 for p in getattr(geom, "geoms", [geom]) if not p.is_empty
+               for r in (p.exterior, *p.interiors))
+
+
+def lower_bound(*, bodies, obstacles, start, goal, tol_position: float, tol_angle: float,
+                speed_linear: float, speed_angular: float, workspace=None,
+                gates: bool = True, deadline: float | None = None,
+                geometry=None) -> LowerBound:
+    """The duration bound of the module docstring for one query (the walls count when
+    ``workspace`` is given; ``gates=False`` leaves the gate part for later,
+    :func:`gate_bound`). With ``deadline`` (``time.perf_counter()``) the work stops there,
+    keeping the tightest bound completed (``NODE_BUDGETS``; the first one always runs);
+    ``geometry`` is :func:`bound_geometry`'s result when it was computed before."""
+    start, goal = np.asarray(start, float), np.asarray(goal, float)
+    if geometry is None:
+        geometry = bound_geometry(bodies, obstacles, workspace, start, goal)
+    r, pieces, union = geometry
+    length, pts = _path_length(union, start, goal, deadline)
+    # the goal disk within the (convex) inner rectangle is star-shaped about the goal unless
+    # an obstacle meets it: only the obstacles decide whether the tolerance is subtracted
+    if pieces.is_empty or not shapely.intersects(pieces, shapely.Point(goal[:2]).buffer(
             tol_position * 1.0001 / math.cos(math.pi / (4 * QUAD_SEGS)), quad_segs=QUAD_SEGS)):
         reach = length - tol_position
     else:
@@ -155,7 +262,7 @@ def lower_bound(*, bodies, obstacles, start, goal, tol_position: float, tol_angl
     dth = abs(float(wrap_angle(goal[2] - start[2])))
     heading_time = max(0.0, dth - tol_angle) / speed_angular
     gate_time = 0.0
-    if workspace is not None and obstacles and math.isfinite(length):
+    if gates and workspace is not None and obstacles and math.isfinite(length):
         gate_time = max(gate_bound(bodies=bodies, obstacles=obstacles, workspace=workspace,
                                    start=start, goal=goal, tol_position=tol_position,
                                    tol_angle=tol_angle, speed_linear=speed_linear,
@@ -180,41 +287,51 @@ def _footprint_union(bodies):
 
 def gate_bound(*, bodies, obstacles, workspace, start, goal, tol_position: float,
                tol_angle: float, speed_linear: float, speed_angular: float,
-               axis: int = 0) -> float:
-    """The gate bound of the module docstring along lines ``coord[axis] = c`` (0 if none)."""
+               axis: int = 0, deadline: float | None = None) -> float:
+    """The gate bound of the module docstring along lines ``coord[axis] = c`` (0 if none;
+    0 also when the clock passes ``deadline`` first: no gate, no claim)."""
     start, goal = np.asarray(start, float), np.asarray(goal, float)
     ws = np.asarray(workspace, float)
     a0, a1 = float(start[axis]), float(goal[axis])
     # the end pose lies within tol_position of the goal: only lines it must have crossed
     lo_c, hi_c = min(a0, a1 + (tol_position if a1 < a0 else -tol_position)), \
         max(a0, a1 + (tol_position if a1 < a0 else -tol_position))
-    cs = set()
-    for o in obstacles:
-        o = np.asarray(o, float)
-        for c in (0.5 * (o[:, axis].min() + o[:, axis].max()),):
-            if lo_c < c < hi_c:
-                cs.add(float(c))
-    if not cs:
+    other = 1 - axis
+    width: dict = {}
+    arrs = [np.asarray(o, float) for o in obstacles]
+    for o in arrs:
+        c = float(0.5 * (o[:, axis].min() + o[:, axis].max()))
+        if lo_c < c < hi_c:
+            width[c] = max(width.get(c, 0.0), float(np.ptp(o[:, other])))
+    if not width:
         return 0.0
-    cs = sorted(cs, reverse=a1 < a0)
+    # the widest obstacles across the axis first (any subset of lines gives a valid bound)
+    cs = sorted(sorted(width, key=lambda c: (-width[c], c))[:MAX_GATE_LINES],
+                reverse=a1 < a0)
     pts = np.vstack([np.asarray(b, float) for b in bodies])
     rmax = float(np.max(np.hypot(pts[:, 0], pts[:, 1])))
     size = float(max(pts.max(axis=0) - pts.min(axis=0)))
-    other = 1 - axis
     h = max(size / GATE_CELLS, float(ws[1, other] - ws[0, other]) / MAX_GATE_CELLS)
     ys = np.arange(ws[0, other] + h / 2, ws[1, other], h)
     hw = math.pi / GATE_HEADINGS
     ths = -math.pi + hw + 2 * hw * np.arange(GATE_HEADINGS)
     delta = (h / 2) + rmax * 2 * math.sin(hw / 2)  # farthest a body point moves in a cell
     grow = delta / math.cos(math.pi / (4 * QUAD_SEGS))
-    eroded = shapely.union_all([shapely.Polygon(o).buffer(-grow, quad_segs=QUAD_SEGS)
-                                for o in obstacles])
-    shapely.prepare(eroded)
+    reach = rmax + grow  # a footprint crossing a line stays this close to it
+    near = [o for o in arrs if o[:, axis].min() - reach <= max(cs)
+            and o[:, axis].max() + reach >= min(cs)]
+    eroded_each = [shapely.Polygon(o).buffer(-grow, quad_segs=QUAD_SEGS) for o in near]
     shape = np.asarray(_footprint_union(bodies).exterior.coords)[:-1] if isinstance(
         _footprint_union(bodies), shapely.Polygon) else None
     polys = [np.asarray(b, float) for b in bodies] if shape is None else [shape]
     gates = []
     for c in cs:
+        if deadline is not None and time.perf_counter() > deadline:
+            return 0.0
+        local = [e for e, o in zip(eroded_each, near, strict=True)
+                 if o[:, axis].min() - reach <= c <= o[:, axis].max() + reach]
+        eroded = shapely.union_all(local) if local else shapely.Polygon()
+        shapely.prepare(eroded)
         Y, TH = np.meshgrid(ys, ths, indexing="ij")
         Y, TH = Y.ravel(), TH.ravel()
         cx = np.full_like(Y, c)
@@ -249,6 +366,8 @@ def gate_bound(*, bodies, obstacles, workspace, start, goal, tol_position: float
 
     gx, gy = (0.0, h) if axis == 0 else (h, 0.0)
     for (xa, ya, ta), (xb, yb, tb) in zip(gates[:-1], gates[1:], strict=True):
+        if deadline is not None and time.perf_counter() > deadline:
+            return 0.0
         cost = gate_stage(cost, xa, ya, ta, xb, yb, tb, gx, gy, hw, speed_linear,
                           speed_angular)
     xl, yl, tl = gates[-1]

@@ -89,6 +89,16 @@ class World:
         object.__setattr__(self, "_packed", packed)
 
     @property
+    def grown(self):
+        """The obstacles grown by ``buffer`` (one prepared shapely geometry)."""
+        return self._grown
+
+    @property
+    def inner(self) -> np.ndarray:
+        """The workspace shrunk by ``buffer``: ``[[xmin, ymin], [xmax, ymax]]``."""
+        return np.array(self._inner, float)
+
+    @property
     def radius(self) -> float:
         """Largest distance of a body vertex from the assembly frame's origin."""
         return self._radius

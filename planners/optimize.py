@@ -63,6 +63,10 @@ class Path:
     def duration(self) -> float:
         return float(sum(self.cost))
 
+    @property
+    def n_segments(self) -> int:
+        return sum(len(lk) for lk in self.links)
+
     def segments(self) -> list:
         return [seg for lk in self.links for seg in lk]
 

@@ -60,9 +60,10 @@ from stable_transport.outputs import output_set, prepare_output_dir
 from stable_transport.trajectory import Trajectory, pose_error
 
 from . import fastgeom
-from .bounds import LowerBound, gate_bound, lower_bound
+from .bounds import LowerBound, bound_geometry, gate_bound, lower_bound
 from .collision import World, assembly_bodies
 from .kinematics import se2_exp, wrap_angle
+from .reachability import no_plan
 
 CLEARANCE_FRACTION = 0.02
 STEP_FRACTION = 0.5
@@ -95,13 +96,25 @@ MAX_ROUNDS = 50
 ROUNDS_SHARE = 0.6
 """Rounds (a search from a new seed, then shortening; the best path is kept) start while less
 than this share of the time limit (or of the step budget) is used; the rest polishes the best."""
-RESERVE = (0.3, 0.03, 0.35)
-ANIMATION_RESERVE = (2.0, 0.4)
-"""With ``animate``: at most this many seconds, or this share of the limit, are kept back for
-``path.gif`` and ``path.html`` (about 1.2-1.8 s of CPU for 160 frames)."""
-"""Time kept for the certificate and the files: ``RESERVE[0] + RESERVE[1] * limit`` seconds plus
-half the start-up figure's drawing time when files are written (a measure of this machine's
-speed now), at most ``RESERVE[2]`` of the limit."""
+RESERVE_SAFETY = 1.3
+"""The measured costs of the certificate, the re-check and the figure are kept back this many
+times over (the machine's load can change between the measurement and the end)."""
+RESERVE_FIXED = (0.05, 0.01)
+"""Plus ``RESERVE_FIXED[0] + RESERVE_FIXED[1] * limit`` seconds for the rest (CSV, output set)."""
+PAYOFF_MOVES = 150
+"""Past the reserve's deadline with several unchecked directions, at most this many more
+shortening moves (until one stalls) before paying them off (:func:`_stop_rule`)."""
+MIN_SEARCH_SHARE = 0.5
+"""The search's share of the limit when the measured reserve would leave it less."""
+GUESS_TURNS, GUESS_FACTOR = 1, 3.0
+"""Before a path exists the search keeps back the reserve of a path of this many distinct
+turning twists and this many times the lower bound's duration (shortening then cuts them)."""
+BOUND_SHARE = 0.05
+"""The lower bound's visibility graph, and later its gates, each stop after this share of the
+limit (keeping the tightest proven bound finished by then, :mod:`.bounds`)."""
+NOPLAN_SHARE, NOPLAN_MAX = 0.1, 1.5
+"""The free-space search for a no-plan proof (:mod:`.reachability`) stops after this share of
+the limit, at most this many seconds."""
 N_PUSHES = 7
 """Translations of the stable arc the steering words use."""
 
@@ -319,27 +332,21 @@ def _plan(scenario, *, planner, time_limit, seed, steps, out_dir, progress, anim
     fastgeom.warm_up()
     notes = ["first run on this machine: the planning kernels were compiled (numba) and "
              "cached for later runs"] if fastgeom.compiled_now() else []
-    plot_estimate = 0.0
-    if out is not None:
-        from .plotting import warm_up as warm_plots  # noqa: PLC0415
-
-        t_plot = time.perf_counter()
-        warm_plots()  # matplotlib's import and font set-up are start-up
-        plot_estimate = 0.5 * (time.perf_counter() - t_plot)  # a figure costs about this
     bodies = assembly_bodies(assembly)
     size = _size(bodies)
     buffer = CLEARANCE_FRACTION * size
     world = World(spec.workspace, tuple(spec.obstacles), bodies, buffer)
+    geometry = bound_geometry(bodies, spec.obstacles, spec.workspace, spec.start, spec.goal)
+    v, om = spec.speed_linear, spec.speed_angular
+    point_speed = v + om * world.radius
+    step = STEP_FRACTION * size / point_speed  # OMPL propagation step
+    certifier = Certifier(assembly)
+    reserve_of = Reserve.measure(scenario, cs, world, step, limit, files=out is not None,
+                                 certifier=certifier)
     startup = time.perf_counter() - t_up
 
     t_begin = time.perf_counter()  # the time limit counts from here
     deadline = t_begin + limit
-    reserve = min(RESERVE[2] * limit, RESERVE[0] + RESERVE[1] * limit + plot_estimate)
-    if animate:
-        reserve += min(ANIMATION_RESERVE[0], ANIMATION_RESERVE[1] * limit)
-    v, om = spec.speed_linear, spec.speed_angular
-    point_speed = v + om * world.radius
-    step = STEP_FRACTION * size / point_speed  # OMPL propagation step
     m = max(1, math.ceil(step / MAX_DT - 1e-9))
     dt = step / m  # CSV time step: every control switch falls on a row
     start, goal = np.asarray(spec.start, float), np.asarray(spec.goal, float)
@@ -350,13 +357,16 @@ def _plan(scenario, *, planner, time_limit, seed, steps, out_dir, progress, anim
                                 f"clearance {buffer:.3g} to an obstacle or the workspace edge",
                                 file=file, key=f"planning.{which}")
     lb = lower_bound(bodies=bodies, obstacles=spec.obstacles, start=start, goal=goal,
-                     tol_position=tol_p, tol_angle=tol_a, speed_linear=v, speed_angular=om)
+                     tol_position=tol_p, tol_angle=tol_a, speed_linear=v, speed_angular=om,
+                     workspace=spec.workspace, gates=False,
+                     deadline=t_begin + BOUND_SHARE * limit, geometry=geometry)
 
     def with_gates(lb):  # the gate part, computed once a first path exists
+        t_g = time.perf_counter() + BOUND_SHARE * limit
         g = max(gate_bound(bodies=bodies, obstacles=spec.obstacles, workspace=spec.workspace,
                            start=start, goal=goal, tol_position=tol_p, tol_angle=tol_a,
-                           speed_linear=v, speed_angular=om, axis=ax) for ax in (0, 1)) \
-            if len(spec.obstacles) else 0.0
+                           speed_linear=v, speed_angular=om, axis=ax, deadline=t_g)
+                for ax in (0, 1)) if len(spec.obstacles) else 0.0
         return dataclasses.replace(lb, gate_time=g, duration=max(lb.duration, g))
 
     common = dict(control_set=cs, seed=seed, time_limit=limit, files=files, lower_bound=lb,
@@ -371,13 +381,21 @@ def _plan(scenario, *, planner, time_limit, seed, steps, out_dir, progress, anim
                             propagations=0, stopped_by="zero-length",
                             total_time=time.perf_counter() - t_begin, **common)
         if out is not None:
-            result = write_outputs(result, scenario, out, animate=animate)
+            result = write_outputs(result, scenario, out, animate=animate, t_begin=t_begin)
         return _finish(result, t_begin, cpu0)
     if not math.isfinite(lb.duration):
         raise PlanningFailed("no path found: no path of the assembly frame's origin around the "
                              "obstacles reaches the goal (the goal is walled in), so no plan "
                              "exists", status="unreachable")
 
+    reach = no_plan(bodies, world.grown, world.inner, start, goal, tol_p, tol_a,
+                    deadline=time.perf_counter() + min(NOPLAN_MAX, NOPLAN_SHARE * limit))
+    unit = getattr(scenario.units, "length", "") if getattr(scenario, "units", None) else ""
+    if reach.reachable is False and reach.proof:
+        raise PlanningFailed(f"no plan exists: {reach.describe(unit)}; answered after "
+                             f"{time.perf_counter() - t_begin:.2f} s", status="unreachable")
+    if reach.reachable is False:
+        common["notes"] += (reach.describe(unit),)
     turns, pushes = _turns_and_pushes(cs) if cs.kind == "cone" else (np.zeros((0, 3)),
                                                                      np.zeros((0, 3)))
     steering = Steering(turns, pushes, dt, world.motion_free, contains=cs.contains,
@@ -423,13 +441,21 @@ def _plan(scenario, *, planner, time_limit, seed, steps, out_dir, progress, anim
         def shorten_for(path, stall_moves, key):
             """Exact-steering shortening until ``stall_moves`` moves without gain, the budget or
             the deadline; the random stream is ``(seed, key)``."""
-            stop = _stop_rule(path, stall_moves, steps, work, deadline - reserve, best,
-                              progress, lambda w: report(nsteps=w))
+            stop = _stop_rule(path, stall_moves, steps, work,
+                              lambda: deadline - reserve_of.of(path), best, progress,
+                              lambda w: report(nsteps=w), certifier)
             new, moves = shorten(path, steering, goal=goal, tol_position=tol_p, tol_angle=tol_a,
                                  size=size, rng=np.random.default_rng([seed, key]), stop=stop,
                                  pose_free=world.pose_free)
             return new, moves, stop
 
+        reserve = reserve_of([], GUESS_FACTOR * lb.duration, extra_turns=GUESS_TURNS)
+        if reserve > (1 - MIN_SEARCH_SHARE) * limit:  # the search gets a share in any case
+            common["notes"] += (
+                f"at this machine's load the certificate and files need about {reserve:.2f} s"
+                f" of the {limit:g} s limit: the run may end late (give a longer "
+                "--time-limit)",)
+            reserve = (1 - MIN_SEARCH_SHARE) * limit
         search_budget = None if steps is None else int(ROUNDS_SHARE * steps)
         t_search_end = t_begin + ROUNDS_SHARE * max(0.0, limit - reserve)
         best_path, first, stopped = None, None, "converged"
@@ -519,8 +545,8 @@ def _plan(scenario, *, planner, time_limit, seed, steps, out_dir, progress, anim
             raise PlanningFailed(
                 f"no path found by {name} within the time limit ({limit:g} s, "
                 f"{tot_props} propagation steps; closest approach {sol.closest:.4g} "
-                f"against a tolerance of {tol_p:g}); try a longer --time-limit, another "
-                f"--planner or --seed", status=sol.status)
+                f"against a tolerance of {tol_p:g}; {reach.describe(unit)}); try a longer "
+                "--time-limit, another --planner or --seed", status=sol.status)
         if shortening and stopped not in ("time", "budget"):  # polish the best path
             best_path, moves, stop = shorten_for(best_path, STALL_MOVES, MAX_ROUNDS)
             moves_total += moves
@@ -533,7 +559,7 @@ def _plan(scenario, *, planner, time_limit, seed, steps, out_dir, progress, anim
                      moves=moves_total, stopped=stopped, search_duration=search_duration,
                      search_cpu=search_cpu, rounds=rounds)
 
-    traj, cert = certify(assembly, start, twists, durations, dt)
+    traj, cert = certify(assembly, start, twists, durations, dt, certifier)
     _check_result(traj, world, goal, tol_p, tol_a)
     _improve(best, traj.duration)
     result = PlanResult(trajectory=traj, planner=stats["planner"], binding=stats["binding"],
@@ -545,7 +571,7 @@ def _plan(scenario, *, planner, time_limit, seed, steps, out_dir, progress, anim
                         loops=count_loops(traj), certificate=cert.summary(),
                         cost_progress=tuple(best[2]), **common)
     if out is not None:
-        result = write_outputs(result, scenario, out, animate=animate)
+        result = write_outputs(result, scenario, out, animate=animate, t_begin=t_begin)
     return _finish(result, t_begin, cpu0)
 
 
@@ -557,15 +583,20 @@ def _improve(best: list, duration: float) -> None:
         best[2].append((time.perf_counter() - best[1], float(duration)))
 
 
-def _stop_rule(path, stall_moves, steps, work, t_end, best, progress, report):
+def _stop_rule(path, stall_moves, steps, work, t_end, best, progress, report,
+               certifier=None):
     """The shortening's stop rule: ``stall_moves`` moves without gain ('converged'), the step
-    budget ('budget': ``MOVE_STEPS`` per move) or the clock ('time'); ``.why`` says which."""
-    state = {"stall": 0, "d": path.duration, "last": time.perf_counter(), "moves": 0}
+    budget ('budget': ``MOVE_STEPS`` per move) or the clock ('time': ``t_end()``, the deadline
+    less the reserve the current path needs, asked again at each gain); ``.why`` says
+    which."""
+    state = {"stall": 0, "d": path.duration, "last": time.perf_counter(), "moves": 0,
+             "end": t_end()}
 
     def stop(moves):
         d = path.duration
         if d < state["d"] - 1e-12:
             state["stall"], state["d"] = 0, d
+            state["end"] = t_end()  # the reserve follows the path (fewer segments, less)
         else:
             state["stall"] += 1
         work[0] += (moves - state["moves"]) * MOVE_STEPS
@@ -580,13 +611,88 @@ def _stop_rule(path, stall_moves, steps, work, t_end, best, progress, report):
         if steps is not None and work[0] >= steps:
             stop.why = "budget"
             return True
-        if time.perf_counter() >= t_end:
+        if time.perf_counter() >= state["end"]:
+            # a burst of moves first (cheap: shortcuts replace the search's many twists by a
+            # few steering words), then pay the reserve off: check one unchecked direction of
+            # the path, and go on if the clock still allows (the path is the same either way)
+            tw = [t for t, _ in path.segments()]
+            state["late"] = state.get("late", 0) + 1
+            if (certifier is not None and state["late"] <= PAYOFF_MOVES
+                    and state["stall"] < PAYOFF_MOVES and sum(certifier.pending(tw)) > 1):
+                return False
+            if certifier is not None and any(certifier.pending(tw)):
+                certifier.add(tw, limit=1)
+                state["end"] = t_end()
+                if time.perf_counter() < state["end"]:
+                    return False
             stop.why = "time"
             return True
         return False
 
     stop.why = ""
     return stop
+
+
+@dataclass(frozen=True)
+class Reserve:
+    """The time the end of a run needs (certificate, collision re-check, figure, files),
+    measured on this map at start-up (issue 22). The certificate's part is what the run's
+    :class:`Certifier` has not checked yet, at its measured cost per direction."""
+
+    certifier: Certifier
+    check: float
+    """Seconds of the final re-check per propagation step of path duration."""
+    figure: float
+    """Seconds to draw ``path.png`` with this map's obstacles (0 without files)."""
+    fixed: float
+    step: float
+
+    def __call__(self, twists, duration: float, extra_turns: int = 0) -> float:
+        """Seconds for a path of ``twists`` lasting ``duration`` (plus ``extra_turns``
+        unchecked turning directions: a path not found yet)."""
+        d = duration if math.isfinite(duration) else 0.0
+        cert = self.certifier.seconds(twists) + extra_turns * self.certifier.turn_cost
+        return RESERVE_SAFETY * (cert + d / self.step * self.check + self.figure) + self.fixed
+
+    def of(self, path) -> float:
+        """The reserve of a :class:`stable_transport.planners.optimize.Path`."""
+        return self([tw for tw, _ in path.segments()], path.duration)
+
+    @classmethod
+    def measure(cls, scenario, cs, world, step: float, limit: float, *, files: bool,
+                certifier: Certifier) -> Reserve:
+        """Time one certificate (a full-speed turning generator and a translation: the words
+        of the steering use them), one step's re-check and (with ``files``) the map's
+        figure."""
+        spec = scenario.planning
+        start = np.asarray(spec.start, float)
+        gens = cs.turning_generators() if cs.kind == "cone" else np.zeros((0, 3))
+        if len(gens) == 0:
+            gens = cs.generators
+        tw = csm.scale_to_speed(np.atleast_2d(gens)[:1], cs.speed_linear, cs.speed_angular)
+        if cs.kind == "cone":
+            tw = np.vstack([tw, csm.scale_to_speed(cs.translations(1), cs.speed_linear,
+                                                   cs.speed_angular)])
+        certifier.add(tw)
+        t0 = time.perf_counter()
+        world.motion_clear(start, tw[-1], 4 * step)
+        t_check = (time.perf_counter() - t0) / 4
+        t_fig = 0.0
+        if files:
+            import io  # noqa: PLC0415
+
+            from .plotting import plot_path  # noqa: PLC0415
+            from .plotting import warm_up as warm_plots  # noqa: PLC0415
+
+            warm_plots()  # matplotlib's import and font set-up are start-up, not the figure
+            t0 = time.perf_counter()
+            plot_path(io.BytesIO(), workspace=spec.workspace, obstacles=spec.obstacles,
+                      bodies=world.bodies, start=spec.start, goal=spec.goal,
+                      poses=np.array([start, spec.goal]), title="x",
+                      goal_tolerance=spec.goal_tolerance_position)
+            t_fig = time.perf_counter() - t0
+        return cls(certifier=certifier, check=t_check, figure=t_fig,
+                   fixed=RESERVE_FIXED[0] + RESERVE_FIXED[1] * limit, step=step)
 
 
 def _end(pose, link):
@@ -597,19 +703,109 @@ def _end(pose, link):
 
 
 def _finish(result: PlanResult, t_begin: float, cpu0: float) -> PlanResult:
-    return dataclasses.replace(result, total_time=time.perf_counter() - t_begin,
-                               cpu_time=time.process_time() - cpu0)
+    """The timed part's wall time (already set when an animation followed it) and CPU time."""
+    total = result.total_time if result.total_time > 0 else time.perf_counter() - t_begin
+    return dataclasses.replace(result, total_time=total, cpu_time=time.process_time() - cpu0)
 
 
-def certify(assembly, start, twists, durations, dt) -> tuple[Trajectory, object]:
+def _direction_keys(twists) -> list:
+    """One hashable key per twist: its unit vector rounded to 1e-12. The label and margin of a
+    twist depend on its direction only (a positive multiple is the same push, slower or
+    faster), so one check per key serves every twist of that direction."""
+    t = np.atleast_2d(np.asarray(twists, float)).reshape(-1, 3)
+    n = np.linalg.norm(t, axis=1, keepdims=True)
+    unit = np.round(t / np.where(n > 0, n, 1.0), 12) + 0.0
+    return [tuple(map(float, u)) for u in unit]
+
+
+class Certifier:
+    """The independent re-labelling of a run's twists (:func:`stable_transport.labels.certify`),
+    once per direction and remembered for the run, so that the reserve kept for the final
+    certificate is what is still unchecked (issue 22) and can be paid off before the end."""
+
+    def __init__(self, assembly):
+        self.assembly = assembly
+        self.known: dict = {}
+        self.checks: list = []
+        self.notes: list = []
+        self.lp_solves = 0
+        self.turn_cost = 0.0
+        """Seconds per turning direction, the largest measured so far."""
+        self.move_cost = 0.0
+        """Seconds per translation direction, the largest measured so far."""
+
+    def pending(self, twists) -> tuple[int, int]:
+        """Unchecked ``(turning, translation)`` directions among ``twists``."""
+        seen, turn, move = set(), 0, 0
+        for k in _direction_keys(twists):
+            if k in self.known or k in seen:
+                continue
+            seen.add(k)
+            if abs(k[2]) > 0:
+                turn += 1
+            else:
+                move += 1
+        return turn, move
+
+    def seconds(self, twists) -> float:
+        turn, move = self.pending(twists)
+        return turn * self.turn_cost + move * self.move_cost
+
+    def add(self, twists, limit: int | None = None) -> None:
+        """Check the unchecked directions of ``twists`` (at most ``limit`` of them)."""
+        from stable_transport.labels import certify as recheck  # noqa: PLC0415
+
+        t = np.atleast_2d(np.asarray(twists, float)).reshape(-1, 3)
+        keys, todo, rows = _direction_keys(t), set(), []
+        for k, row in zip(keys, t, strict=True):
+            if k not in self.known and k not in todo:
+                todo.add(k)
+                rows.append(row)
+        rows = rows[:limit] if limit is not None else rows
+        for kind in (True, False):  # turning twists, then translations (their costs differ)
+            batch = [r for r in rows if (abs(r[2]) > 0) == kind]
+            if not batch:
+                continue
+            t0 = time.perf_counter()
+            cert = recheck(self.assembly, np.array(batch))
+            cost = (time.perf_counter() - t0) / len(batch)
+            if kind:
+                self.turn_cost = max(self.turn_cost, cost)
+            else:
+                self.move_cost = max(self.move_cost, cost)
+            if cert.check not in self.checks:
+                self.checks.append(cert.check)
+            if cert.note and cert.note not in self.notes:
+                self.notes.append(cert.note)
+            self.lp_solves += int(cert.lp_solves)
+            for k, lab, flab, mar in zip(_direction_keys(batch), cert.labels, cert.facet_labels,
+                                         cert.margins, strict=True):
+                self.known[k] = (str(lab), str(flab), float(mar))
+
+    def certificate(self, twists):
+        """The :class:`stable_transport.labels.Certificate` of ``twists`` (checking what is
+        still unchecked)."""
+        from stable_transport.labels import Certificate  # noqa: PLC0415
+
+        t = np.atleast_2d(np.asarray(twists, float)).reshape(-1, 3)
+        self.add(t)
+        got = [self.known[k] for k in _direction_keys(t)]
+        return Certificate(twists=t, labels=np.array([g[0] for g in got], dtype="<U1"),
+                           facet_labels=np.array([g[1] for g in got], dtype="<U1"),
+                           margins=np.array([g[2] for g in got], float),
+                           check="; ".join(self.checks) or "none (no segments)",
+                           lp_solves=self.lp_solves, note="; ".join(self.notes))
+
+
+def certify(assembly, start, twists, durations, dt, certifier: Certifier | None = None
+            ) -> tuple[Trajectory, object]:
     """Re-label every segment's twist, with the facets and with an independent check
     (:func:`stable_transport.labels.certify`: the paper's LPs over all corner combinations
-    when 8^n allows, else one facet-free decision-rule LP per twist). Any disagreement or a
-    twist that is not P fails the plan; returns the trajectory and the certificate."""
-    from stable_transport.labels import certify as recheck  # noqa: PLC0415
-
-    twists = np.atleast_2d(np.asarray(twists, float))
-    cert = recheck(assembly, twists)
+    when 8^n allows, else one facet-free decision-rule LP per twist), once per direction
+    (:class:`Certifier`). Any disagreement or a twist that is not P fails the plan; returns
+    the trajectory and the certificate."""
+    twists = np.atleast_2d(np.asarray(twists, float)).reshape(-1, 3)
+    cert = (certifier or Certifier(assembly)).certificate(twists)
     traj = Trajectory(start=start, twists=twists, durations=np.asarray(durations, float),
                       labels=np.asarray(cert.facet_labels), margins=np.asarray(cert.margins),
                       dt=dt)
@@ -661,15 +857,18 @@ def _plan_line(cs, world, start, goal, tol_p, tol_a, dt):
     return (tw[None], np.array([dur])), None
 
 
-def write_outputs(result: PlanResult, scenario, out: Path, *, animate: bool = False
-                  ) -> PlanResult:
+def write_outputs(result: PlanResult, scenario, out: Path, *, animate: bool = False,
+                  t_begin: float | None = None) -> PlanResult:
     """``trajectory.csv`` and ``path.png`` (with ``animate`` also ``path.gif`` and the
     self-contained ``path.html``), moved into ``out`` as one set
     (:func:`stable_transport.outputs.output_set`). A zero-length plan has no CSV (there is no
-    segment to write), only the figure. Returns ``result`` with the animation's note."""
+    segment to write), only the figure. Returns ``result`` with the animation's note. With
+    ``t_begin`` the timed part (``total_time``) ends after ``path.png``: the animation is
+    drawn after it (issue 19: it neither counts against the limit nor shortens the search)."""
     from .plotting import plot_path  # noqa: PLC0415
 
     notes = ()
+    timed = {}
     spec = scenario.planning
     traj = result.trajectory
     with output_set(out, PLAN_FILES) as stage:
@@ -685,17 +884,22 @@ def write_outputs(result: PlanResult, scenario, out: Path, *, animate: bool = Fa
                   poses=poses, footprints=traj.segment_starts(),
                   title=f"{scenario.name}: {result.planner}, {traj.duration:.1f} s",
                   goal_tolerance=spec.goal_tolerance_position)
+        if t_begin is not None:  # the timed part ends here: the animation is not planning
+            timed = {"total_time": time.perf_counter() - t_begin}
         if animate and traj.n_segments:
             from .animation import write_path_gif, write_path_html  # noqa: PLC0415
+
+            t_anim = time.perf_counter()
 
             gif = write_path_gif(stage / "path.gif", traj, scenario)
             html = write_path_html(stage / "path.html", traj, scenario)
             result.files["gif"], result.files["html"] = out / "path.gif", out / "path.html"
             notes = (f"animation: {gif.frames} frames, {gif.bytes / 1024:.0f} KiB GIF; "
-                     f"{html.bytes / 1024:.0f} KiB HTML",)
+                     f"{html.bytes / 1024:.0f} KiB HTML, drawn in "
+                     f"{time.perf_counter() - t_anim:.2f} s after the timed part",)
     if not traj.n_segments:
         result.files.pop("csv", None)
-    return dataclasses.replace(result, notes=result.notes + notes)
+    return dataclasses.replace(result, notes=result.notes + notes, **timed)
 
 
 def _num(x):

@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+from matplotlib.collections import PolyCollection
 from matplotlib.patches import Circle, Rectangle
 from matplotlib.patches import Polygon as MplPolygon
 
@@ -41,16 +42,17 @@ def plot_path(path, *, workspace, obstacles, bodies, start, goal, poses=None,
 
     ``bodies`` are the pusher's then the parts' polygons in the assembly frame; ``poses``
     (N, 3) the sampled path of the frame origin; ``footprints`` (M, 3) the poses at which to
-    draw the assembly (default: about 12 along ``poses``).
+    draw the assembly (default: about 12 along ``poses``). ``path`` may be a binary file
+    object (the planner's start-up measure of the figure's cost).
     """
     ws = np.asarray(workspace, dtype=float)
     fig = new_figure(figsize=(8, 8 * (ws[1, 1] - ws[0, 1]) / max(ws[1, 0] - ws[0, 0], 1e-9)
                               if ws[1, 0] > ws[0, 0] else 8))
     ax = fig.subplots()
     ax.add_patch(Rectangle(ws[0], *(ws[1] - ws[0]), fill=False, lw=1.5, edgecolor="k"))
-    for o in obstacles:
-        ax.add_patch(MplPolygon(np.asarray(o), closed=True, facecolor="0.6",
-                                edgecolor="0.2", zorder=1))
+    if len(obstacles):  # one collection: drawing cost stays small on maps of many obstacles
+        ax.add_collection(PolyCollection([np.asarray(o, float) for o in obstacles],
+                                         facecolors="0.6", edgecolors="0.2", zorder=1))
     if poses is not None and len(poses):
         poses = np.asarray(poses)
         if footprints is None:
@@ -74,6 +76,6 @@ def plot_path(path, *, workspace, obstacles, bodies, start, goal, poses=None,
     ax.legend(loc="upper left", fontsize=8)
     if title:
         ax.set_title(title, fontsize=10)
-    out = Path(path)
+    out = path if hasattr(path, "write") else Path(path)  # a file object: the cost measure
     fig.savefig(out, dpi=110, bbox_inches="tight", format="png", metadata={"Software": None})
     return out

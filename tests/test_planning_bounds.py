@@ -75,8 +75,16 @@ def test_gate_bound_tightens_the_s_bend():
                             tol_angle=spec.goal_tolerance_angle,
                             speed_linear=spec.speed_linear, speed_angular=spec.speed_angular,
                             workspace=spec.workspace)
-    assert lb.gate_time > lb.path_time > 0
-    assert lb.duration == lb.gate_time
+    free = bounds.lower_bound(bodies=assembly_bodies(sc.assembly), obstacles=spec.obstacles,
+                              start=spec.start, goal=spec.goal,
+                              tol_position=spec.goal_tolerance_position,
+                              tol_angle=spec.goal_tolerance_angle,
+                              speed_linear=spec.speed_linear,
+                              speed_angular=spec.speed_angular, gates=False)
+    # the gates beat the origin's path around the obstacles alone (issue 22: the walls now
+    # tighten the path part too, beyond the gates here)
+    assert lb.gate_time > free.path_time > 0
+    assert lb.duration == max(lb.gate_time, lb.path_time) >= lb.gate_time
 
 
 @pytest.fixture(scope="module")

@@ -1,0 +1,246 @@
+"""Can the footprint reach the goal at all? A discrete search over free configuration space
+(issue 22: "no plan" answered fast, as a proof where it can be).
+
+The configuration space ``(x, y, theta)`` is cut into cells: squares of side ``h`` for the
+origin of the assembly frame, ``headings`` bins of width ``2 hw`` for its heading. A cell is
+**blocked** only when every pose in it collides, proven on a lattice:
+
+- a floor square of the grid is *occupied* when it lies wholly inside an obstacle (its centre
+  inside the obstacle eroded by half the square's diagonal) or wholly outside the workspace;
+- for a heading bin with centre ``theta_k``, a lattice offset ``o = (i h, j h)`` *belongs* to the
+  footprint when the body point ``R(-theta_k) o`` lies in the bodies' union at a distance of at
+  least ``|o| hw`` from its boundary: then for every heading of the bin some body point sits at
+  offset ``o`` from the origin (the point ``R(-theta) o`` travels at most ``|o| hw`` along its
+  arc);
+- a cell ``c`` of bin ``k`` is blocked when ``c + o`` is occupied for some offset ``o`` of bin
+  ``k``: wherever the origin is in square ``c``, that body point lies in square ``c + o``,
+  inside an obstacle or outside the workspace.
+
+Any collision-free motion passes through a chain of cells that touch (faces, edges or
+corners; headings wrap round), none of them blocked. So when no unblocked cell that meets the
+goal region is connected to the start's cell (26-connectivity, with the heading periodic), no
+motion of the assembly, whatever its controls, reaches the goal: a **proof**. The obstacles
+are those of the planner (grown by its clearance, the workspace shrunk by it), so the proof
+says no motion that keeps the planning clearance exists.
+
+When the proof does not close, the same search with cells blocked as soon as the footprint at
+the cell's centre collides (a sampled test, not a proof) says whether the goal is reachable at
+this resolution: a **resolution-limited** answer, reported as such and never used to refuse a
+plan.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+from scipy import fft as sfft
+from scipy import ndimage
+
+HEADINGS = 36
+"""Heading bins (10 degrees)."""
+CELLS_PER_SIZE = 8
+"""Floor squares per assembly size (coarser on large floors, ``MAX_CELLS``)."""
+MAX_CELLS = 60_000
+"""At most this many floor squares per heading bin."""
+
+
+@dataclass(frozen=True)
+class Reach:
+    """The answer: ``reachable`` True / False, or None when the clock stopped the search;
+    ``proof`` says a False is proven (module docstring), else resolution-limited."""
+
+    reachable: bool | None
+    proof: bool
+    cell: float
+    headings: int
+    seconds: float
+
+    def describe(self, unit: str = "") -> str:
+        u = f" {unit}" if unit else ""
+        res = f"{self.cell:.3g}{u} cells, {self.headings} heading bins"
+        if self.reachable is None:
+            return f"free-space search not finished in time ({res})"
+        if self.reachable:
+            return f"goal reachable in the free configuration space ({res})"
+        if self.proof:
+            return ("proof: no motion of the assembly that keeps the planning clearance "
+                    f"reaches the goal region (free configuration space searched at {res}, "
+                    "every blocked cell wholly in collision)")
+        return ("resolution-limited: no path through free cells at this resolution "
+                f"({res}; cells tested at their centres, not a proof)")
+
+
+def _occupied(obstacles, lo, hi, xs, ys, h, inner: bool) -> np.ndarray:
+    """Floor squares (len(xs), len(ys)) wholly in an obstacle or outside ``[lo, hi]``
+    (``inner``), or whose centre is (``inner=False``); ``obstacles``: polygons or one shapely
+    geometry."""
+    X, Y = np.meshgrid(xs, ys, indexing="ij")
+    e = h / 2 if inner else 0.0
+    out = (X + e < lo[0]) | (X - e > hi[0]) | (Y + e < lo[1]) | (Y - e > hi[1])
+    u = obstacles if isinstance(obstacles, shapely.Geometry) else \
+        shapely.union_all([shapely.Polygon(o) for o in obstacles]) if len(obstacles) else None
+    if u is not None and not u.is_empty:
+        if inner:
+            u = u.buffer(-h * math.sqrt(0.5) * (1 + 1e-9), quad_segs=4)
+        if not u.is_empty:
+            shapely.prepare(u)
+            out |= shapely.contains_xy(u, X, Y) if inner else shapely.intersects_xy(u, X, Y)
+    return out
+
+
+def _offsets(footprint, rmax, h, theta, hw, proof: bool) -> np.ndarray:
+    """Lattice offsets (k, 2) of the footprint for the heading bin (module docstring)."""
+    n = int(math.ceil(rmax / h)) + 1
+    i, j = np.meshgrid(np.arange(-n, n + 1), np.arange(-n, n + 1), indexing="ij")
+    i, j = i.ravel(), j.ravel()
+    ox, oy = i * h, j * h
+    c, s = math.cos(theta), math.sin(theta)
+    qx, qy = c * ox + s * oy, -s * ox + c * oy  # R(-theta) o
+    inside = shapely.contains_xy(footprint, qx, qy) if proof else \
+        shapely.intersects_xy(footprint, qx, qy)
+    if proof and inside.any():
+        idx = np.flatnonzero(inside)
+        d = shapely.distance(footprint.boundary, shapely.points(qx[idx], qy[idx]))
+        keep = d >= np.hypot(ox[idx], oy[idx]) * hw * (1 + 1e-9) + 1e-12
+        inside[idx[~keep]] = False
+    return np.column_stack([i[inside], j[inside]])
+
+
+class _Correlator:
+    """``blocked[c] = any(occ[c + o] for o in offsets)`` (out of range: not occupied) for many
+    offset sets, as FFT correlations of integer counts with the transform of ``occ`` computed
+    once (exact after rounding: the counts are whole numbers far below the float's
+    precision)."""
+
+    def __init__(self, occ, reach: int):
+        self.shape, self.n = occ.shape, reach
+        self.size = tuple(sfft.next_fast_len(m + 2 * reach + 1, real=True) for m in occ.shape)
+        self.f_occ = sfft.rfft2(occ.astype(float), self.size)
+
+    def __call__(self, offsets) -> np.ndarray:
+        nx, ny = self.shape
+        if len(offsets) == 0:
+            return np.zeros(self.shape, bool)
+        kern = np.zeros(self.size)
+        # correlation as a convolution: offset o goes to index -o (mod the padded size)
+        kern[(-offsets[:, 0]) % self.size[0], (-offsets[:, 1]) % self.size[1]] = 1.0
+        count = sfft.irfft2(self.f_occ * sfft.rfft2(kern), self.size)[:nx, :ny]
+        return count > 0.5
+
+
+def _blocked(occ, offsets) -> np.ndarray:
+    """One offset set (:class:`_Correlator`)."""
+    reach = int(np.max(np.abs(offsets))) if len(offsets) else 0
+    return _Correlator(occ, reach)(np.asarray(offsets).reshape(-1, 2))
+
+
+def _connected(free, start_idx, goal_mask) -> bool:
+    """A 26-connected path of free cells (heading axis 0, periodic) joins the start cell to a
+    goal cell."""
+    lab, n = ndimage.label(free, structure=np.ones((3, 3, 3), bool))
+    parent = np.arange(n + 1)
+
+    def find(a):
+        while parent[a] != a:
+            parent[a] = parent[parent[a]]
+            a = parent[a]
+        return a
+
+    last, first = lab[-1], lab[0]
+    nx, ny = last.shape
+    for di in (-1, 0, 1):
+        for dj in (-1, 0, 1):
+            a = last[max(0, -di):nx - max(0, di), max(0, -dj):ny - max(0, dj)]
+            b = first[max(0, di):nx - max(0, -di), max(0, dj):ny - max(0, -dj)]
+            m = (a > 0) & (b > 0)
+            for p, q in set(zip(a[m].tolist(), b[m].tolist(), strict=True)):
+                rp, rq = find(p), find(q)
+                if rp != rq:
+                    parent[rp] = rq
+    s = lab[start_idx]
+    if s == 0:
+        return True  # the start cell blocked: cannot happen for a free start; claim nothing
+    root = find(s)
+    goals = np.unique(lab[goal_mask & free])
+    return any(find(int(g)) == root for g in goals if g > 0)
+
+
+def search(bodies, obstacles, workspace, start, goal, tol_position: float, tol_angle: float,
+           *, headings: int = HEADINGS, cell: float | None = None,
+           deadline: float | None = None, proof: bool = True) -> Reach:
+    """The free-space search of the module docstring (``proof=False``: the sampled variant).
+    ``obstacles`` and ``workspace`` as the planner checks them (grown, shrunk)."""
+    t0 = time.perf_counter()
+    ws = np.asarray(workspace, float)
+    fp = shapely.union_all([shapely.Polygon(b) for b in bodies])
+    pts = np.vstack([np.asarray(b, float) for b in bodies])
+    rmax = float(np.max(np.hypot(pts[:, 0], pts[:, 1])))
+    size = float(max(pts.max(axis=0) - pts.min(axis=0)))
+    span = ws[1] - ws[0] + 2 * rmax
+    h = cell if cell is not None else max(size / CELLS_PER_SIZE,
+                                          math.sqrt(span[0] * span[1] / MAX_CELLS))
+    lo, hi = ws[0] - rmax, ws[1] + rmax  # the origin stays within rmax of the workspace
+    xs = np.arange(lo[0] + h / 2, hi[0] + h, h)
+    ys = np.arange(lo[1] + h / 2, hi[1] + h, h)
+    occ = _occupied(obstacles, ws[0], ws[1], xs, ys, h, inner=proof)
+    hw = math.pi / headings
+    thetas = -math.pi + hw + 2 * hw * np.arange(headings)
+    free = np.empty((headings, len(xs), len(ys)), bool)
+    corr = _Correlator(occ, int(math.ceil(rmax / h)) + 1)
+    for k, th in enumerate(thetas):
+        if deadline is not None and time.perf_counter() > deadline:
+            return Reach(None, proof, h, headings, time.perf_counter() - t0)
+        free[k] = ~corr(_offsets(fp, rmax, h, float(th), hw, proof))
+
+    def index(x, y, th):
+        kk = int(((th + math.pi) % (2 * math.pi)) // (2 * hw)) % headings
+        return kk, int(min(len(xs) - 1, max(0, (x - lo[0]) // h))), \
+            int(min(len(ys) - 1, max(0, (y - lo[1]) // h)))
+
+    s = index(*np.asarray(start, float))
+    g = np.asarray(goal, float)
+    X, Y = np.meshgrid(xs, ys, indexing="ij")
+    near = np.hypot(np.maximum(0, np.abs(X - g[0]) - h / 2),
+                    np.maximum(0, np.abs(Y - g[1]) - h / 2)) <= tol_position
+    dth = np.abs((thetas - g[2] + math.pi) % (2 * math.pi) - math.pi)
+    ok_th = dth <= tol_angle + hw
+    goal_mask = ok_th[:, None, None] & near[None]
+    reach = _connected(free, s, goal_mask)
+    return Reach(reach, proof, h, headings, time.perf_counter() - t0)
+
+
+LADDER = ((8, 36), (16, 72), (24, 72))
+"""Resolutions tried in turn (floor squares per assembly size, heading bins) while the proof
+does not close but the sampled search finds no path."""
+
+
+def no_plan(bodies, obstacles, workspace, start, goal, tol_position, tol_angle, *,
+            deadline: float | None = None) -> Reach:
+    """The proof search, finer along ``LADDER`` while it cannot close and the sampled search
+    at the same resolution finds no path either (then the answer is that resolution-limited
+    no); a reachable goal ends the ladder at once. Stops at ``deadline``."""
+    pts = np.vstack([np.asarray(b, float) for b in bodies])
+    size = float(max(pts.max(axis=0) - pts.min(axis=0)))
+    ws = np.asarray(workspace, float)
+    span = ws[1] - ws[0] + 2 * float(np.max(np.hypot(pts[:, 0], pts[:, 1])))
+    floor = math.sqrt(span[0] * span[1] / MAX_CELLS)
+    last = None
+    for per_size, headings in LADDER:
+        h = max(size / per_size, floor)
+        if last is not None and h >= last.cell * 0.999 and headings <= last.headings:
+            break  # no finer than before (a large floor)
+        kw = dict(headings=headings, cell=h, deadline=deadline)
+        got = search(bodies, obstacles, workspace, start, goal, tol_position, tol_angle,
+                     proof=True, **kw)
+        if got.reachable is not True:
+            return got if got.reachable is False or last is None else last
+        sampled = search(bodies, obstacles, workspace, start, goal, tol_position, tol_angle,
+                         proof=False, **kw)
+        if sampled.reachable is not False:
+            return got if sampled.reachable else (last or got)
+        last = sampled
+    return last

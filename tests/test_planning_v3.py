@@ -1,0 +1,212 @@
+"""Planning v3 (issue 22): bounds that respect the walls and stay proven on large maps, a
+reserve that follows the path, a no-plan proof from the free configuration space, the
+animation outside the timed part."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+import shapely
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from stable_transport import control_set as csm
+from stable_transport.errors import PlanningFailed
+from stable_transport.labels import certify as recheck
+from stable_transport.planners import bounds, reachability
+from stable_transport.planners import plan as plan_mod
+from stable_transport.planners.collision import World, assembly_bodies
+from stable_transport.scenario import load_scenario
+
+ROOT = Path(__file__).resolve().parents[1]
+SQUARE = (np.array([[-2.0, -2.0], [2.0, -2.0], [2.0, 2.0], [-2.0, 2.0]]),)
+"""A 4 x 4 square about the origin: inscribed radius 2."""
+
+ROOM = """
+name: goal in a room whose door is too narrow for the assembly
+units: {length: cm, mass: kg}
+gravity: 981
+pusher:
+  polygon: [[-1, -1], [16, -1], [16, 0], [0, 0], [0, 15], [-1, 15]]
+parts:
+  - {name: large, polygon: [[0, 0], [12, 0], [12, 8], [0, 8]], mass: 0.2856, mu_support: 0.3}
+  - {name: small, polygon: [[0, 8], [8, 8], [8, 12], [0, 12]], mass: 0.0952, mu_support: 0.3}
+contact_mu: 0.0
+contacts: auto
+planning:
+  workspace: [[0, 0], [200, 133]]
+  obstacles:
+    - [[130, 70], [190, 70], [190, 75], [130, 75]]
+    - [[130, 115], [190, 115], [190, 120], [130, 120]]
+    - [[185, 75], [190, 75], [190, 115], [185, 115]]
+    - [[130, 75], [135, 75], [135, 90], [130, 90]]
+    - [[130, 100], [135, 100], [135, 115], [130, 115]]
+  start: [17, 17, 0]
+  goal: [155, 88, 0]
+  goal_tolerance: {position: 2, angle: 5}
+  speed: {linear: 7, angular: 20}
+  time_limit: 10
+  seed: 1
+"""
+"""The assembly (about 17 x 16 cm, at least 13 cm wide) and a room whose only door is 10 cm
+wide; the origin of the frame (inside corner of the pusher) fits through the door, so the
+origin's bound is finite."""
+
+
+@pytest.fixture(scope="module")
+def room(tmp_path_factory):
+    p = tmp_path_factory.mktemp("room") / "room.yaml"
+    p.write_text(ROOM)
+    return load_scenario(p)
+
+
+def test_the_bound_respects_the_workspace_walls():
+    """A wall standing on the floor's lower edge: without the workspace the origin's shortest
+    path passes under it (outside the floor); with it the path must go over the top. The
+    inscribed disk of radius 2 keeps the origin 2 from the walls and the obstacle."""
+    wall = np.array([[40.0, 0.0], [60.0, 0.0], [60.0, 70.0], [40.0, 70.0]])
+    kw = dict(bodies=SQUARE, obstacles=(wall,), start=(20, 10, 0), goal=(80, 10, 0),
+              tol_position=0.0, tol_angle=0.1, speed_linear=1.0, speed_angular=1.0,
+              gates=False)
+    free = bounds.lower_bound(**kw)
+    walled = bounds.lower_bound(**kw, workspace=((0, 0), (100, 100)))
+    over = 2 * math.hypot(20 - 2, 60 + 2) + 20 + 4  # over the wall's top, each corner by 2
+    assert free.path_length < 70  # under the wall, outside the floor
+    # the grown corners' chords cut a little off (never longer than the true path)
+    assert 0.98 * over <= walled.path_length <= over + 1e-9
+    assert np.all(walled.waypoints[:, 1] >= 2 - 1e-9)  # the path stays on the floor
+
+
+@settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(st.tuples(st.floats(5, 90), st.floats(5, 90), st.floats(1, 6),
+                          st.floats(1, 6)), min_size=3, max_size=40),
+       st.integers(4, 40))
+def test_a_vertex_budget_keeps_the_shortest_path_a_lower_bound(boxes, budget):
+    """The visibility graph on a vertex budget (the pieces nearest the segment) is never
+    longer than the full graph's path: a subset of the obstacles can only shorten it."""
+    union = shapely.union_all([shapely.box(x, y, x + w, y + h) for x, y, w, h in boxes])
+    s, g = np.array([1.0, 1.0]), np.array([99.0, 99.0])
+    full = bounds.shortest_path(union, s, g, max_nodes=10_000)
+    small = bounds.shortest_path(union, s, g, max_nodes=budget)
+    assert small[0] <= full[0] + 1e-9
+    assert small[0] >= math.hypot(*(g - s)) - 1e-9
+
+
+def test_a_bound_under_a_past_deadline_is_still_a_bound():
+    """Out of time at once: the first (smallest) vertex budget still runs, and its bound
+    never exceeds the one computed without a clock; the gate bound claims nothing."""
+    rng = np.random.default_rng(3)
+    obstacles = tuple(np.array([[x, y], [x + 2, y], [x + 2, y + 2], [x, y + 2]])
+                      for x, y in rng.uniform(10, 180, (300, 2)))
+    kw = dict(bodies=SQUARE, obstacles=obstacles, start=(3, 3, 0), goal=(195, 195, 1.0),
+              tol_position=1.0, tol_angle=0.1, speed_linear=1.0, speed_angular=1.0,
+              workspace=((0, 0), (200, 200)), gates=False)
+    late = bounds.lower_bound(**kw, deadline=0.0)
+    full = bounds.lower_bound(**kw)
+    assert 0 < late.duration <= full.duration + 1e-9
+    assert bounds.gate_bound(bodies=SQUARE, obstacles=obstacles, workspace=((0, 0), (200, 200)),
+                             start=(3, 3, 0), goal=(195, 195, 1.0), tol_position=1.0,
+                             tol_angle=0.1, speed_linear=1.0, speed_angular=1.0,
+                             deadline=0.0) == 0.0
+
+
+def test_certificate_once_per_direction_agrees_with_the_full_check():
+    """A twist and its positive multiples share one check; the labels and margins equal those
+    of the independent check run on every twist."""
+    sc = load_scenario(ROOT / "scenarios" / "open_floor.yaml")
+    spec = sc.planning
+    cs = plan_mod.cached_control_set(sc.assembly, spec.speed_linear, spec.speed_angular)
+    g = csm.scale_to_speed(cs.turning_generators()[:2], cs.speed_linear, cs.speed_angular)
+    t = csm.scale_to_speed(cs.translations(2), cs.speed_linear, cs.speed_angular)
+    twists = np.vstack([g, 0.4 * g, t, 0.7 * t[:1]])
+    c = plan_mod.Certifier(sc.assembly)
+    assert c.pending(twists) == (2, 2)
+    ours = c.certificate(twists)
+    full = recheck(sc.assembly, twists)
+    assert c.pending(twists) == (0, 0)
+    assert list(ours.labels) == list(full.labels)
+    assert list(ours.facet_labels) == list(full.facet_labels)
+    np.testing.assert_allclose(ours.margins, full.margins, rtol=1e-9)
+    assert ours.certified == full.certified
+
+
+def test_the_reserve_follows_what_is_left_to_check():
+    sc = load_scenario(ROOT / "scenarios" / "open_floor.yaml")
+    spec = sc.planning
+    cs = plan_mod.cached_control_set(sc.assembly, spec.speed_linear, spec.speed_angular)
+    bodies = assembly_bodies(sc.assembly)
+    world = World(spec.workspace, tuple(spec.obstacles), bodies, 0.3)
+    c = plan_mod.Certifier(sc.assembly)
+    r = plan_mod.Reserve.measure(sc, cs, world, 1.0, 10.0, files=False, certifier=c)
+    assert c.turn_cost > 0 and r.figure == 0.0
+    g = csm.scale_to_speed(cs.turning_generators(), cs.speed_linear, cs.speed_angular)
+    new = g[-1:] * 0.5  # (the measure checked the first generator)
+    before = r(new, 10.0)
+    c.add(new)
+    assert r(new, 10.0) < before
+    assert r(new, 10.0) == pytest.approx(r([], 10.0))
+
+
+def test_the_room_with_a_narrow_door_is_proven_unreachable(room):
+    """The free-space search proves that the footprint cannot pass the 10 cm door: every
+    blocked cell wholly in collision, so no motion at all reaches the goal."""
+    spec = room.planning
+    bodies = assembly_bodies(room.assembly)
+    world = World(spec.workspace, tuple(spec.obstacles), bodies, 0.34)
+    got = reachability.search(bodies, world.grown, world.inner, spec.start, spec.goal,
+                              spec.goal_tolerance_position, spec.goal_tolerance_angle,
+                              cell=17.0 / 24, headings=72)
+    assert got.reachable is False and got.proof
+    assert "proof" in got.describe("cm")
+
+
+def test_a_wider_door_is_reachable(room, tmp_path):
+    """The same room with a 30 cm door: the proof search must not claim anything."""
+    spec = room.planning
+    obstacles = list(spec.obstacles[:3]) + [np.array([[130, 75], [135, 75], [135, 80],
+                                                      [130, 80]])]
+    bodies = assembly_bodies(room.assembly)
+    world = World(spec.workspace, tuple(obstacles), bodies, 0.34)
+    for proof in (True, False):
+        got = reachability.search(bodies, world.grown, world.inner, spec.start, spec.goal,
+                                  spec.goal_tolerance_position, spec.goal_tolerance_angle,
+                                  proof=proof)
+        assert got.reachable is True
+
+
+@pytest.mark.parametrize("name", ["corridor", "warehouse", "s_bend"])
+def test_shipped_goals_are_reachable_in_free_space(name):
+    """Soundness on maps where plans exist: neither search says no."""
+    sc = load_scenario(ROOT / "scenarios" / f"{name}.yaml")
+    spec = sc.planning
+    bodies = assembly_bodies(sc.assembly)
+    world = World(spec.workspace, tuple(spec.obstacles), bodies,
+                  plan_mod.CLEARANCE_FRACTION * plan_mod._size(bodies))
+    got = reachability.no_plan(bodies, world.grown, world.inner, spec.start, spec.goal,
+                               spec.goal_tolerance_position, spec.goal_tolerance_angle)
+    assert got.reachable is True
+
+
+def test_plan_in_the_room_says_no_plan_with_a_proof(room):
+    """``plan`` refuses the room's query as unreachable (when the proof finishes within its
+    share of the limit; on a very busy machine it may not, and the search then fails)."""
+    with pytest.raises(PlanningFailed) as err:
+        plan_mod.plan(room, seed=1, steps=400, time_limit=30)
+    if err.value.status == "unreachable":
+        assert "proof" in str(err.value)
+
+
+def test_animate_does_not_change_the_plan(tmp_path):
+    """Issue 19 item 2: the animation is drawn after the timed part, so the same seed and
+    steps give the same trajectory with or without it."""
+    sc = load_scenario(ROOT / "scenarios" / "open_floor.yaml")
+    a = plan_mod.plan(sc, seed=2, steps=3000, time_limit=60, out_dir=tmp_path / "a",
+                      animate=True)
+    b = plan_mod.plan(sc, seed=2, steps=3000, time_limit=60, out_dir=tmp_path / "b")
+    assert (tmp_path / "a" / "trajectory.csv").read_bytes() == \
+        (tmp_path / "b" / "trajectory.csv").read_bytes()
+    assert a.stopped_by == b.stopped_by != "time"
+    assert any("after the timed part" in n for n in a.notes)
