@@ -183,8 +183,8 @@ def bound_geometry(bodies, obstacles, workspace=None, start=None, goal=None):
     origin lies outside the bodies) and their union with the workspace frame (module
     docstring): the map's part of :func:`lower_bound`, computed once per query."""
     r = inscribed_radius(bodies)
-    polys = shapely.polygons([np.asarray(o, float) for o in obstacles]) if len(obstacles) \
-        else np.array([], dtype=object)
+    polys = np.array([shapely.Polygon(np.asarray(o, float)) for o in obstacles] + [None],
+                     dtype=object)[:-1]  # (the None keeps numpy from stacking the vertices)
     if r > 0:
         grown = list(shapely.buffer(polys, r, quad_segs=PATH_QUAD_SEGS))
     elif r < 0:  # shrink a little more than |r| (the buffer's chords cut corners)

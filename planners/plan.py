@@ -83,6 +83,10 @@ CONTROL_ATTEMPTS = 1
 """Random controls tried per directed extension (OMPL's SimpleDirectedControlSampler k)."""
 GOAL_BIAS = 0.2
 """RRT's and SST's goal bias (OMPL's default 0.05 is slow with these long control steps)."""
+CONTROLS = "primitives"
+"""The search's controls: ``"primitives"`` (the steering's certified twists, a finite set:
+:func:`_primitive_map`) or ``"cone"`` (any twist of the certified cone, :func:`_control_map`;
+the behaviour before issue 22)."""
 SEARCH_EXTRA = 0.02
 """After its first solution the search goes on for this fraction of the time limit (or of the
 step budget), then shortening takes over."""
@@ -112,7 +116,7 @@ turning twists and this many times the lower bound's duration (shortening then c
 BOUND_SHARE = 0.05
 """The lower bound's visibility graph, and later its gates, each stop after this share of the
 limit (keeping the tightest proven bound finished by then, :mod:`.bounds`)."""
-NOPLAN_SHARE, NOPLAN_MAX = 0.1, 1.5
+NOPLAN_SHARE, NOPLAN_MAX = 0.1, 1.0
 """The free-space search for a no-plan proof (:mod:`.reachability`) stops after this share of
 the limit, at most this many seconds."""
 N_PUSHES = 7
@@ -211,7 +215,8 @@ def _size(bodies) -> float:
 
 def plan(scenario, *, planner: str | None = None, time_limit: float | None = None,
          seed: int | None = None, steps: int | None = None, out_dir=None,
-         progress=None, shortening: bool = True, animate: bool = False) -> PlanResult:
+         progress=None, shortening: bool = True, animate: bool = False,
+         controls: str = CONTROLS) -> PlanResult:
     """Plan the scenario's ``planning:`` query; write ``trajectory.csv`` and ``path.png``.
 
     ``steps`` is a deterministic work budget in propagation steps (module docstring; default
@@ -221,11 +226,11 @@ def plan(scenario, *, planner: str | None = None, time_limit: float | None = Non
     behaviour before issue 8, kept for benchmarks). Raises ScenarioError for unusable
     input and PlanningFailed when no certified path is found (then the run's output set is
     empty: an older run's files are removed from ``out_dir``, so they cannot pass for this
-    run's answer).
+    run's answer). ``controls`` picks the search's controls (``CONTROLS``).
     """
     try:
         return _plan(scenario, planner=planner, time_limit=time_limit, seed=seed, steps=steps,
-                     animate=animate and out_dir is not None,
+                     animate=animate and out_dir is not None, controls=controls,
                      out_dir=out_dir, progress=progress, shortening=shortening)
     except PlanningFailed:
         if out_dir is not None:
@@ -275,6 +280,24 @@ def _control_map(cs):
     return control
 
 
+def _primitive_map(cs, turns, pushes):
+    """Box control -> one of the steering's certified motion primitives (issue 22): the
+    full-speed turning generators and the translations of the arc (and their reverses when
+    allowed), ``u0`` picking one. The search and the shortening then share these few
+    directions, so the path's certificate (once per direction, :class:`Certifier`) costs a
+    bounded, small amount whatever the search found."""
+    fam = np.vstack([turns, pushes]) if len(turns) else np.asarray(pushes)
+    if cs.reverse:
+        fam = np.vstack([fam, -fam])
+    fam = [tuple(map(float, t)) for t in fam]
+    k = len(fam)
+
+    def control(u0, u1, u2):
+        return fam[min(k - 1, int(u0 * k))]
+
+    return control
+
+
 def count_loops(trajectory: Trajectory) -> int:
     """Full turns of the frame within the path: the largest range of the unwrapped heading
     over any stretch, in whole turns (``floor(range / 2 pi)`` with a 1 degree allowance)."""
@@ -287,7 +310,7 @@ def count_loops(trajectory: Trajectory) -> int:
 
 
 def _plan(scenario, *, planner, time_limit, seed, steps, out_dir, progress, animate,
-          shortening=True) -> PlanResult:
+          shortening=True, controls=CONTROLS) -> PlanResult:
     from . import ompl_adapter as oa  # noqa: PLC0415  (OMPL only when planning)
     from .optimize import Path as WPath  # noqa: PLC0415
     from .optimize import shorten  # noqa: PLC0415
@@ -390,7 +413,8 @@ def _plan(scenario, *, planner, time_limit, seed, steps, out_dir, progress, anim
 
     reach = no_plan(bodies, world.grown, world.inner, start, goal, tol_p, tol_a,
                     deadline=time.perf_counter() + min(NOPLAN_MAX, NOPLAN_SHARE * limit))
-    unit = getattr(scenario.units, "length", "") if getattr(scenario, "units", None) else ""
+    units = getattr(scenario, "units", None)
+    unit = (units.get("length", "") if isinstance(units, dict) else "") or ""
     if reach.reachable is False and reach.proof:
         raise PlanningFailed(f"no plan exists: {reach.describe(unit)}; answered after "
                              f"{time.perf_counter() - t_begin:.2f} s", status="unreachable")
@@ -435,7 +459,8 @@ def _plan(scenario, *, planner, time_limit, seed, steps, out_dir, progress, anim
         def connect(x, y, th):
             return steering.steer((x, y, th), goal)
 
-        cs_map = _control_map(cs)
+        cs_map = _primitive_map(cs, turns, pushes) if controls == "primitives" else \
+            _control_map(cs)
         work = [0]  # steps used so far: propagation steps + MOVE_STEPS per shortening move
 
         def shorten_for(path, stall_moves, key):

@@ -138,9 +138,10 @@ def _blocked(occ, offsets) -> np.ndarray:
     return _Correlator(occ, reach)(np.asarray(offsets).reshape(-1, 2))
 
 
-def _connected(free, start_idx, goal_mask) -> bool:
+def _connected(free, start_idx, goal_mask, open_border: bool = False) -> bool:
     """A 26-connected path of free cells (heading axis 0, periodic) joins the start cell to a
-    goal cell."""
+    goal cell; with ``open_border`` (a window of the floor) every free cell on the window's
+    border counts as joined to the start (what lies outside is not searched)."""
     lab, n = ndimage.label(free, structure=np.ones((3, 3, 3), bool))
     parent = np.arange(n + 1)
 
@@ -161,19 +162,28 @@ def _connected(free, start_idx, goal_mask) -> bool:
                 rp, rq = find(p), find(q)
                 if rp != rq:
                     parent[rp] = rq
-    s = lab[start_idx]
-    if s == 0:
-        return True  # the start cell blocked: cannot happen for a free start; claim nothing
-    root = find(s)
+    roots = set()
+    if start_idx is not None:
+        s = lab[start_idx]
+        if s == 0:
+            return True  # the start cell blocked: cannot happen for a free start; no claim
+        roots.add(find(int(s)))
+    if open_border:
+        edge = np.concatenate([lab[:, 0, :].ravel(), lab[:, -1, :].ravel(),
+                               lab[:, :, 0].ravel(), lab[:, :, -1].ravel()])
+        roots |= {find(int(e)) for e in np.unique(edge) if e > 0}
     goals = np.unique(lab[goal_mask & free])
-    return any(find(int(g)) == root for g in goals if g > 0)
+    return any(find(int(g)) in roots for g in goals if g > 0)
 
 
 def search(bodies, obstacles, workspace, start, goal, tol_position: float, tol_angle: float,
            *, headings: int = HEADINGS, cell: float | None = None,
-           deadline: float | None = None, proof: bool = True) -> Reach:
+           deadline: float | None = None, proof: bool = True,
+           window: float | None = None) -> Reach:
     """The free-space search of the module docstring (``proof=False``: the sampled variant).
-    ``obstacles`` and ``workspace`` as the planner checks them (grown, shrunk)."""
+    ``obstacles`` and ``workspace`` as the planner checks them (grown, shrunk). With
+    ``window`` only the floor within that distance of the goal is searched, its border open
+    (joined to the start): a no is then a proof that the goal's free region is enclosed."""
     t0 = time.perf_counter()
     ws = np.asarray(workspace, float)
     fp = shapely.union_all([shapely.Polygon(b) for b in bodies])
@@ -184,6 +194,12 @@ def search(bodies, obstacles, workspace, start, goal, tol_position: float, tol_a
     h = cell if cell is not None else max(size / CELLS_PER_SIZE,
                                           math.sqrt(span[0] * span[1] / MAX_CELLS))
     lo, hi = ws[0] - rmax, ws[1] + rmax  # the origin stays within rmax of the workspace
+    g = np.asarray(goal, float)
+    opened = False
+    if window is not None:
+        wlo, whi = np.maximum(lo, g[:2] - window), np.minimum(hi, g[:2] + window)
+        opened = bool(np.any(wlo > lo) or np.any(whi < hi))
+        lo, hi = wlo, whi
     xs = np.arange(lo[0] + h / 2, hi[0] + h, h)
     ys = np.arange(lo[1] + h / 2, hi[1] + h, h)
     occ = _occupied(obstacles, ws[0], ws[1], xs, ys, h, inner=proof)
@@ -201,46 +217,53 @@ def search(bodies, obstacles, workspace, start, goal, tol_position: float, tol_a
         return kk, int(min(len(xs) - 1, max(0, (x - lo[0]) // h))), \
             int(min(len(ys) - 1, max(0, (y - lo[1]) // h)))
 
-    s = index(*np.asarray(start, float))
-    g = np.asarray(goal, float)
+    st_ = np.asarray(start, float)
+    inside = bool(np.all(st_[:2] >= lo) and np.all(st_[:2] <= hi))
+    s = index(*st_) if inside else None
     X, Y = np.meshgrid(xs, ys, indexing="ij")
     near = np.hypot(np.maximum(0, np.abs(X - g[0]) - h / 2),
                     np.maximum(0, np.abs(Y - g[1]) - h / 2)) <= tol_position
     dth = np.abs((thetas - g[2] + math.pi) % (2 * math.pi) - math.pi)
     ok_th = dth <= tol_angle + hw
     goal_mask = ok_th[:, None, None] & near[None]
-    reach = _connected(free, s, goal_mask)
+    reach = _connected(free, s, goal_mask, open_border=opened or s is None)
     return Reach(reach, proof, h, headings, time.perf_counter() - t0)
 
 
-LADDER = ((8, 36), (16, 72), (24, 72))
-"""Resolutions tried in turn (floor squares per assembly size, heading bins) while the proof
-does not close but the sampled search finds no path."""
+LADDER = ((8, 36, None), (24, 72, 4.0), (24, 72, 8.0), (16, 72, None), (24, 72, None))
+"""Searches tried in turn while the proof does not close: floor squares per assembly size,
+heading bins, and the window about the goal in assembly sizes (None: the whole floor). Fine
+cells in a small window first: a goal in a pocket is proven enclosed cheaply."""
 
 
 def no_plan(bodies, obstacles, workspace, start, goal, tol_position, tol_angle, *,
             deadline: float | None = None) -> Reach:
-    """The proof search, finer along ``LADDER`` while it cannot close and the sampled search
-    at the same resolution finds no path either (then the answer is that resolution-limited
-    no); a reachable goal ends the ladder at once. Stops at ``deadline``."""
+    """The proof search along ``LADDER`` until it closes (a proof), the ladder ends or the
+    clock passes ``deadline``; then the sampled search at the finest resolution reached says
+    whether the goal is reachable there (a resolution-limited no) when time remains."""
     pts = np.vstack([np.asarray(b, float) for b in bodies])
     size = float(max(pts.max(axis=0) - pts.min(axis=0)))
     ws = np.asarray(workspace, float)
     span = ws[1] - ws[0] + 2 * float(np.max(np.hypot(pts[:, 0], pts[:, 1])))
     floor = math.sqrt(span[0] * span[1] / MAX_CELLS)
     last = None
-    for per_size, headings in LADDER:
-        h = max(size / per_size, floor)
-        if last is not None and h >= last.cell * 0.999 and headings <= last.headings:
-            break  # no finer than before (a large floor)
-        kw = dict(headings=headings, cell=h, deadline=deadline)
+    for per_size, headings, win in LADDER:
+        h = size / per_size if win is not None else max(size / per_size, floor)
+        if deadline is not None and time.perf_counter() > deadline:
+            break
         got = search(bodies, obstacles, workspace, start, goal, tol_position, tol_angle,
-                     proof=True, **kw)
-        if got.reachable is not True:
-            return got if got.reachable is False or last is None else last
+                     proof=True, headings=headings, cell=h, deadline=deadline,
+                     window=None if win is None else win * size)
+        if got.reachable is False:
+            return got
+        if got.reachable is True and win is None:
+            last = got
+    if last is None:
+        return Reach(None, True, size / LADDER[0][0], LADDER[0][1], 0.0)
+    if deadline is None or time.perf_counter() < deadline:
         sampled = search(bodies, obstacles, workspace, start, goal, tol_position, tol_angle,
-                         proof=False, **kw)
-        if sampled.reachable is not False:
-            return got if sampled.reachable else (last or got)
-        last = sampled
+                         proof=False, headings=last.headings, cell=last.cell,
+                         deadline=deadline)
+        if sampled.reachable is False:
+            return sampled
     return last
