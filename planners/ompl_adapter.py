@@ -127,6 +127,9 @@ class Solution:
     first_solution_steps: int | None = None
     stopped_by: str = ""
     """What ended the search: 'budget', 'done', 'time' or 'planner'."""
+    graph_states: int | None = None
+    graph_motions: int | None = None
+    """The planner's graph after the solve (``PlannerData``: vertices, edges)."""
 
 
 def available_planners() -> tuple[str, ...]:
@@ -235,6 +238,18 @@ def _state(space, x, y, th):
     return s
 
 
+def _graph_size(ss, si) -> tuple[int | None, int | None]:
+    """States and motions (edges) of the planner's graph after the solve (OMPL's
+    ``PlannerData``, what its Benchmark stores as ``graph states`` / ``graph motions``); None
+    when the binding cannot say."""
+    try:
+        pd = (oc.PlannerData if hasattr(oc, "PlannerData") else ob.PlannerData)(si)
+        ss.getPlanner().getPlannerData(pd)
+        return int(pd.numVertices()), int(pd.numEdges())
+    except (AttributeError, TypeError, RuntimeError):
+        return None, None
+
+
 def solve(problem: Problem) -> Solution:
     """Plan with OMPL; never raises for "no path" (``found`` is False then)."""
     ou.setLogLevel(ou.LogLevel.LOG_NONE)
@@ -335,6 +350,7 @@ def solve(problem: Problem) -> Solution:
     with signals_deferred():  # never raise inside OMPL's C++ loop (a signal there crashed it)
         status = ss.solve(ptc)
     elapsed = time.perf_counter() - t0
+    graph = _graph_size(ss, si)
     exact = bool(ss.haveExactSolutionPath())
     segments: list = []
     states: list = []
@@ -361,4 +377,5 @@ def solve(problem: Problem) -> Solution:
                     planning_time=elapsed, first_solution_time=goal.first,
                     propagations=count[0], planner=problem.planner, binding=BINDING,
                     closest=goal.best, link=tuple(link or ()), states=tuple(states),
-                    first_solution_steps=goal.first_steps, stopped_by=why[0])
+                    first_solution_steps=goal.first_steps, stopped_by=why[0],
+                    graph_states=graph[0], graph_motions=graph[1])

@@ -136,3 +136,60 @@ def shorten(path: Path, steering, *, goal, tol_position: float, tol_angle: float
         if on_improve is not None and path.duration < before - 1e-12:
             on_improve(path.duration)
     return path, moves
+
+
+def _unwrapped_headings(path: Path) -> np.ndarray:
+    """The frame's unwrapped heading at each waypoint (start heading plus the integral of
+    the turning rate along the links)."""
+    th = [float(path.w[0][2])]
+    for lk in path.links:
+        th.append(th[-1] + sum(float(tw[2]) * t for tw, t in lk))
+    return np.array(th)
+
+
+def cut_loops(path: Path, steering, *, max_checks: int = 400) -> int:
+    """Remove full turns the path does not need (issue 22): for waypoints ``i < j`` between
+    which the unwrapped heading spans a full turn or more (inside the links too), steer
+    ``W[i] -> W[j]`` directly (the steering's words turn by the wrapped angle) and keep the
+    word when it is free and not longer. Deterministic (no random moves); returns the number
+    of loops cut. The widest spans are tried first."""
+    cut = 0
+    checks = 0
+    while checks < max_checks:
+        n = len(path.links)
+        th = _unwrapped_headings(path)
+        lo_hi = []
+        for i in range(n):  # heading range within each link (a link may turn a full turn)
+            a = float(th[i])
+            vals = [a]
+            for tw, t in path.links[i]:
+                a += float(tw[2]) * t
+                vals.append(a)
+            lo_hi.append((min(vals), max(vals)))
+        pairs = []
+        for i in range(n):
+            lo, hi = lo_hi[i]
+            for j in range(i + 1, n + 1):
+                if j > i + 1:
+                    lo, hi = min(lo, lo_hi[j - 1][0]), max(hi, lo_hi[j - 1][1])
+                if hi - lo >= 2 * math.pi - 1e-9:
+                    pairs.append((j - i, i, j))
+        if not pairs:
+            return cut
+        done = False
+        for _, i, j in sorted(pairs, key=lambda p: (-p[0], p[1])):
+            checks += 1
+            old = sum(path.cost[i:j])
+            lk = steering.steer(path.w[i], path.w[j], max_time=old + 1e-9)
+            if lk is not None:
+                path.w[i + 1:j] = []
+                path.links[i:j] = [lk]
+                path.cost[i:j] = [link_time(lk)]
+                cut += 1
+                done = True
+                break
+            if checks >= max_checks:
+                break
+        if not done:
+            return cut
+    return cut

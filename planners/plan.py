@@ -96,6 +96,8 @@ STALL_MOVES = 3000
 """The final shortening ends after this many moves in a row without improvement."""
 ROUND_STALL = 600
 """A round's shortening ends after this many moves in a row without improvement."""
+PROGRESS_INTERVAL = 0.05
+"""Seconds between progress samples (OMPL's Benchmark ``timeBetweenUpdates`` default)."""
 MAX_ROUNDS = 50
 ROUNDS_SHARE = 0.6
 """Rounds (a search from a new seed, then shortening; the best path is kept) start while less
@@ -159,6 +161,15 @@ class PlanResult:
     cost_progress: tuple = ()
     """The anytime curve: ``(seconds since the limit started, best duration)`` at each
     improvement (search rounds and shortening)."""
+    graph_states: int | None = None
+    graph_motions: int | None = None
+    """States and motions of the search's graphs after each solve (OMPL ``PlannerData``),
+    summed over the rounds; None when nothing was searched (issue 19: ``benchmark.db``'s
+    ``graph states`` / ``graph motions``)."""
+    progress_samples: tuple = ()
+    """``(seconds since the limit started, best duration or inf)`` every
+    ``PROGRESS_INTERVAL`` s over the whole timed part, first sample at 0 (OMPL's Benchmark
+    samples its progress properties this way), the last at the end of the run."""
     certificate: str = ""
     """Which independent check re-labelled the segments, and that it agreed
     (:class:`stable_transport.labels.Certificate`)."""
@@ -313,7 +324,7 @@ def _plan(scenario, *, planner, time_limit, seed, steps, out_dir, progress, anim
           shortening=True, controls=CONTROLS) -> PlanResult:
     from . import ompl_adapter as oa  # noqa: PLC0415  (OMPL only when planning)
     from .optimize import Path as WPath  # noqa: PLC0415
-    from .optimize import shorten  # noqa: PLC0415
+    from .optimize import cut_loops, shorten  # noqa: PLC0415
     from .steering import Steering  # noqa: PLC0415
 
     cpu0 = time.process_time()
@@ -425,7 +436,7 @@ def _plan(scenario, *, planner, time_limit, seed, steps, out_dir, progress, anim
     steering = Steering(turns, pushes, dt, world.motion_free, contains=cs.contains,
                         scale=lambda t: csm.scale_to_speed(t, v, om), world=world,
                         control_set=cs)
-    best = [math.inf, t_begin, []]  # best duration, clock origin, anytime curve
+    best = [math.inf, t_begin, [], []]  # best duration, clock origin, curve, samples
 
     def report(phase_elapsed=None, nsteps=0):
         if progress is not None:
@@ -486,6 +497,7 @@ def _plan(scenario, *, planner, time_limit, seed, steps, out_dir, progress, anim
         best_path, first, stopped = None, None, "converged"
         tot_props, search_time, search_cpu, moves_total, rounds = 0, 0.0, 0.0, 0, 0
         search_duration = math.nan
+        graph = [None, None]
 
         def out_of_time(t_end):
             return time.perf_counter() >= t_end
@@ -512,6 +524,7 @@ def _plan(scenario, *, planner, time_limit, seed, steps, out_dir, progress, anim
                 return elapsed - sol_first[1] >= SEARCH_EXTRA * limit
 
             def on_search_progress(elapsed, nsteps, found):
+                _sample(best)
                 if progress is not None:
                     progress(time.perf_counter() - t_begin, limit, best[0],
                              common["lower_bound"].duration, work[0] + nsteps)
@@ -527,12 +540,15 @@ def _plan(scenario, *, planner, time_limit, seed, steps, out_dir, progress, anim
                 pruning_radius=SST_PRUNING * push_time, goal_bias=GOAL_BIAS,
                 control_attempts=CONTROL_ATTEMPTS, connect=connect,
                 connect_radius=CONNECT_RADIUS * size, done=done, progress=on_search_progress,
-                progress_interval=0.1)
+                progress_interval=PROGRESS_INTERVAL)
             cpu_s = time.process_time()
             sol = oa.solve(problem)
             search_cpu += time.process_time() - cpu_s
             search_time += time.perf_counter() - t_round
             tot_props += sol.propagations
+            if sol.graph_states is not None:
+                graph[0] = (graph[0] or 0) + sol.graph_states
+                graph[1] = (graph[1] or 0) + (sol.graph_motions or 0)
             work[0] += sol.propagations
             if first is None and sol.first_solution_time is not None:
                 first = (t_round - t_begin) + sol.first_solution_time
@@ -576,13 +592,15 @@ def _plan(scenario, *, planner, time_limit, seed, steps, out_dir, progress, anim
             best_path, moves, stop = shorten_for(best_path, STALL_MOVES, MAX_ROUNDS)
             moves_total += moves
             stopped = stop.why
+        if shortening:  # full turns the path does not need never survive (issue 22)
+            cut_loops(best_path, steering)
         segs = best_path.segments()
         twists = np.array([tw for tw, _ in segs], float).reshape(-1, 3)
         durations = np.array([t for _, t in segs], float)
         stats = dict(planner=name, binding=sol.binding, planning_time=time.perf_counter() -
                      t_begin, first=first, props=tot_props, search_time=search_time,
                      moves=moves_total, stopped=stopped, search_duration=search_duration,
-                     search_cpu=search_cpu, rounds=rounds)
+                     search_cpu=search_cpu, rounds=rounds, graph=tuple(graph))
 
     traj, cert = certify(assembly, start, twists, durations, dt, certifier)
     _check_result(traj, world, goal, tol_p, tol_a)
@@ -594,18 +612,40 @@ def _plan(scenario, *, planner, time_limit, seed, steps, out_dir, progress, anim
                         search_duration=stats["search_duration"], moves=stats["moves"],
                         search_cpu_time=stats["search_cpu"], rounds=stats.get("rounds", 0),
                         loops=count_loops(traj), certificate=cert.summary(),
-                        cost_progress=tuple(best[2]), **common)
+                        cost_progress=tuple(best[2]),
+                        graph_states=stats.get("graph", (None, None))[0],
+                        graph_motions=stats.get("graph", (None, None))[1], **common)
+    _sample(best)
     if out is not None:
         result = write_outputs(result, scenario, out, animate=animate, t_begin=t_begin)
-    return _finish(result, t_begin, cpu0)
+    _sample(best, final=True, at=result.total_time or None)
+    return _finish(dataclasses.replace(result, progress_samples=tuple(best[3])), t_begin,
+                   cpu0)
 
 
 def _improve(best: list, duration: float) -> None:
-    """Record a better path: ``best = [duration, clock origin, [(elapsed, duration), ...]]``
-    (the anytime curve the benchmark stores as OMPL's ``progress``)."""
+    """Record a better path: ``best = [duration, clock origin, [(elapsed, duration), ...],
+    samples]`` (the anytime curve), and take the due progress samples (:func:`_sample`)."""
     if duration < best[0] - 1e-12:
         best[0] = duration
         best[2].append((time.perf_counter() - best[1], float(duration)))
+    _sample(best)
+
+
+def _sample(best: list, final: bool = False, at: float | None = None) -> None:
+    """Progress samples at fixed times ``k * PROGRESS_INTERVAL`` (the best duration known
+    then; each due time taken once, at the first call after it), and one at the end (``at``:
+    the timed part's end when an animation followed it)."""
+    if len(best) < 4:
+        return
+    now = time.perf_counter() - best[1] if at is None else at
+    samples = best[3]
+    k = len(samples)
+    while k * PROGRESS_INTERVAL <= now:
+        samples.append((round(k * PROGRESS_INTERVAL, 6), float(best[0])))
+        k += 1
+    if final and (not samples or samples[-1][0] < now):
+        samples.append((now, float(best[0])))
 
 
 def _stop_rule(path, stall_moves, steps, work, t_end, best, progress, report,
@@ -951,9 +991,16 @@ def _ended(result: PlanResult) -> str:
     return "converged" if result.stopped_by == "converged" else f"stopped by {result.stopped_by}"
 
 
-def summary(result: PlanResult) -> str:
+def _u(unit: str) -> str:
+    return f" {unit}" if unit else ""
+
+
+def summary(result: PlanResult, length_unit: str = "") -> str:
+    """The ``plan`` summary; ``length_unit`` (the scenario's ``units.length``) names the unit
+    of the lengths (durations and times are seconds, angles degrees)."""
     t, cs = result.trajectory, result.control_set
-    rt = ", ".join("inf" if math.isinf(r) else f"{r:.4g}" for r in cs.min_turning_radius)
+    rt = ", ".join("inf" if math.isinf(r) else f"{r:.4g}" for r in cs.min_turning_radius) \
+        + _u(length_unit)
     lb = result.lower_bound
     if result.stopped_by == "zero-length":
         lines = ["found: yes (zero-length plan: the start is already within the goal tolerance;"
@@ -963,7 +1010,7 @@ def summary(result: PlanResult) -> str:
             f"found: yes ({result.planner}, {result.binding})",
             f"duration: {t.duration:.3f} s"
             + (f" (lower bound {lb.duration:.3f} s, ratio {result.ratio:.3f})" if lb else ""),
-            f"length: {t.length:.4g}",
+            f"length: {t.length:.4g}{_u(length_unit)}",
             f"control switches: {t.switches} ({t.n_segments} segments)"
             + (f", {result.loops} full loop(s)" if result.loops else ", no loops"),
             f"planning time: {result.total_time:.2f} s of the {result.time_limit:g} s limit "
@@ -976,7 +1023,7 @@ def summary(result: PlanResult) -> str:
             f"start-up: control set {result.control_set_time:.2f} s, kernels and modules "
             f"{result.startup_time:.2f} s (not counted against the limit)",
             f"reproducibility: {_reproducibility(result)}",
-            f"minimum margin: {t.min_margin:.4g} (every segment labelled P)",
+            f"minimum margin: {t.min_margin:.4g} (dimensionless; every segment labelled P)",
             f"certificate: {result.certificate}",
         ]
     k = len(cs.generators)
@@ -990,9 +1037,22 @@ def summary(result: PlanResult) -> str:
     return "\n".join(lines)
 
 
-def as_json(result: PlanResult) -> dict:
-    """The ``plan --json`` object (non-finite numbers as null)."""
+JSON_UNITS = {"duration": "s", "lower_bound": "s", "ratio": "1", "length": "{length}",
+              "min_margin": "1", "time_limit": "s", "planning_time": "s", "search_time": "s",
+              "first_solution_time": "s", "search_duration": "s", "control_set_time": "s",
+              "startup_time": "s", "cpu_time": "s", "propagations": "steps",
+              "moves": "moves", "steps": "steps", "segments": "1", "switches": "1",
+              "loops": "full turns", "graph_states": "states", "graph_motions": "motions"}
+"""The unit of every number of ``plan --json`` (its ``units`` object; ``{length}`` is the
+scenario's ``units.length``; "1": a pure number)."""
+
+
+def as_json(result: PlanResult, length_unit: str = "") -> dict:
+    """The ``plan --json`` object (non-finite numbers as null; ``units`` names each number's
+    unit, issue 19)."""
     t, lb = result.trajectory, result.lower_bound
+    units = {k: (length_unit or "length unit of the scenario") if v == "{length}" else v
+             for k, v in JSON_UNITS.items()}
     return {
         "found": True, "planner": result.planner, "binding": result.binding,
         "duration": _num(t.duration), "lower_bound": _num(lb.duration if lb else None),
@@ -1007,7 +1067,9 @@ def as_json(result: PlanResult) -> dict:
         "control_set_time": _num(result.control_set_time),
         "startup_time": _num(result.startup_time), "cpu_time": _num(result.cpu_time),
         "certificate": result.certificate or None,
+        "graph_states": result.graph_states, "graph_motions": result.graph_motions,
         "files": {k: str(v) for k, v in result.files.items()},
+        "units": units,
     }
 
 
@@ -1062,5 +1124,7 @@ def run_plan_cli(args) -> int:
         print(prefix + message, file=sys.stderr)
         return status
     bar.close()
-    print(dumps(as_json(result)) if want_json else summary(result))
+    units = getattr(scenario, "units", None)
+    unit = (units.get("length", "") if isinstance(units, dict) else "") or ""
+    print(dumps(as_json(result, unit)) if want_json else summary(result, unit))
     return 0

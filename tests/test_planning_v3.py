@@ -210,3 +210,59 @@ def test_animate_does_not_change_the_plan(tmp_path):
         (tmp_path / "b" / "trajectory.csv").read_bytes()
     assert a.stopped_by == b.stopped_by != "time"
     assert any("after the timed part" in n for n in a.notes)
+
+
+def test_a_full_turn_the_path_does_not_need_is_cut():
+    """A path on the open floor with a full turn in place (a turning generator held for one
+    whole revolution about its centre): the loop pass replaces the looped stretch by one
+    word; no full turn is left, the duration drops, the certificate and the re-check hold."""
+    from test_planning_v2 import _certify_and_recheck, _steering
+
+    from stable_transport.planners.optimize import Path as WPath
+    from stable_transport.planners.optimize import cut_loops
+
+    sc = load_scenario(ROOT / "scenarios" / "open_floor.yaml")
+    cs, world, st, size = _steering(sc)
+    start, goal = np.array(sc.planning.start, float), np.array(sc.planning.goal, float)
+    mid = np.array([80.0, 60.0, 0.5])
+    turn = csm.scale_to_speed(cs.turning_generators()[:1], cs.speed_linear,
+                              cs.speed_angular)[0]
+    loop = ((tuple(turn), 2 * math.pi / abs(turn[2])),)
+    assert world.motion_free(mid, turn, loop[0][1])
+    path = WPath([start, mid, mid, goal], [st.steer(start, mid), loop, st.steer(mid, goal)])
+    before = path.duration
+    segs = path.segments()
+    traj = plan_mod.Trajectory(start=start, twists=np.array([t for t, _ in segs]),
+                               durations=np.array([d for _, d in segs]),
+                               labels=np.array(["P"] * len(segs)),
+                               margins=np.ones(len(segs)), dt=0.05)
+    assert plan_mod.count_loops(traj) == 1
+    assert cut_loops(path, st) >= 1
+    assert path.duration < before
+    segs = path.segments()
+    tw, d = np.array([t for t, _ in segs]), np.array([t for _, t in segs])
+    traj, _ = plan_mod.certify(sc.assembly, start, tw, d, 0.05)
+    assert plan_mod.count_loops(traj) == 0
+    assert _certify_and_recheck(sc, world, path)
+
+
+def test_graph_size_progress_samples_and_units(tmp_path):
+    """Issue 19 items 1 and 4: the search's graph after the solve, progress samples at a
+    fixed interval over the whole timed part (from 0 to its end), and a unit for every number
+    of the JSON and the summary's length."""
+    sc = load_scenario(ROOT / "scenarios" / "corridor.yaml")
+    r = plan_mod.plan(sc, seed=3, steps=3000, time_limit=60)
+    assert r.graph_states and r.graph_motions and r.graph_motions <= r.graph_states
+    t = np.array([s[0] for s in r.progress_samples])
+    assert t[0] == 0.0 and t[-1] == pytest.approx(r.total_time, abs=0.05)
+    steps = np.diff(t[:-1])
+    np.testing.assert_allclose(steps, plan_mod.PROGRESS_INTERVAL, atol=1e-6)
+    best = np.array([s[1] for s in r.progress_samples])
+    assert np.all(np.diff(best[np.isfinite(best)]) <= 1e-12)  # never worse later
+    assert best[-1] == pytest.approx(r.duration, rel=1e-9) or best[-1] <= r.duration
+    j = plan_mod.as_json(r, "cm")
+    numbers = [k for k, v in j.items() if isinstance(v, (int, float)) and not isinstance(
+        v, bool) and k != "seed"]
+    assert set(numbers) <= set(j["units"]), set(numbers) - set(j["units"])
+    assert j["units"]["length"] == "cm"
+    assert "length: " in plan_mod.summary(r, "cm") and " cm\n" in plan_mod.summary(r, "cm")
