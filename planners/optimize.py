@@ -147,12 +147,13 @@ def _unwrapped_headings(path: Path) -> np.ndarray:
     return np.array(th)
 
 
-def cut_loops(path: Path, steering, *, max_checks: int = 400) -> int:
+def cut_loops(path: Path, steering, *, max_checks: int = 400,
+              stop: Callable[[], bool] | None = None) -> int:
     """Remove full turns the path does not need (issue 22): for waypoints ``i < j`` between
     which the unwrapped heading spans a full turn or more (inside the links too), steer
     ``W[i] -> W[j]`` directly (the steering's words turn by the wrapped angle) and keep the
     word when it is free and not longer. Deterministic (no random moves); returns the number
-    of loops cut. The widest spans are tried first."""
+    of loops cut. The shortest spans are tried first; ``stop()`` (the clock) ends the pass."""
     cut = 0
     checks = 0
     while checks < max_checks:
@@ -177,7 +178,9 @@ def cut_loops(path: Path, steering, *, max_checks: int = 400) -> int:
         if not pairs:
             return cut
         done = False
-        for _, i, j in sorted(pairs, key=lambda p: (-p[0], p[1])):
+        for _, i, j in sorted(pairs):
+            if stop is not None and stop():
+                return cut
             checks += 1
             old = sum(path.cost[i:j])
             lk = steering.steer(path.w[i], path.w[j], max_time=old + 1e-9)

@@ -479,7 +479,8 @@ def _plan(scenario, *, planner, time_limit, seed, steps, out_dir, progress, anim
             the deadline; the random stream is ``(seed, key)``."""
             stop = _stop_rule(path, stall_moves, steps, work,
                               lambda: deadline - reserve_of.of(path), best, progress,
-                              lambda w: report(nsteps=w), certifier)
+                              lambda w: report(nsteps=w), certifier,
+                              lambda: deadline - reserve_of.of(path, safety=1.0))
             new, moves = shorten(path, steering, goal=goal, tol_position=tol_p, tol_angle=tol_a,
                                  size=size, rng=np.random.default_rng([seed, key]), stop=stop,
                                  pose_free=world.pose_free)
@@ -593,7 +594,8 @@ def _plan(scenario, *, planner, time_limit, seed, steps, out_dir, progress, anim
             moves_total += moves
             stopped = stop.why
         if shortening:  # full turns the path does not need never survive (issue 22)
-            cut_loops(best_path, steering)
+            cut_loops(best_path, steering, stop=lambda: time.perf_counter()
+                      >= deadline - reserve_of.of(best_path, safety=1.0))
         segs = best_path.segments()
         twists = np.array([tw for tw, _ in segs], float).reshape(-1, 3)
         durations = np.array([t for _, t in segs], float)
@@ -602,7 +604,9 @@ def _plan(scenario, *, planner, time_limit, seed, steps, out_dir, progress, anim
                      moves=moves_total, stopped=stopped, search_duration=search_duration,
                      search_cpu=search_cpu, rounds=rounds, graph=tuple(graph))
 
-    traj, cert = certify(assembly, start, twists, durations, dt, certifier)
+    traj, cert = certify(assembly, start, twists, durations, dt, certifier,
+                         deadline - reserve_of([], traj_duration(durations), safety=1.0)
+                         + reserve_of.fixed if cs.kind == "cone" else None)
     _check_result(traj, world, goal, tol_p, tol_a)
     _improve(best, traj.duration)
     result = PlanResult(trajectory=traj, planner=stats["planner"], binding=stats["binding"],
@@ -649,7 +653,7 @@ def _sample(best: list, final: bool = False, at: float | None = None) -> None:
 
 
 def _stop_rule(path, stall_moves, steps, work, t_end, best, progress, report,
-               certifier=None):
+               certifier=None, hard_end=None):
     """The shortening's stop rule: ``stall_moves`` moves without gain ('converged'), the step
     budget ('budget': ``MOVE_STEPS`` per move) or the clock ('time': ``t_end()``, the deadline
     less the reserve the current path needs, asked again at each gain); ``.why`` says
@@ -683,10 +687,11 @@ def _stop_rule(path, stall_moves, steps, work, t_end, best, progress, report,
             tw = [t for t, _ in path.segments()]
             state["late"] = state.get("late", 0) + 1
             if (certifier is not None and state["late"] <= PAYOFF_MOVES
-                    and state["stall"] < PAYOFF_MOVES and sum(certifier.pending(tw)) > 1):
+                    and state["stall"] < PAYOFF_MOVES and sum(certifier.pending(tw)) > 1
+                    and time.perf_counter() < hard_end()):
                 return False
             if certifier is not None and any(certifier.pending(tw)):
-                certifier.add(tw, limit=1)
+                certifier.add(tw, limit=1, fast=True)
                 state["end"] = t_end()
                 if time.perf_counter() < state["end"]:
                     return False
@@ -694,6 +699,7 @@ def _stop_rule(path, stall_moves, steps, work, t_end, best, progress, report,
             return True
         return False
 
+    hard_end = hard_end or t_end
     stop.why = ""
     return stop
 
@@ -702,7 +708,8 @@ def _stop_rule(path, stall_moves, steps, work, t_end, best, progress, report,
 class Reserve:
     """The time the end of a run needs (certificate, collision re-check, figure, files),
     measured on this map at start-up (issue 22). The certificate's part is what the run's
-    :class:`Certifier` has not checked yet, at its measured cost per direction."""
+    :class:`Certifier` has not checked yet, at its measured cost per direction with the
+    decision-rule LP (the check the end falls back to when the paper's LPs would not fit)."""
 
     certifier: Certifier
     check: float
@@ -712,16 +719,18 @@ class Reserve:
     fixed: float
     step: float
 
-    def __call__(self, twists, duration: float, extra_turns: int = 0) -> float:
+    def __call__(self, twists, duration: float, extra_turns: int = 0,
+                 safety: float = RESERVE_SAFETY) -> float:
         """Seconds for a path of ``twists`` lasting ``duration`` (plus ``extra_turns``
-        unchecked turning directions: a path not found yet)."""
+        unchecked turning directions: a path not found yet), ``safety`` times the measure."""
         d = duration if math.isfinite(duration) else 0.0
-        cert = self.certifier.seconds(twists) + extra_turns * self.certifier.turn_cost
-        return RESERVE_SAFETY * (cert + d / self.step * self.check + self.figure) + self.fixed
+        c = self.certifier
+        cert = c.seconds(twists) + extra_turns * (c.fast_cost or c.turn_cost)
+        return safety * (cert + d / self.step * self.check + self.figure) + self.fixed
 
-    def of(self, path) -> float:
+    def of(self, path, safety: float = RESERVE_SAFETY) -> float:
         """The reserve of a :class:`stable_transport.planners.optimize.Path`."""
-        return self([tw for tw, _ in path.segments()], path.duration)
+        return self([tw for tw, _ in path.segments()], path.duration, safety=safety)
 
     @classmethod
     def measure(cls, scenario, cs, world, step: float, limit: float, *, files: bool,
@@ -739,6 +748,9 @@ class Reserve:
             tw = np.vstack([tw, csm.scale_to_speed(cs.translations(1), cs.speed_linear,
                                                    cs.speed_angular)])
         certifier.add(tw)
+        if len(gens) > 1 and cs.kind == "cone":  # the decision-rule LP's cost, on another
+            certifier.add(csm.scale_to_speed(np.atleast_2d(gens)[1:2], cs.speed_linear,
+                                             cs.speed_angular), fast=True)
         t0 = time.perf_counter()
         world.motion_clear(start, tw[-1], 4 * step)
         t_check = (time.perf_counter() - t0) / 4
@@ -773,6 +785,10 @@ def _finish(result: PlanResult, t_begin: float, cpu0: float) -> PlanResult:
     return dataclasses.replace(result, total_time=total, cpu_time=time.process_time() - cpu0)
 
 
+def traj_duration(durations) -> float:
+    return float(np.sum(durations)) if len(durations) else 0.0
+
+
 def _direction_keys(twists) -> list:
     """One hashable key per twist: its unit vector rounded to 1e-12. The label and margin of a
     twist depend on its direction only (a positive multiple is the same push, slower or
@@ -798,6 +814,8 @@ class Certifier:
         """Seconds per turning direction, the largest measured so far."""
         self.move_cost = 0.0
         """Seconds per translation direction, the largest measured so far."""
+        self.fast_cost = 0.0
+        """Seconds per turning direction with the decision-rule LP (``add(fast=True)``)."""
 
     def pending(self, twists) -> tuple[int, int]:
         """Unchecked ``(turning, translation)`` directions among ``twists``."""
@@ -812,12 +830,17 @@ class Certifier:
                 move += 1
         return turn, move
 
-    def seconds(self, twists) -> float:
+    def seconds(self, twists, fast: bool = True) -> float:
+        """Time to check what is unchecked in ``twists`` (``fast``: with the decision-rule LP,
+        the check the end of a run falls back to)."""
         turn, move = self.pending(twists)
-        return turn * self.turn_cost + move * self.move_cost
+        return turn * (self.fast_cost if fast and self.fast_cost else self.turn_cost) \
+            + move * self.move_cost
 
-    def add(self, twists, limit: int | None = None) -> None:
-        """Check the unchecked directions of ``twists`` (at most ``limit`` of them)."""
+    def add(self, twists, limit: int | None = None, fast: bool = False) -> None:
+        """Check the unchecked directions of ``twists`` (at most ``limit`` of them): the
+        paper's LPs, or with ``fast`` the decision-rule LP for rotations (sufficient for P,
+        about ten times cheaper; a rotation it cannot prove gets the paper's LPs)."""
         from stable_transport.labels import certify as recheck  # noqa: PLC0415
 
         t = np.atleast_2d(np.asarray(twists, float)).reshape(-1, 3)
@@ -831,29 +854,45 @@ class Certifier:
             batch = [r for r in rows if (abs(r[2]) > 0) == kind]
             if not batch:
                 continue
+            quick = fast and kind
             t0 = time.perf_counter()
-            cert = recheck(self.assembly, np.array(batch))
+            cert = recheck(self.assembly, np.array(batch), max_lps=0 if quick else None)
             cost = (time.perf_counter() - t0) / len(batch)
-            if kind:
+            if quick:
+                self.fast_cost = max(self.fast_cost, cost)
+            elif kind:
                 self.turn_cost = max(self.turn_cost, cost)
             else:
                 self.move_cost = max(self.move_cost, cost)
-            if cert.check not in self.checks:
-                self.checks.append(cert.check)
-            if cert.note and cert.note not in self.notes:
-                self.notes.append(cert.note)
-            self.lp_solves += int(cert.lp_solves)
-            for k, lab, flab, mar in zip(_direction_keys(batch), cert.labels, cert.facet_labels,
-                                         cert.margins, strict=True):
-                self.known[k] = (str(lab), str(flab), float(mar))
+            self._keep(cert, batch)
+            if quick:  # what the sufficient test did not prove: the paper's LPs
+                again = [r for r, k in zip(batch, _direction_keys(batch), strict=True)
+                         if self.known[k][0] != "P"]
+                if again:
+                    for k in _direction_keys(again):
+                        del self.known[k]
+                    self._keep(recheck(self.assembly, np.array(again)), again)
 
-    def certificate(self, twists):
+    def _keep(self, cert, batch) -> None:
+        if cert.check not in self.checks:
+            self.checks.append(cert.check)
+        if cert.note and cert.note not in self.notes:
+            self.notes.append(cert.note)
+        self.lp_solves += int(cert.lp_solves)
+        for k, lab, flab, mar in zip(_direction_keys(batch), cert.labels, cert.facet_labels,
+                                     cert.margins, strict=True):
+            self.known[k] = (str(lab), str(flab), float(mar))
+
+    def certificate(self, twists, deadline: float | None = None):
         """The :class:`stable_transport.labels.Certificate` of ``twists`` (checking what is
-        still unchecked)."""
+        still unchecked: with the paper's LPs when they fit before ``deadline``, else with the
+        decision-rule LP)."""
         from stable_transport.labels import Certificate  # noqa: PLC0415
 
         t = np.atleast_2d(np.asarray(twists, float)).reshape(-1, 3)
-        self.add(t)
+        fast = deadline is not None and (time.perf_counter() + RESERVE_SAFETY
+                                         * self.seconds(t, fast=False) > deadline)
+        self.add(t, fast=fast)
         got = [self.known[k] for k in _direction_keys(t)]
         return Certificate(twists=t, labels=np.array([g[0] for g in got], dtype="<U1"),
                            facet_labels=np.array([g[1] for g in got], dtype="<U1"),
@@ -862,15 +901,15 @@ class Certifier:
                            lp_solves=self.lp_solves, note="; ".join(self.notes))
 
 
-def certify(assembly, start, twists, durations, dt, certifier: Certifier | None = None
-            ) -> tuple[Trajectory, object]:
+def certify(assembly, start, twists, durations, dt, certifier: Certifier | None = None,
+            deadline: float | None = None) -> tuple[Trajectory, object]:
     """Re-label every segment's twist, with the facets and with an independent check
     (:func:`stable_transport.labels.certify`: the paper's LPs over all corner combinations
     when 8^n allows, else one facet-free decision-rule LP per twist), once per direction
     (:class:`Certifier`). Any disagreement or a twist that is not P fails the plan; returns
     the trajectory and the certificate."""
     twists = np.atleast_2d(np.asarray(twists, float)).reshape(-1, 3)
-    cert = (certifier or Certifier(assembly)).certificate(twists)
+    cert = (certifier or Certifier(assembly)).certificate(twists, deadline)
     traj = Trajectory(start=start, twists=twists, durations=np.asarray(durations, float),
                       labels=np.asarray(cert.facet_labels), margins=np.asarray(cert.margins),
                       dt=dt)

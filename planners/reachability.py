@@ -246,21 +246,22 @@ def no_plan(bodies, obstacles, workspace, start, goal, tol_position, tol_angle, 
     ws = np.asarray(workspace, float)
     span = ws[1] - ws[0] + 2 * float(np.max(np.hypot(pts[:, 0], pts[:, 1])))
     floor = math.sqrt(span[0] * span[1] / MAX_CELLS)
-    last = None
+    last, spent = None, 0.0
     for per_size, headings, win in LADDER:
         h = size / per_size if win is not None else max(size / per_size, floor)
-        if deadline is not None and time.perf_counter() > deadline:
-            break
+        if deadline is not None and time.perf_counter() + 2 * spent > deadline:
+            break  # the next search costs about twice the last one or more: no time left
         got = search(bodies, obstacles, workspace, start, goal, tol_position, tol_angle,
                      proof=True, headings=headings, cell=h, deadline=deadline,
                      window=None if win is None else win * size)
+        spent = got.seconds
         if got.reachable is False:
             return got
         if got.reachable is True and win is None:
             last = got
     if last is None:
         return Reach(None, True, size / LADDER[0][0], LADDER[0][1], 0.0)
-    if deadline is None or time.perf_counter() < deadline:
+    if deadline is None or time.perf_counter() + last.seconds < deadline:
         sampled = search(bodies, obstacles, workspace, start, goal, tol_position, tol_angle,
                          proof=False, headings=last.headings, cell=last.cell,
                          deadline=deadline)

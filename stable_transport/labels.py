@@ -492,7 +492,7 @@ def _affine_p_test(cone: WrenchCone, X: np.ndarray, radius: float) -> bool | Non
     return res.status == "optimal"
 
 
-def certify(assembly: Assembly, twists) -> Certificate:
+def certify(assembly: Assembly, twists, *, max_lps: int | None = None) -> Certificate:
     """Re-label ``twists`` independently of the facet list (the planner's path check).
 
     Translations: the single support wrench grown by the robust ball, LPs in lin(K)
@@ -506,7 +506,8 @@ def certify(assembly: Assembly, twists) -> Certificate:
     contact generators G, with no facet list involved.
 
     The facet labels and margins come from :func:`analyze`; ``agree`` compares them with
-    this check's labels.
+    this check's labels. ``max_lps`` replaces ``CERTIFY_LPS`` (0: the affine-rule LP for
+    every rotation, the planner's check when its time is short).
     """
     t = as_twists(twists)
     trans = is_translation(t)
@@ -518,7 +519,7 @@ def certify(assembly: Assembly, twists) -> Certificate:
     robust = _RobustMembership(cone, radius)
     per_twist = 8 ** n * 2 * max(cone.dim, 1)
     n_rot = int((~trans).sum())
-    paper = n_rot * per_twist <= CERTIFY_LPS
+    paper = n_rot * per_twist <= (CERTIFY_LPS if max_lps is None else max_lps)
     labels = np.full(len(t), "U", dtype="<U1")
     undecided = 0
     solves = 0
@@ -538,7 +539,8 @@ def certify(assembly: Assembly, twists) -> Certificate:
     solves += _i_test(cone, Xn, np.flatnonzero(labels != "P"), labels, notes)
     check = CHECK_PAPER if paper or n_rot == 0 else CHECK_AFFINE
     if not (paper or n_rot == 0):
-        notes.append(f"the paper's LPs would need {n_rot} x {per_twist} LPs (> {CERTIFY_LPS})")
+        notes.append(f"the paper's LPs would need {n_rot} x {per_twist} LPs (> "
+                     f"{CERTIFY_LPS if max_lps is None else max_lps})")
     return Certificate(twists=t, labels=labels, facet_labels=ref.labels,
                        margins=np.asarray(ref.margin, dtype=float),
                        check=check, lp_solves=solves,
