@@ -585,8 +585,11 @@ def _plan(scenario, *, planner, time_limit, seed, steps, out_dir, progress, anim
                 break
         if best_path is None:
             raise PlanningFailed(
-                f"no path found by {name} within the time limit ({limit:g} s, "
-                f"{tot_props} propagation steps; closest approach {sol.closest:.4g} "
+                f"no path found by {name} within the time limit ({limit:g} s: "
+                f"{time.perf_counter() - t_begin:.2f} s used, {search_time:.2f} s of search "
+                f"after the bound and the free-space search, {reserve:.2f} s kept for the "
+                f"certificate and files; {tot_props} propagation steps; closest approach "
+                f"{sol.closest:.4g} "
                 f"against a tolerance of {tol_p:g}; {reach.describe(unit)}); try a longer "
                 "--time-limit, another --planner or --seed", status=sol.status)
         if shortening and stopped not in ("time", "budget"):  # polish the best path
