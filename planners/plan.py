@@ -102,7 +102,7 @@ MAX_ROUNDS = 50
 ROUNDS_SHARE = 0.6
 """Rounds (a search from a new seed, then shortening; the best path is kept) start while less
 than this share of the time limit (or of the step budget) is used; the rest polishes the best."""
-RESERVE_SAFETY = 1.3
+RESERVE_SAFETY = 1.5
 """The measured costs of the certificate, the re-check and the figure are kept back this many
 times over (the machine's load can change between the measurement and the end)."""
 RESERVE_FIXED = (0.05, 0.01)
@@ -320,22 +320,28 @@ def count_loops(trajectory: Trajectory) -> int:
     return int(math.floor((float(th.max() - th.min()) + math.radians(1)) / (2 * math.pi)))
 
 
-def _plan(scenario, *, planner, time_limit, seed, steps, out_dir, progress, animate,
-          shortening=True, controls=CONTROLS) -> PlanResult:
-    from . import ompl_adapter as oa  # noqa: PLC0415  (OMPL only when planning)
-    from .optimize import Path as WPath  # noqa: PLC0415
-    from .optimize import cut_loops, shorten  # noqa: PLC0415
-    from .steering import Steering  # noqa: PLC0415
+@dataclass(frozen=True)
+class Settings:
+    """The query's settings (stage 0): the scenario's ``planning:`` section and the run's
+    planner, limit (s), seed and step budget, validated (``ScenarioError`` names the key)."""
 
-    cpu0 = time.process_time()
+    file: str | None
+    spec: object
+    name: str
+    limit: float
+    seed: int | None
+    steps: int | None
+
+
+def _settings(scenario, planner, time_limit, seed, steps, planners) -> Settings:
     file = str(scenario.path) if getattr(scenario, "path", None) else None
     spec = scenario.planning
     if spec is None:
         raise ScenarioError("this scenario has no planning: section (workspace, start, goal, "
                             "goal_tolerance, speed)", file=file, key="planning")
     name = (planner or spec.planner).lower()
-    if name not in oa.PLANNERS:
-        raise ScenarioError(f"unknown planner {name!r}; choose one of {', '.join(oa.PLANNERS)}",
+    if name not in planners:
+        raise ScenarioError(f"unknown planner {name!r}; choose one of {', '.join(planners)}",
                             file=file, key="planning.planner")
     limit = float(spec.time_limit if time_limit is None else time_limit)
     if not (limit > 0) or not math.isfinite(limit):
@@ -348,36 +354,78 @@ def _plan(scenario, *, planner, time_limit, seed, steps, out_dir, progress, anim
             raise ScenarioError(f"steps must be a whole number >= 1, got {steps!r}", file=file,
                                 key="planning.steps")
         steps = int(steps)
-    out = prepare_output_dir(out_dir) if out_dir is not None else None  # fail early
-    files = {"csv": out / "trajectory.csv", "png": out / "path.png"} if out else {}
+    return Settings(file, spec, name, limit, seed, steps)
 
-    assembly = scenario.assembly
+
+def _control_set_stage(scenario) -> tuple[csm.ControlSet, float]:
+    """Stage 1: the certified control set (cached) and its build time (s)."""
+    spec = scenario.planning
     t_cs = time.perf_counter()
     try:
-        cs = cached_control_set(assembly, spec.speed_linear, spec.speed_angular,
+        cs = cached_control_set(scenario.assembly, spec.speed_linear, spec.speed_angular,
                                 getattr(scenario, "content_hash", None),
                                 min_margin=spec.min_margin,
                                 require_unique=getattr(spec, "require_unique", False))
     except csm.NoStableMotion as err:
         raise PlanningFailed(str(err), status="no P motion") from err
-    cs_time = time.perf_counter() - t_cs
+    return cs, time.perf_counter() - t_cs
 
+
+@dataclass(frozen=True)
+class WorldStage:
+    """Stage 2 (start-up, before the limit): the moving bodies, the collision world, the
+    bound's map geometry, the propagation step (s) and the measured reserve."""
+
+    bodies: tuple
+    size: float
+    world: World
+    geometry: tuple
+    step: float
+    certifier: Certifier
+    reserve: Reserve
+    notes: tuple
+    startup_time: float
+
+
+def _world_stage(scenario, cs, limit: float, *, files: bool) -> WorldStage:
+    spec = scenario.planning
     t_up = time.perf_counter()
     fastgeom.warm_up()
-    notes = ["first run on this machine: the planning kernels were compiled (numba) and "
-             "cached for later runs"] if fastgeom.compiled_now() else []
-    bodies = assembly_bodies(assembly)
+    notes = ("first run on this machine: the planning kernels were compiled (numba) and "
+             "cached for later runs",) if fastgeom.compiled_now() else ()
+    bodies = assembly_bodies(scenario.assembly)
     size = _size(bodies)
-    buffer = CLEARANCE_FRACTION * size
-    world = World(spec.workspace, tuple(spec.obstacles), bodies, buffer)
+    world = World(spec.workspace, tuple(spec.obstacles), bodies, CLEARANCE_FRACTION * size)
     geometry = bound_geometry(bodies, spec.obstacles, spec.workspace, spec.start, spec.goal)
+    step = STEP_FRACTION * size / (spec.speed_linear + spec.speed_angular * world.radius)
+    certifier = Certifier(scenario.assembly)
+    reserve = Reserve.measure(scenario, cs, world, step, limit, files=files,
+                              certifier=certifier)
+    return WorldStage(bodies, size, world, geometry, step, certifier, reserve, notes,
+                      time.perf_counter() - t_up)
+
+
+def _plan(scenario, *, planner, time_limit, seed, steps, out_dir, progress, animate,
+          shortening=True, controls=CONTROLS) -> PlanResult:
+    from . import ompl_adapter as oa  # noqa: PLC0415  (OMPL only when planning)
+    from .optimize import Path as WPath  # noqa: PLC0415
+    from .optimize import cut_loops, shorten  # noqa: PLC0415
+    from .steering import Steering  # noqa: PLC0415
+
+    cpu0 = time.process_time()
+    cfg = _settings(scenario, planner, time_limit, seed, steps, oa.PLANNERS)
+    file, spec, name, limit, seed, steps = (cfg.file, cfg.spec, cfg.name, cfg.limit,
+                                            cfg.seed, cfg.steps)
+    out = prepare_output_dir(out_dir) if out_dir is not None else None  # fail early
+    files = {"csv": out / "trajectory.csv", "png": out / "path.png"} if out else {}
+
+    assembly = scenario.assembly
+    cs, cs_time = _control_set_stage(scenario)
+    ws_ = _world_stage(scenario, cs, limit, files=out is not None)
+    bodies, size, world, geometry = ws_.bodies, ws_.size, ws_.world, ws_.geometry
+    buffer, step, certifier, reserve_of = ws_.world.buffer, ws_.step, ws_.certifier, ws_.reserve
+    notes, startup = list(ws_.notes), ws_.startup_time
     v, om = spec.speed_linear, spec.speed_angular
-    point_speed = v + om * world.radius
-    step = STEP_FRACTION * size / point_speed  # OMPL propagation step
-    certifier = Certifier(assembly)
-    reserve_of = Reserve.measure(scenario, cs, world, step, limit, files=out is not None,
-                                 certifier=certifier)
-    startup = time.perf_counter() - t_up
 
     t_begin = time.perf_counter()  # the time limit counts from here
     deadline = t_begin + limit
