@@ -105,8 +105,9 @@ than this share of the time limit (or of the step budget) is used; the rest poli
 RESERVE_SAFETY = 1.5
 """The measured costs of the certificate, the re-check and the figure are kept back this many
 times over (the machine's load can change between the measurement and the end)."""
-RESERVE_FIXED = (0.05, 0.01)
-"""Plus ``RESERVE_FIXED[0] + RESERVE_FIXED[1] * limit`` seconds for the rest (CSV, output set)."""
+RESERVE_FIXED = (0.05, 0.03)
+"""Plus ``RESERVE_FIXED[0] + RESERVE_FIXED[1] * limit`` seconds for the rest (CSV, output set,
+the clock's last look)."""
 PAYOFF_MOVES = 150
 """Past the reserve's deadline with several unchecked directions, at most this many more
 shortening moves (until one stalls) before paying them off (:func:`_stop_rule`)."""
@@ -624,6 +625,10 @@ def _plan(scenario, *, planner, time_limit, seed, steps, out_dir, progress, anim
                 best_path, stopped = path, sol.stopped_by
                 break
             path, moves, stop = shorten_for(path, ROUND_STALL, rnd)
+            loop_stop = _clock_stop(lambda path=path: deadline - reserve_of.of(path, 1.0))
+            cut_loops(path, steering, stop=loop_stop)  # loops go while there is time
+            if loop_stop.fired and stop.why == "converged":
+                stop.why = "time"  # the clock shaped this path: it may differ elsewhere
             moves_total += moves
             if best_path is None or path.duration < best_path.duration - 1e-12:
                 best_path = path
@@ -645,8 +650,10 @@ def _plan(scenario, *, planner, time_limit, seed, steps, out_dir, progress, anim
             moves_total += moves
             stopped = stop.why
         if shortening:  # full turns the path does not need never survive (issue 22)
-            cut_loops(best_path, steering, stop=lambda: time.perf_counter()
-                      >= deadline - reserve_of.of(best_path, safety=1.0))
+            loop_stop = _clock_stop(lambda: deadline - reserve_of.of(best_path, 1.0))
+            cut_loops(best_path, steering, stop=loop_stop)
+            if loop_stop.fired:
+                stopped = "time"
         segs = best_path.segments()
         twists = np.array([tw for tw, _ in segs], float).reshape(-1, 3)
         durations = np.array([t for _, t in segs], float)
@@ -821,6 +828,18 @@ class Reserve:
             t_fig = time.perf_counter() - t0
         return cls(certifier=certifier, check=t_check, figure=t_fig,
                    fixed=RESERVE_FIXED[0] + RESERVE_FIXED[1] * limit, step=step)
+
+
+def _clock_stop(end):
+    """``stop()`` for :func:`stable_transport.planners.optimize.cut_loops`: True once the
+    clock passes ``end()``; ``.fired`` remembers it (the run is then clock-dependent)."""
+    def stop():
+        if time.perf_counter() >= end():
+            stop.fired = True
+        return stop.fired
+
+    stop.fired = False
+    return stop
 
 
 def _end(pose, link):
