@@ -240,11 +240,14 @@ def plan(scenario, *, planner: str | None = None, time_limit: float | None = Non
     empty: an older run's files are removed from ``out_dir``, so they cannot pass for this
     run's answer). ``controls`` picks the search's controls (``CONTROLS``).
     """
+    clock: dict = {}
     try:
         return _plan(scenario, planner=planner, time_limit=time_limit, seed=seed, steps=steps,
                      animate=animate and out_dir is not None, controls=controls,
-                     out_dir=out_dir, progress=progress, shortening=shortening)
-    except PlanningFailed:
+                     out_dir=out_dir, progress=progress, shortening=shortening, clock=clock)
+    except PlanningFailed as err:
+        if "t_begin" in clock:  # the timed part of a run that found nothing (s)
+            err.planning_time = time.perf_counter() - clock["t_begin"]
         if out_dir is not None:
             with output_set(out_dir, PLAN_FILES):
                 pass  # the complete output of a run that found nothing: no files
@@ -407,7 +410,7 @@ def _world_stage(scenario, cs, limit: float, *, files: bool) -> WorldStage:
 
 
 def _plan(scenario, *, planner, time_limit, seed, steps, out_dir, progress, animate,
-          shortening=True, controls=CONTROLS) -> PlanResult:
+          shortening=True, controls=CONTROLS, clock=None) -> PlanResult:
     from . import ompl_adapter as oa  # noqa: PLC0415  (OMPL only when planning)
     from .optimize import Path as WPath  # noqa: PLC0415
     from .optimize import cut_loops, shorten  # noqa: PLC0415
@@ -429,6 +432,8 @@ def _plan(scenario, *, planner, time_limit, seed, steps, out_dir, progress, anim
     v, om = spec.speed_linear, spec.speed_angular
 
     t_begin = time.perf_counter()  # the time limit counts from here
+    if clock is not None:
+        clock["t_begin"] = t_begin
     deadline = t_begin + limit
     m = max(1, math.ceil(step / MAX_DT - 1e-9))
     dt = step / m  # CSV time step: every control switch falls on a row
@@ -1228,7 +1233,9 @@ def run_plan_cli(args) -> int:
         bar.close()
         status, message = exit_status(err)
         if want_json and isinstance(err, PlanningFailed):
-            print(dumps({"found": False, "status": str(err.status), "message": str(err)}))
+            print(dumps({"found": False, "status": str(err.status), "message": str(err),
+                         "planning_time": _num(getattr(err, "planning_time", None)),
+                         "units": {"planning_time": "s"}}))
         prefix = "found: no\n" if isinstance(err, PlanningFailed) and not want_json else ""
         print(prefix + message, file=sys.stderr)
         return status

@@ -266,3 +266,16 @@ def test_graph_size_progress_samples_and_units(tmp_path):
     assert set(numbers) <= set(j["units"]), set(numbers) - set(j["units"])
     assert j["units"]["length"] == "cm"
     assert "length: " in plan_mod.summary(r, "cm") and " cm\n" in plan_mod.summary(r, "cm")
+
+
+def test_a_failed_plan_reports_its_timed_part(room, capsys):
+    """``plan --json`` of a query with no plan still says how long its timed part took."""
+    from stable_transport.cli import main
+
+    assert main(["plan", str(room.path), "--json", "--steps", "300", "--seed", "1",
+                 "--time-limit", "30"]) == 1
+    import json
+
+    out = json.loads(capsys.readouterr().out)
+    assert out["found"] is False and out["planning_time"] >= 0
+    assert out["units"]["planning_time"] == "s"
