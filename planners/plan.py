@@ -60,9 +60,10 @@ from stable_transport.outputs import output_set, prepare_output_dir
 from stable_transport.trajectory import Trajectory, pose_error
 
 from . import fastgeom
-from .bounds import LowerBound, gate_bound, lower_bound
+from .bounds import LowerBound, bound_geometry, gate_bound, lower_bound
 from .collision import World, assembly_bodies
 from .kinematics import se2_exp, wrap_angle
+from .reachability import no_plan
 
 CLEARANCE_FRACTION = 0.02
 STEP_FRACTION = 0.5
@@ -82,6 +83,10 @@ CONTROL_ATTEMPTS = 1
 """Random controls tried per directed extension (OMPL's SimpleDirectedControlSampler k)."""
 GOAL_BIAS = 0.2
 """RRT's and SST's goal bias (OMPL's default 0.05 is slow with these long control steps)."""
+CONTROLS = "primitives"
+"""The search's controls: ``"primitives"`` (the steering's certified twists, a finite set:
+:func:`_primitive_map`) or ``"cone"`` (any twist of the certified cone, :func:`_control_map`;
+the behaviour before issue 22)."""
 SEARCH_EXTRA = 0.02
 """After its first solution the search goes on for this fraction of the time limit (or of the
 step budget), then shortening takes over."""
@@ -91,17 +96,32 @@ STALL_MOVES = 3000
 """The final shortening ends after this many moves in a row without improvement."""
 ROUND_STALL = 600
 """A round's shortening ends after this many moves in a row without improvement."""
+PROGRESS_INTERVAL = 0.05
+"""Seconds between progress samples (OMPL's Benchmark ``timeBetweenUpdates`` default)."""
 MAX_ROUNDS = 50
 ROUNDS_SHARE = 0.6
 """Rounds (a search from a new seed, then shortening; the best path is kept) start while less
 than this share of the time limit (or of the step budget) is used; the rest polishes the best."""
-RESERVE = (0.3, 0.03, 0.35)
-ANIMATION_RESERVE = (2.0, 0.4)
-"""With ``animate``: at most this many seconds, or this share of the limit, are kept back for
-``path.gif`` and ``path.html`` (about 1.2-1.8 s of CPU for 160 frames)."""
-"""Time kept for the certificate and the files: ``RESERVE[0] + RESERVE[1] * limit`` seconds plus
-half the start-up figure's drawing time when files are written (a measure of this machine's
-speed now), at most ``RESERVE[2]`` of the limit."""
+RESERVE_SAFETY = 1.5
+"""The measured costs of the certificate, the re-check and the figure are kept back this many
+times over (the machine's load can change between the measurement and the end)."""
+RESERVE_FIXED = (0.05, 0.03)
+"""Plus ``RESERVE_FIXED[0] + RESERVE_FIXED[1] * limit`` seconds for the rest (CSV, output set,
+the clock's last look)."""
+PAYOFF_MOVES = 150
+"""Past the reserve's deadline with several unchecked directions, at most this many more
+shortening moves (until one stalls) before paying them off (:func:`_stop_rule`)."""
+MIN_SEARCH_SHARE = 0.5
+"""The search's share of the limit when the measured reserve would leave it less."""
+GUESS_TURNS, GUESS_FACTOR = 1, 3.0
+"""Before a path exists the search keeps back the reserve of a path of this many distinct
+turning twists and this many times the lower bound's duration (shortening then cuts them)."""
+BOUND_SHARE = 0.05
+"""The lower bound's visibility graph, and later its gates, each stop after this share of the
+limit (keeping the tightest proven bound finished by then, :mod:`.bounds`)."""
+NOPLAN_SHARE, NOPLAN_MAX = 0.1, 1.0
+"""The free-space search for a no-plan proof (:mod:`.reachability`) stops after this share of
+the limit, at most this many seconds."""
 N_PUSHES = 7
 """Translations of the stable arc the steering words use."""
 
@@ -142,6 +162,15 @@ class PlanResult:
     cost_progress: tuple = ()
     """The anytime curve: ``(seconds since the limit started, best duration)`` at each
     improvement (search rounds and shortening)."""
+    graph_states: int | None = None
+    graph_motions: int | None = None
+    """States and motions of the search's graphs after each solve (OMPL ``PlannerData``),
+    summed over the rounds; None when nothing was searched (issue 19: ``benchmark.db``'s
+    ``graph states`` / ``graph motions``)."""
+    progress_samples: tuple = ()
+    """``(seconds since the limit started, best duration or inf)`` every
+    ``PROGRESS_INTERVAL`` s over the whole timed part, first sample at 0 (OMPL's Benchmark
+    samples its progress properties this way), the last at the end of the run."""
     certificate: str = ""
     """Which independent check re-labelled the segments, and that it agreed
     (:class:`stable_transport.labels.Certificate`)."""
@@ -198,7 +227,8 @@ def _size(bodies) -> float:
 
 def plan(scenario, *, planner: str | None = None, time_limit: float | None = None,
          seed: int | None = None, steps: int | None = None, out_dir=None,
-         progress=None, shortening: bool = True, animate: bool = False) -> PlanResult:
+         progress=None, shortening: bool = True, animate: bool = False,
+         controls: str = CONTROLS) -> PlanResult:
     """Plan the scenario's ``planning:`` query; write ``trajectory.csv`` and ``path.png``.
 
     ``steps`` is a deterministic work budget in propagation steps (module docstring; default
@@ -208,13 +238,16 @@ def plan(scenario, *, planner: str | None = None, time_limit: float | None = Non
     behaviour before issue 8, kept for benchmarks). Raises ScenarioError for unusable
     input and PlanningFailed when no certified path is found (then the run's output set is
     empty: an older run's files are removed from ``out_dir``, so they cannot pass for this
-    run's answer).
+    run's answer). ``controls`` picks the search's controls (``CONTROLS``).
     """
+    clock: dict = {}
     try:
         return _plan(scenario, planner=planner, time_limit=time_limit, seed=seed, steps=steps,
-                     animate=animate and out_dir is not None,
-                     out_dir=out_dir, progress=progress, shortening=shortening)
-    except PlanningFailed:
+                     animate=animate and out_dir is not None, controls=controls,
+                     out_dir=out_dir, progress=progress, shortening=shortening, clock=clock)
+    except PlanningFailed as err:
+        if "t_begin" in clock:  # the timed part of a run that found nothing (s)
+            err.planning_time = time.perf_counter() - clock["t_begin"]
         if out_dir is not None:
             with output_set(out_dir, PLAN_FILES):
                 pass  # the complete output of a run that found nothing: no files
@@ -262,6 +295,24 @@ def _control_map(cs):
     return control
 
 
+def _primitive_map(cs, turns, pushes):
+    """Box control -> one of the steering's certified motion primitives (issue 22): the
+    full-speed turning generators and the translations of the arc (and their reverses when
+    allowed), ``u0`` picking one. The search and the shortening then share these few
+    directions, so the path's certificate (once per direction, :class:`Certifier`) costs a
+    bounded, small amount whatever the search found."""
+    fam = np.vstack([turns, pushes]) if len(turns) else np.asarray(pushes)
+    if cs.reverse:
+        fam = np.vstack([fam, -fam])
+    fam = [tuple(map(float, t)) for t in fam]
+    k = len(fam)
+
+    def control(u0, u1, u2):
+        return fam[min(k - 1, int(u0 * k))]
+
+    return control
+
+
 def count_loops(trajectory: Trajectory) -> int:
     """Full turns of the frame within the path: the largest range of the unwrapped heading
     over any stretch, in whole turns (``floor(range / 2 pi)`` with a 1 degree allowance)."""
@@ -273,22 +324,28 @@ def count_loops(trajectory: Trajectory) -> int:
     return int(math.floor((float(th.max() - th.min()) + math.radians(1)) / (2 * math.pi)))
 
 
-def _plan(scenario, *, planner, time_limit, seed, steps, out_dir, progress, animate,
-          shortening=True) -> PlanResult:
-    from . import ompl_adapter as oa  # noqa: PLC0415  (OMPL only when planning)
-    from .optimize import Path as WPath  # noqa: PLC0415
-    from .optimize import shorten  # noqa: PLC0415
-    from .steering import Steering  # noqa: PLC0415
+@dataclass(frozen=True)
+class Settings:
+    """The query's settings (stage 0): the scenario's ``planning:`` section and the run's
+    planner, limit (s), seed and step budget, validated (``ScenarioError`` names the key)."""
 
-    cpu0 = time.process_time()
+    file: str | None
+    spec: object
+    name: str
+    limit: float
+    seed: int | None
+    steps: int | None
+
+
+def _settings(scenario, planner, time_limit, seed, steps, planners) -> Settings:
     file = str(scenario.path) if getattr(scenario, "path", None) else None
     spec = scenario.planning
     if spec is None:
         raise ScenarioError("this scenario has no planning: section (workspace, start, goal, "
                             "goal_tolerance, speed)", file=file, key="planning")
     name = (planner or spec.planner).lower()
-    if name not in oa.PLANNERS:
-        raise ScenarioError(f"unknown planner {name!r}; choose one of {', '.join(oa.PLANNERS)}",
+    if name not in planners:
+        raise ScenarioError(f"unknown planner {name!r}; choose one of {', '.join(planners)}",
                             file=file, key="planning.planner")
     limit = float(spec.time_limit if time_limit is None else time_limit)
     if not (limit > 0) or not math.isfinite(limit):
@@ -301,45 +358,83 @@ def _plan(scenario, *, planner, time_limit, seed, steps, out_dir, progress, anim
             raise ScenarioError(f"steps must be a whole number >= 1, got {steps!r}", file=file,
                                 key="planning.steps")
         steps = int(steps)
-    out = prepare_output_dir(out_dir) if out_dir is not None else None  # fail early
-    files = {"csv": out / "trajectory.csv", "png": out / "path.png"} if out else {}
+    return Settings(file, spec, name, limit, seed, steps)
 
-    assembly = scenario.assembly
+
+def _control_set_stage(scenario) -> tuple[csm.ControlSet, float]:
+    """Stage 1: the certified control set (cached) and its build time (s)."""
+    spec = scenario.planning
     t_cs = time.perf_counter()
     try:
-        cs = cached_control_set(assembly, spec.speed_linear, spec.speed_angular,
+        cs = cached_control_set(scenario.assembly, spec.speed_linear, spec.speed_angular,
                                 getattr(scenario, "content_hash", None),
                                 min_margin=spec.min_margin,
                                 require_unique=getattr(spec, "require_unique", False))
     except csm.NoStableMotion as err:
         raise PlanningFailed(str(err), status="no P motion") from err
-    cs_time = time.perf_counter() - t_cs
+    return cs, time.perf_counter() - t_cs
 
+
+@dataclass(frozen=True)
+class WorldStage:
+    """Stage 2 (start-up, before the limit): the moving bodies, the collision world, the
+    bound's map geometry, the propagation step (s) and the measured reserve."""
+
+    bodies: tuple
+    size: float
+    world: World
+    geometry: tuple
+    step: float
+    certifier: Certifier
+    reserve: Reserve
+    notes: tuple
+    startup_time: float
+
+
+def _world_stage(scenario, cs, limit: float, *, files: bool) -> WorldStage:
+    spec = scenario.planning
     t_up = time.perf_counter()
     fastgeom.warm_up()
-    notes = ["first run on this machine: the planning kernels were compiled (numba) and "
-             "cached for later runs"] if fastgeom.compiled_now() else []
-    plot_estimate = 0.0
-    if out is not None:
-        from .plotting import warm_up as warm_plots  # noqa: PLC0415
-
-        t_plot = time.perf_counter()
-        warm_plots()  # matplotlib's import and font set-up are start-up
-        plot_estimate = 0.5 * (time.perf_counter() - t_plot)  # a figure costs about this
-    bodies = assembly_bodies(assembly)
+    notes = ("first run on this machine: the planning kernels were compiled (numba) and "
+             "cached for later runs",) if fastgeom.compiled_now() else ()
+    bodies = assembly_bodies(scenario.assembly)
     size = _size(bodies)
-    buffer = CLEARANCE_FRACTION * size
-    world = World(spec.workspace, tuple(spec.obstacles), bodies, buffer)
-    startup = time.perf_counter() - t_up
+    world = World(spec.workspace, tuple(spec.obstacles), bodies, CLEARANCE_FRACTION * size)
+    geometry = bound_geometry(bodies, spec.obstacles, spec.workspace, spec.start, spec.goal)
+    step = STEP_FRACTION * size / (spec.speed_linear + spec.speed_angular * world.radius)
+    certifier = Certifier(scenario.assembly)
+    reserve = Reserve.measure(scenario, cs, world, step, limit, files=files,
+                              certifier=certifier)
+    return WorldStage(bodies, size, world, geometry, step, certifier, reserve, notes,
+                      time.perf_counter() - t_up)
+
+
+def _plan(scenario, *, planner, time_limit, seed, steps, out_dir, progress, animate,
+          shortening=True, controls=CONTROLS, clock=None) -> PlanResult:
+    from . import ompl_adapter as oa  # noqa: PLC0415  (OMPL only when planning)
+    from .optimize import Path as WPath  # noqa: PLC0415
+    from .optimize import cut_loops, shorten  # noqa: PLC0415
+    from .steering import Steering  # noqa: PLC0415
+
+    cpu0 = time.process_time()
+    cfg = _settings(scenario, planner, time_limit, seed, steps, oa.PLANNERS)
+    file, spec, name, limit, seed, steps = (cfg.file, cfg.spec, cfg.name, cfg.limit,
+                                            cfg.seed, cfg.steps)
+    out = prepare_output_dir(out_dir) if out_dir is not None else None  # fail early
+    files = {"csv": out / "trajectory.csv", "png": out / "path.png"} if out else {}
+
+    assembly = scenario.assembly
+    cs, cs_time = _control_set_stage(scenario)
+    ws_ = _world_stage(scenario, cs, limit, files=out is not None)
+    bodies, size, world, geometry = ws_.bodies, ws_.size, ws_.world, ws_.geometry
+    buffer, step, certifier, reserve_of = ws_.world.buffer, ws_.step, ws_.certifier, ws_.reserve
+    notes, startup = list(ws_.notes), ws_.startup_time
+    v, om = spec.speed_linear, spec.speed_angular
 
     t_begin = time.perf_counter()  # the time limit counts from here
+    if clock is not None:
+        clock["t_begin"] = t_begin
     deadline = t_begin + limit
-    reserve = min(RESERVE[2] * limit, RESERVE[0] + RESERVE[1] * limit + plot_estimate)
-    if animate:
-        reserve += min(ANIMATION_RESERVE[0], ANIMATION_RESERVE[1] * limit)
-    v, om = spec.speed_linear, spec.speed_angular
-    point_speed = v + om * world.radius
-    step = STEP_FRACTION * size / point_speed  # OMPL propagation step
     m = max(1, math.ceil(step / MAX_DT - 1e-9))
     dt = step / m  # CSV time step: every control switch falls on a row
     start, goal = np.asarray(spec.start, float), np.asarray(spec.goal, float)
@@ -350,13 +445,16 @@ def _plan(scenario, *, planner, time_limit, seed, steps, out_dir, progress, anim
                                 f"clearance {buffer:.3g} to an obstacle or the workspace edge",
                                 file=file, key=f"planning.{which}")
     lb = lower_bound(bodies=bodies, obstacles=spec.obstacles, start=start, goal=goal,
-                     tol_position=tol_p, tol_angle=tol_a, speed_linear=v, speed_angular=om)
+                     tol_position=tol_p, tol_angle=tol_a, speed_linear=v, speed_angular=om,
+                     workspace=spec.workspace, gates=False,
+                     deadline=t_begin + BOUND_SHARE * limit, geometry=geometry)
 
     def with_gates(lb):  # the gate part, computed once a first path exists
+        t_g = time.perf_counter() + BOUND_SHARE * limit
         g = max(gate_bound(bodies=bodies, obstacles=spec.obstacles, workspace=spec.workspace,
                            start=start, goal=goal, tol_position=tol_p, tol_angle=tol_a,
-                           speed_linear=v, speed_angular=om, axis=ax) for ax in (0, 1)) \
-            if len(spec.obstacles) else 0.0
+                           speed_linear=v, speed_angular=om, axis=ax, deadline=t_g)
+                for ax in (0, 1)) if len(spec.obstacles) else 0.0
         return dataclasses.replace(lb, gate_time=g, duration=max(lb.duration, g))
 
     common = dict(control_set=cs, seed=seed, time_limit=limit, files=files, lower_bound=lb,
@@ -371,19 +469,28 @@ def _plan(scenario, *, planner, time_limit, seed, steps, out_dir, progress, anim
                             propagations=0, stopped_by="zero-length",
                             total_time=time.perf_counter() - t_begin, **common)
         if out is not None:
-            result = write_outputs(result, scenario, out, animate=animate)
+            result = write_outputs(result, scenario, out, animate=animate, t_begin=t_begin)
         return _finish(result, t_begin, cpu0)
     if not math.isfinite(lb.duration):
         raise PlanningFailed("no path found: no path of the assembly frame's origin around the "
                              "obstacles reaches the goal (the goal is walled in), so no plan "
                              "exists", status="unreachable")
 
+    reach = no_plan(bodies, world.grown, world.inner, start, goal, tol_p, tol_a,
+                    deadline=time.perf_counter() + min(NOPLAN_MAX, NOPLAN_SHARE * limit))
+    units = getattr(scenario, "units", None)
+    unit = (units.get("length", "") if isinstance(units, dict) else "") or ""
+    if reach.reachable is False and reach.proof:
+        raise PlanningFailed(f"no plan exists: {reach.describe(unit)}; answered after "
+                             f"{time.perf_counter() - t_begin:.2f} s", status="unreachable")
+    if reach.reachable is False:
+        common["notes"] += (reach.describe(unit),)
     turns, pushes = _turns_and_pushes(cs) if cs.kind == "cone" else (np.zeros((0, 3)),
                                                                      np.zeros((0, 3)))
     steering = Steering(turns, pushes, dt, world.motion_free, contains=cs.contains,
                         scale=lambda t: csm.scale_to_speed(t, v, om), world=world,
                         control_set=cs)
-    best = [math.inf, t_begin, []]  # best duration, clock origin, anytime curve
+    best = [math.inf, t_begin, [], []]  # best duration, clock origin, curve, samples
 
     def report(phase_elapsed=None, nsteps=0):
         if progress is not None:
@@ -417,24 +524,35 @@ def _plan(scenario, *, planner, time_limit, seed, steps, out_dir, progress, anim
         def connect(x, y, th):
             return steering.steer((x, y, th), goal)
 
-        cs_map = _control_map(cs)
+        cs_map = _primitive_map(cs, turns, pushes) if controls == "primitives" else \
+            _control_map(cs)
         work = [0]  # steps used so far: propagation steps + MOVE_STEPS per shortening move
 
         def shorten_for(path, stall_moves, key):
             """Exact-steering shortening until ``stall_moves`` moves without gain, the budget or
             the deadline; the random stream is ``(seed, key)``."""
-            stop = _stop_rule(path, stall_moves, steps, work, deadline - reserve, best,
-                              progress, lambda w: report(nsteps=w))
+            stop = _stop_rule(path, stall_moves, steps, work,
+                              lambda: deadline - reserve_of.of(path), best, progress,
+                              lambda w: report(nsteps=w), certifier,
+                              lambda: deadline - reserve_of.of(path, safety=1.0))
             new, moves = shorten(path, steering, goal=goal, tol_position=tol_p, tol_angle=tol_a,
                                  size=size, rng=np.random.default_rng([seed, key]), stop=stop,
                                  pose_free=world.pose_free)
             return new, moves, stop
 
+        reserve = reserve_of([], GUESS_FACTOR * lb.duration, extra_turns=GUESS_TURNS)
+        if reserve > (1 - MIN_SEARCH_SHARE) * limit:  # the search gets a share in any case
+            common["notes"] += (
+                f"at this machine's load the certificate and files need about {reserve:.2f} s"
+                f" of the {limit:g} s limit: the run may end late (give a longer "
+                "--time-limit)",)
+            reserve = (1 - MIN_SEARCH_SHARE) * limit
         search_budget = None if steps is None else int(ROUNDS_SHARE * steps)
         t_search_end = t_begin + ROUNDS_SHARE * max(0.0, limit - reserve)
         best_path, first, stopped = None, None, "converged"
         tot_props, search_time, search_cpu, moves_total, rounds = 0, 0.0, 0.0, 0, 0
         search_duration = math.nan
+        graph = [None, None]
 
         def out_of_time(t_end):
             return time.perf_counter() >= t_end
@@ -461,6 +579,7 @@ def _plan(scenario, *, planner, time_limit, seed, steps, out_dir, progress, anim
                 return elapsed - sol_first[1] >= SEARCH_EXTRA * limit
 
             def on_search_progress(elapsed, nsteps, found):
+                _sample(best)
                 if progress is not None:
                     progress(time.perf_counter() - t_begin, limit, best[0],
                              common["lower_bound"].duration, work[0] + nsteps)
@@ -476,12 +595,15 @@ def _plan(scenario, *, planner, time_limit, seed, steps, out_dir, progress, anim
                 pruning_radius=SST_PRUNING * push_time, goal_bias=GOAL_BIAS,
                 control_attempts=CONTROL_ATTEMPTS, connect=connect,
                 connect_radius=CONNECT_RADIUS * size, done=done, progress=on_search_progress,
-                progress_interval=0.1)
+                progress_interval=PROGRESS_INTERVAL)
             cpu_s = time.process_time()
             sol = oa.solve(problem)
             search_cpu += time.process_time() - cpu_s
             search_time += time.perf_counter() - t_round
             tot_props += sol.propagations
+            if sol.graph_states is not None:
+                graph[0] = (graph[0] or 0) + sol.graph_states
+                graph[1] = (graph[1] or 0) + (sol.graph_motions or 0)
             work[0] += sol.propagations
             if first is None and sol.first_solution_time is not None:
                 first = (t_round - t_begin) + sol.first_solution_time
@@ -508,6 +630,10 @@ def _plan(scenario, *, planner, time_limit, seed, steps, out_dir, progress, anim
                 best_path, stopped = path, sol.stopped_by
                 break
             path, moves, stop = shorten_for(path, ROUND_STALL, rnd)
+            loop_stop = _clock_stop(lambda path=path: deadline - reserve_of.of(path, 1.0))
+            cut_loops(path, steering, stop=loop_stop)  # loops go while there is time
+            if loop_stop.fired and stop.why == "converged":
+                stop.why = "time"  # the clock shaped this path: it may differ elsewhere
             moves_total += moves
             if best_path is None or path.duration < best_path.duration - 1e-12:
                 best_path = path
@@ -517,23 +643,33 @@ def _plan(scenario, *, planner, time_limit, seed, steps, out_dir, progress, anim
                 break
         if best_path is None:
             raise PlanningFailed(
-                f"no path found by {name} within the time limit ({limit:g} s, "
-                f"{tot_props} propagation steps; closest approach {sol.closest:.4g} "
-                f"against a tolerance of {tol_p:g}); try a longer --time-limit, another "
-                f"--planner or --seed", status=sol.status)
+                f"no path found by {name} within the time limit ({limit:g} s: "
+                f"{time.perf_counter() - t_begin:.2f} s used, {search_time:.2f} s of search "
+                f"after the bound and the free-space search, {reserve:.2f} s kept for the "
+                f"certificate and files; {tot_props} propagation steps; closest approach "
+                f"{sol.closest:.4g} "
+                f"against a tolerance of {tol_p:g}; {reach.describe(unit)}); try a longer "
+                "--time-limit, another --planner or --seed", status=sol.status)
         if shortening and stopped not in ("time", "budget"):  # polish the best path
             best_path, moves, stop = shorten_for(best_path, STALL_MOVES, MAX_ROUNDS)
             moves_total += moves
             stopped = stop.why
+        if shortening:  # full turns the path does not need never survive (issue 22)
+            loop_stop = _clock_stop(lambda: deadline - reserve_of.of(best_path, 1.0))
+            cut_loops(best_path, steering, stop=loop_stop)
+            if loop_stop.fired:
+                stopped = "time"
         segs = best_path.segments()
         twists = np.array([tw for tw, _ in segs], float).reshape(-1, 3)
         durations = np.array([t for _, t in segs], float)
         stats = dict(planner=name, binding=sol.binding, planning_time=time.perf_counter() -
                      t_begin, first=first, props=tot_props, search_time=search_time,
                      moves=moves_total, stopped=stopped, search_duration=search_duration,
-                     search_cpu=search_cpu, rounds=rounds)
+                     search_cpu=search_cpu, rounds=rounds, graph=tuple(graph))
 
-    traj, cert = certify(assembly, start, twists, durations, dt)
+    traj, cert = certify(assembly, start, twists, durations, dt, certifier,
+                         deadline - reserve_of([], traj_duration(durations), safety=1.0)
+                         + reserve_of.fixed if cs.kind == "cone" else None)
     _check_result(traj, world, goal, tol_p, tol_a)
     _improve(best, traj.duration)
     result = PlanResult(trajectory=traj, planner=stats["planner"], binding=stats["binding"],
@@ -543,29 +679,56 @@ def _plan(scenario, *, planner, time_limit, seed, steps, out_dir, progress, anim
                         search_duration=stats["search_duration"], moves=stats["moves"],
                         search_cpu_time=stats["search_cpu"], rounds=stats.get("rounds", 0),
                         loops=count_loops(traj), certificate=cert.summary(),
-                        cost_progress=tuple(best[2]), **common)
+                        cost_progress=tuple(best[2]),
+                        graph_states=stats.get("graph", (None, None))[0],
+                        graph_motions=stats.get("graph", (None, None))[1], **common)
+    _sample(best)
     if out is not None:
-        result = write_outputs(result, scenario, out, animate=animate)
-    return _finish(result, t_begin, cpu0)
+        result = write_outputs(result, scenario, out, animate=animate, t_begin=t_begin)
+    _sample(best, final=True, at=result.total_time or None)
+    return _finish(dataclasses.replace(result, progress_samples=tuple(best[3])), t_begin,
+                   cpu0)
 
 
 def _improve(best: list, duration: float) -> None:
-    """Record a better path: ``best = [duration, clock origin, [(elapsed, duration), ...]]``
-    (the anytime curve the benchmark stores as OMPL's ``progress``)."""
+    """Record a better path: ``best = [duration, clock origin, [(elapsed, duration), ...],
+    samples]`` (the anytime curve), and take the due progress samples (:func:`_sample`)."""
     if duration < best[0] - 1e-12:
         best[0] = duration
         best[2].append((time.perf_counter() - best[1], float(duration)))
+    _sample(best)
 
 
-def _stop_rule(path, stall_moves, steps, work, t_end, best, progress, report):
+def _sample(best: list, final: bool = False, at: float | None = None) -> None:
+    """Progress samples at fixed times ``k * PROGRESS_INTERVAL`` (the best duration known
+    then; each due time taken once, at the first call after it), and one at the end (``at``:
+    the timed part's end when an animation followed it)."""
+    if len(best) < 4:
+        return
+    now = time.perf_counter() - best[1] if at is None else at
+    samples = best[3]
+    k = len(samples)
+    while k * PROGRESS_INTERVAL <= now:
+        samples.append((round(k * PROGRESS_INTERVAL, 6), float(best[0])))
+        k += 1
+    if final and (not samples or samples[-1][0] < now):
+        samples.append((now, float(best[0])))
+
+
+def _stop_rule(path, stall_moves, steps, work, t_end, best, progress, report,
+               certifier=None, hard_end=None):
     """The shortening's stop rule: ``stall_moves`` moves without gain ('converged'), the step
-    budget ('budget': ``MOVE_STEPS`` per move) or the clock ('time'); ``.why`` says which."""
-    state = {"stall": 0, "d": path.duration, "last": time.perf_counter(), "moves": 0}
+    budget ('budget': ``MOVE_STEPS`` per move) or the clock ('time': ``t_end()``, the deadline
+    less the reserve the current path needs, asked again at each gain); ``.why`` says
+    which."""
+    state = {"stall": 0, "d": path.duration, "last": time.perf_counter(), "moves": 0,
+             "end": t_end()}
 
     def stop(moves):
         d = path.duration
         if d < state["d"] - 1e-12:
             state["stall"], state["d"] = 0, d
+            state["end"] = t_end()  # the reserve follows the path (fewer segments, less)
         else:
             state["stall"] += 1
         work[0] += (moves - state["moves"]) * MOVE_STEPS
@@ -580,12 +743,107 @@ def _stop_rule(path, stall_moves, steps, work, t_end, best, progress, report):
         if steps is not None and work[0] >= steps:
             stop.why = "budget"
             return True
-        if time.perf_counter() >= t_end:
+        if time.perf_counter() >= state["end"]:
+            # a burst of moves first (cheap: shortcuts replace the search's many twists by a
+            # few steering words), then pay the reserve off: check one unchecked direction of
+            # the path, and go on if the clock still allows (the path is the same either way)
+            tw = [t for t, _ in path.segments()]
+            state["late"] = state.get("late", 0) + 1
+            if (certifier is not None and state["late"] <= PAYOFF_MOVES
+                    and state["stall"] < PAYOFF_MOVES and sum(certifier.pending(tw)) > 1
+                    and time.perf_counter() < hard_end()):
+                return False
+            if certifier is not None and any(certifier.pending(tw)):
+                certifier.add(tw, limit=1, fast=True)
+                state["end"] = t_end()
+                if time.perf_counter() < state["end"]:
+                    return False
             stop.why = "time"
             return True
         return False
 
+    hard_end = hard_end or t_end
     stop.why = ""
+    return stop
+
+
+@dataclass(frozen=True)
+class Reserve:
+    """The time the end of a run needs (certificate, collision re-check, figure, files),
+    measured on this map at start-up (issue 22). The certificate's part is what the run's
+    :class:`Certifier` has not checked yet, at its measured cost per direction with the
+    decision-rule LP (the check the end falls back to when the paper's LPs would not fit)."""
+
+    certifier: Certifier
+    check: float
+    """Seconds of the final re-check per propagation step of path duration."""
+    figure: float
+    """Seconds to draw ``path.png`` with this map's obstacles (0 without files)."""
+    fixed: float
+    step: float
+
+    def __call__(self, twists, duration: float, extra_turns: int = 0,
+                 safety: float = RESERVE_SAFETY) -> float:
+        """Seconds for a path of ``twists`` lasting ``duration`` (plus ``extra_turns``
+        unchecked turning directions: a path not found yet), ``safety`` times the measure."""
+        d = duration if math.isfinite(duration) else 0.0
+        c = self.certifier
+        cert = c.seconds(twists) + extra_turns * (c.fast_cost or c.turn_cost)
+        return safety * (cert + d / self.step * self.check + self.figure) + self.fixed
+
+    def of(self, path, safety: float = RESERVE_SAFETY) -> float:
+        """The reserve of a :class:`stable_transport.planners.optimize.Path`."""
+        return self([tw for tw, _ in path.segments()], path.duration, safety=safety)
+
+    @classmethod
+    def measure(cls, scenario, cs, world, step: float, limit: float, *, files: bool,
+                certifier: Certifier) -> Reserve:
+        """Time one certificate (a full-speed turning generator and a translation: the words
+        of the steering use them), one step's re-check and (with ``files``) the map's
+        figure."""
+        spec = scenario.planning
+        start = np.asarray(spec.start, float)
+        gens = cs.turning_generators() if cs.kind == "cone" else np.zeros((0, 3))
+        if len(gens) == 0:
+            gens = cs.generators
+        tw = csm.scale_to_speed(np.atleast_2d(gens)[:1], cs.speed_linear, cs.speed_angular)
+        if cs.kind == "cone":
+            tw = np.vstack([tw, csm.scale_to_speed(cs.translations(1), cs.speed_linear,
+                                                   cs.speed_angular)])
+        certifier.add(tw)
+        if len(gens) > 1 and cs.kind == "cone":  # the decision-rule LP's cost, on another
+            certifier.add(csm.scale_to_speed(np.atleast_2d(gens)[1:2], cs.speed_linear,
+                                             cs.speed_angular), fast=True)
+        t0 = time.perf_counter()
+        world.motion_clear(start, tw[-1], 4 * step)
+        t_check = (time.perf_counter() - t0) / 4
+        t_fig = 0.0
+        if files:
+            import io  # noqa: PLC0415
+
+            from .plotting import plot_path  # noqa: PLC0415
+            from .plotting import warm_up as warm_plots  # noqa: PLC0415
+
+            warm_plots()  # matplotlib's import and font set-up are start-up, not the figure
+            t0 = time.perf_counter()
+            plot_path(io.BytesIO(), workspace=spec.workspace, obstacles=spec.obstacles,
+                      bodies=world.bodies, start=spec.start, goal=spec.goal,
+                      poses=np.array([start, spec.goal]), title="x",
+                      goal_tolerance=spec.goal_tolerance_position)
+            t_fig = time.perf_counter() - t0
+        return cls(certifier=certifier, check=t_check, figure=t_fig,
+                   fixed=RESERVE_FIXED[0] + RESERVE_FIXED[1] * limit, step=step)
+
+
+def _clock_stop(end):
+    """``stop()`` for :func:`stable_transport.planners.optimize.cut_loops`: True once the
+    clock passes ``end()``; ``.fired`` remembers it (the run is then clock-dependent)."""
+    def stop():
+        if time.perf_counter() >= end():
+            stop.fired = True
+        return stop.fired
+
+    stop.fired = False
     return stop
 
 
@@ -597,19 +855,136 @@ def _end(pose, link):
 
 
 def _finish(result: PlanResult, t_begin: float, cpu0: float) -> PlanResult:
-    return dataclasses.replace(result, total_time=time.perf_counter() - t_begin,
-                               cpu_time=time.process_time() - cpu0)
+    """The timed part's wall time (already set when an animation followed it) and CPU time."""
+    total = result.total_time if result.total_time > 0 else time.perf_counter() - t_begin
+    return dataclasses.replace(result, total_time=total, cpu_time=time.process_time() - cpu0)
 
 
-def certify(assembly, start, twists, durations, dt) -> tuple[Trajectory, object]:
+def traj_duration(durations) -> float:
+    return float(np.sum(durations)) if len(durations) else 0.0
+
+
+def _direction_keys(twists) -> list:
+    """One hashable key per twist: its unit vector rounded to 1e-12. The label and margin of a
+    twist depend on its direction only (a positive multiple is the same push, slower or
+    faster), so one check per key serves every twist of that direction."""
+    t = np.atleast_2d(np.asarray(twists, float)).reshape(-1, 3)
+    n = np.linalg.norm(t, axis=1, keepdims=True)
+    unit = np.round(t / np.where(n > 0, n, 1.0), 12) + 0.0
+    return [tuple(map(float, u)) for u in unit]
+
+
+class Certifier:
+    """The independent re-labelling of a run's twists (:func:`stable_transport.labels.certify`),
+    once per direction and remembered for the run, so that the reserve kept for the final
+    certificate is what is still unchecked (issue 22) and can be paid off before the end."""
+
+    def __init__(self, assembly):
+        self.assembly = assembly
+        self.known: dict = {}
+        self.checks: list = []
+        self.notes: list = []
+        self.lp_solves = 0
+        self.turn_cost = 0.0
+        """Seconds per turning direction, the largest measured so far."""
+        self.move_cost = 0.0
+        """Seconds per translation direction, the largest measured so far."""
+        self.fast_cost = 0.0
+        """Seconds per turning direction with the decision-rule LP (``add(fast=True)``)."""
+
+    def pending(self, twists) -> tuple[int, int]:
+        """Unchecked ``(turning, translation)`` directions among ``twists``."""
+        seen, turn, move = set(), 0, 0
+        for k in _direction_keys(twists):
+            if k in self.known or k in seen:
+                continue
+            seen.add(k)
+            if abs(k[2]) > 0:
+                turn += 1
+            else:
+                move += 1
+        return turn, move
+
+    def seconds(self, twists, fast: bool = True) -> float:
+        """Time to check what is unchecked in ``twists`` (``fast``: with the decision-rule LP,
+        the check the end of a run falls back to)."""
+        turn, move = self.pending(twists)
+        return turn * (self.fast_cost if fast and self.fast_cost else self.turn_cost) \
+            + move * self.move_cost
+
+    def add(self, twists, limit: int | None = None, fast: bool = False) -> None:
+        """Check the unchecked directions of ``twists`` (at most ``limit`` of them): the
+        paper's LPs, or with ``fast`` the decision-rule LP for rotations (sufficient for P,
+        about ten times cheaper; a rotation it cannot prove gets the paper's LPs)."""
+        from stable_transport.labels import certify as recheck  # noqa: PLC0415
+
+        t = np.atleast_2d(np.asarray(twists, float)).reshape(-1, 3)
+        keys, todo, rows = _direction_keys(t), set(), []
+        for k, row in zip(keys, t, strict=True):
+            if k not in self.known and k not in todo:
+                todo.add(k)
+                rows.append(row)
+        rows = rows[:limit] if limit is not None else rows
+        for kind in (True, False):  # turning twists, then translations (their costs differ)
+            batch = [r for r in rows if (abs(r[2]) > 0) == kind]
+            if not batch:
+                continue
+            quick = fast and kind
+            t0 = time.perf_counter()
+            cert = recheck(self.assembly, np.array(batch), max_lps=0 if quick else None)
+            cost = (time.perf_counter() - t0) / len(batch)
+            if quick:
+                self.fast_cost = max(self.fast_cost, cost)
+            elif kind:
+                self.turn_cost = max(self.turn_cost, cost)
+            else:
+                self.move_cost = max(self.move_cost, cost)
+            self._keep(cert, batch)
+            if quick:  # what the sufficient test did not prove: the paper's LPs
+                again = [r for r, k in zip(batch, _direction_keys(batch), strict=True)
+                         if self.known[k][0] != "P"]
+                if again:
+                    for k in _direction_keys(again):
+                        del self.known[k]
+                    self._keep(recheck(self.assembly, np.array(again)), again)
+
+    def _keep(self, cert, batch) -> None:
+        if cert.check not in self.checks:
+            self.checks.append(cert.check)
+        if cert.note and cert.note not in self.notes:
+            self.notes.append(cert.note)
+        self.lp_solves += int(cert.lp_solves)
+        for k, lab, flab, mar in zip(_direction_keys(batch), cert.labels, cert.facet_labels,
+                                     cert.margins, strict=True):
+            self.known[k] = (str(lab), str(flab), float(mar))
+
+    def certificate(self, twists, deadline: float | None = None):
+        """The :class:`stable_transport.labels.Certificate` of ``twists`` (checking what is
+        still unchecked: with the paper's LPs when they fit before ``deadline``, else with the
+        decision-rule LP)."""
+        from stable_transport.labels import Certificate  # noqa: PLC0415
+
+        t = np.atleast_2d(np.asarray(twists, float)).reshape(-1, 3)
+        fast = deadline is not None and (time.perf_counter() + RESERVE_SAFETY
+                                         * self.seconds(t, fast=False) > deadline)
+        self.add(t, fast=fast)
+        got = [self.known[k] for k in _direction_keys(t)]
+        return Certificate(twists=t, labels=np.array([g[0] for g in got], dtype="<U1"),
+                           facet_labels=np.array([g[1] for g in got], dtype="<U1"),
+                           margins=np.array([g[2] for g in got], float),
+                           check="; ".join(self.checks) or "none (no segments)",
+                           lp_solves=self.lp_solves, note="; ".join(self.notes))
+
+
+def certify(assembly, start, twists, durations, dt, certifier: Certifier | None = None,
+            deadline: float | None = None) -> tuple[Trajectory, object]:
     """Re-label every segment's twist, with the facets and with an independent check
     (:func:`stable_transport.labels.certify`: the paper's LPs over all corner combinations
-    when 8^n allows, else one facet-free decision-rule LP per twist). Any disagreement or a
-    twist that is not P fails the plan; returns the trajectory and the certificate."""
-    from stable_transport.labels import certify as recheck  # noqa: PLC0415
-
-    twists = np.atleast_2d(np.asarray(twists, float))
-    cert = recheck(assembly, twists)
+    when 8^n allows, else one facet-free decision-rule LP per twist), once per direction
+    (:class:`Certifier`). Any disagreement or a twist that is not P fails the plan; returns
+    the trajectory and the certificate."""
+    twists = np.atleast_2d(np.asarray(twists, float)).reshape(-1, 3)
+    cert = (certifier or Certifier(assembly)).certificate(twists, deadline)
     traj = Trajectory(start=start, twists=twists, durations=np.asarray(durations, float),
                       labels=np.asarray(cert.facet_labels), margins=np.asarray(cert.margins),
                       dt=dt)
@@ -661,15 +1036,18 @@ def _plan_line(cs, world, start, goal, tol_p, tol_a, dt):
     return (tw[None], np.array([dur])), None
 
 
-def write_outputs(result: PlanResult, scenario, out: Path, *, animate: bool = False
-                  ) -> PlanResult:
+def write_outputs(result: PlanResult, scenario, out: Path, *, animate: bool = False,
+                  t_begin: float | None = None) -> PlanResult:
     """``trajectory.csv`` and ``path.png`` (with ``animate`` also ``path.gif`` and the
     self-contained ``path.html``), moved into ``out`` as one set
     (:func:`stable_transport.outputs.output_set`). A zero-length plan has no CSV (there is no
-    segment to write), only the figure. Returns ``result`` with the animation's note."""
+    segment to write), only the figure. Returns ``result`` with the animation's note. With
+    ``t_begin`` the timed part (``total_time``) ends after ``path.png``: the animation is
+    drawn after it (issue 19: it neither counts against the limit nor shortens the search)."""
     from .plotting import plot_path  # noqa: PLC0415
 
     notes = ()
+    timed = {}
     spec = scenario.planning
     traj = result.trajectory
     with output_set(out, PLAN_FILES) as stage:
@@ -685,17 +1063,22 @@ def write_outputs(result: PlanResult, scenario, out: Path, *, animate: bool = Fa
                   poses=poses, footprints=traj.segment_starts(),
                   title=f"{scenario.name}: {result.planner}, {traj.duration:.1f} s",
                   goal_tolerance=spec.goal_tolerance_position)
+        if t_begin is not None:  # the timed part ends here: the animation is not planning
+            timed = {"total_time": time.perf_counter() - t_begin}
         if animate and traj.n_segments:
             from .animation import write_path_gif, write_path_html  # noqa: PLC0415
+
+            t_anim = time.perf_counter()
 
             gif = write_path_gif(stage / "path.gif", traj, scenario)
             html = write_path_html(stage / "path.html", traj, scenario)
             result.files["gif"], result.files["html"] = out / "path.gif", out / "path.html"
             notes = (f"animation: {gif.frames} frames, {gif.bytes / 1024:.0f} KiB GIF; "
-                     f"{html.bytes / 1024:.0f} KiB HTML",)
+                     f"{html.bytes / 1024:.0f} KiB HTML, drawn in "
+                     f"{time.perf_counter() - t_anim:.2f} s after the timed part",)
     if not traj.n_segments:
         result.files.pop("csv", None)
-    return dataclasses.replace(result, notes=result.notes + notes)
+    return dataclasses.replace(result, notes=result.notes + notes, **timed)
 
 
 def _num(x):
@@ -722,9 +1105,16 @@ def _ended(result: PlanResult) -> str:
     return "converged" if result.stopped_by == "converged" else f"stopped by {result.stopped_by}"
 
 
-def summary(result: PlanResult) -> str:
+def _u(unit: str) -> str:
+    return f" {unit}" if unit else ""
+
+
+def summary(result: PlanResult, length_unit: str = "") -> str:
+    """The ``plan`` summary; ``length_unit`` (the scenario's ``units.length``) names the unit
+    of the lengths (durations and times are seconds, angles degrees)."""
     t, cs = result.trajectory, result.control_set
-    rt = ", ".join("inf" if math.isinf(r) else f"{r:.4g}" for r in cs.min_turning_radius)
+    rt = ", ".join("inf" if math.isinf(r) else f"{r:.4g}" for r in cs.min_turning_radius) \
+        + _u(length_unit)
     lb = result.lower_bound
     if result.stopped_by == "zero-length":
         lines = ["found: yes (zero-length plan: the start is already within the goal tolerance;"
@@ -734,7 +1124,7 @@ def summary(result: PlanResult) -> str:
             f"found: yes ({result.planner}, {result.binding})",
             f"duration: {t.duration:.3f} s"
             + (f" (lower bound {lb.duration:.3f} s, ratio {result.ratio:.3f})" if lb else ""),
-            f"length: {t.length:.4g}",
+            f"length: {t.length:.4g}{_u(length_unit)}",
             f"control switches: {t.switches} ({t.n_segments} segments)"
             + (f", {result.loops} full loop(s)" if result.loops else ", no loops"),
             f"planning time: {result.total_time:.2f} s of the {result.time_limit:g} s limit "
@@ -747,7 +1137,7 @@ def summary(result: PlanResult) -> str:
             f"start-up: control set {result.control_set_time:.2f} s, kernels and modules "
             f"{result.startup_time:.2f} s (not counted against the limit)",
             f"reproducibility: {_reproducibility(result)}",
-            f"minimum margin: {t.min_margin:.4g} (every segment labelled P)",
+            f"minimum margin: {t.min_margin:.4g} (dimensionless; every segment labelled P)",
             f"certificate: {result.certificate}",
         ]
     k = len(cs.generators)
@@ -761,9 +1151,22 @@ def summary(result: PlanResult) -> str:
     return "\n".join(lines)
 
 
-def as_json(result: PlanResult) -> dict:
-    """The ``plan --json`` object (non-finite numbers as null)."""
+JSON_UNITS = {"duration": "s", "lower_bound": "s", "ratio": "1", "length": "{length}",
+              "min_margin": "1", "time_limit": "s", "planning_time": "s", "search_time": "s",
+              "first_solution_time": "s", "search_duration": "s", "control_set_time": "s",
+              "startup_time": "s", "cpu_time": "s", "propagations": "steps",
+              "moves": "moves", "steps": "steps", "segments": "1", "switches": "1",
+              "loops": "full turns", "graph_states": "states", "graph_motions": "motions"}
+"""The unit of every number of ``plan --json`` (its ``units`` object; ``{length}`` is the
+scenario's ``units.length``; "1": a pure number)."""
+
+
+def as_json(result: PlanResult, length_unit: str = "") -> dict:
+    """The ``plan --json`` object (non-finite numbers as null; ``units`` names each number's
+    unit, issue 19)."""
     t, lb = result.trajectory, result.lower_bound
+    units = {k: (length_unit or "length unit of the scenario") if v == "{length}" else v
+             for k, v in JSON_UNITS.items()}
     return {
         "found": True, "planner": result.planner, "binding": result.binding,
         "duration": _num(t.duration), "lower_bound": _num(lb.duration if lb else None),
@@ -778,7 +1181,9 @@ def as_json(result: PlanResult) -> dict:
         "control_set_time": _num(result.control_set_time),
         "startup_time": _num(result.startup_time), "cpu_time": _num(result.cpu_time),
         "certificate": result.certificate or None,
+        "graph_states": result.graph_states, "graph_motions": result.graph_motions,
         "files": {k: str(v) for k, v in result.files.items()},
+        "units": units,
     }
 
 
@@ -831,10 +1236,14 @@ def run_plan_cli(args) -> int:
         bar.close()
         status, message = exit_status(err)
         if want_json and isinstance(err, PlanningFailed):
-            print(dumps({"found": False, "status": str(err.status), "message": str(err)}))
+            print(dumps({"found": False, "status": str(err.status), "message": str(err),
+                         "planning_time": _num(getattr(err, "planning_time", None)),
+                         "units": {"planning_time": "s"}}))
         prefix = "found: no\n" if isinstance(err, PlanningFailed) and not want_json else ""
         print(prefix + message, file=sys.stderr)
         return status
     bar.close()
-    print(dumps(as_json(result)) if want_json else summary(result))
+    units = getattr(scenario, "units", None)
+    unit = (units.get("length", "") if isinstance(units, dict) else "") or ""
+    print(dumps(as_json(result, unit)) if want_json else summary(result, unit))
     return 0

@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+from matplotlib.collections import PolyCollection
 from matplotlib.patches import Circle, Rectangle
 from matplotlib.patches import Polygon as MplPolygon
 
@@ -37,11 +38,12 @@ def warm_up() -> None:
 
 def plot_path(path, *, workspace, obstacles, bodies, start, goal, poses=None,
               footprints=None, title: str = "", goal_tolerance: float | None = None) -> Path:
-    """Write the path figure (:func:`path_figure`) to ``path`` (PNG) and return it."""
+    """Write the path figure (:func:`path_figure`) to ``path`` (PNG) and return it; ``path``
+    may be a binary file object (the planner's start-up measure of the figure's cost)."""
     fig = path_figure(workspace=workspace, obstacles=obstacles, bodies=bodies, start=start,
                       goal=goal, poses=poses, footprints=footprints, title=title,
                       goal_tolerance=goal_tolerance)
-    out = Path(path)
+    out = path if hasattr(path, "write") else Path(path)
     fig.savefig(out, dpi=110, bbox_inches="tight", format="png", metadata={"Software": None})
     return out
 
@@ -59,9 +61,9 @@ def path_figure(*, workspace, obstacles, bodies, start, goal, poses=None, footpr
                               if ws[1, 0] > ws[0, 0] else 8))
     ax = fig.subplots()
     ax.add_patch(Rectangle(ws[0], *(ws[1] - ws[0]), fill=False, lw=1.5, edgecolor="k"))
-    for o in obstacles:
-        ax.add_patch(MplPolygon(np.asarray(o), closed=True, facecolor="0.6",
-                                edgecolor="0.2", zorder=1))
+    if len(obstacles):  # one collection: drawing cost stays small on maps of many obstacles
+        ax.add_collection(PolyCollection([np.asarray(o, float) for o in obstacles],
+                                         facecolors="0.6", edgecolors="0.2", zorder=1))
     if poses is not None and len(poses):
         poses = np.asarray(poses)
         if footprints is None:
