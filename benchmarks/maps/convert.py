@@ -337,18 +337,24 @@ def _without_holes(p: Polygon, depth: int = 0) -> list[Polygon]:
 
 
 def _clean_ring(p: Polygon, tol: float) -> np.ndarray:
-    """The exterior's vertices (no repeat, collinear ones dropped), counter-clockwise."""
+    """The exterior's vertices (no repeat, collinear ones dropped), counter-clockwise.
+
+    One vertex is dropped at a time and judged against its current neighbours: judging every
+    vertex against the original ring would drop both copies of a repeat, and with them a
+    corner of the polygon."""
     p = shapely.orient_polygons(p) if hasattr(shapely, "orient_polygons") else \
         shapely.geometry.polygon.orient(p)
     ring = np.asarray(p.exterior.coords)[:-1]
-    keep = []
-    n = len(ring)
-    for i in range(n):
-        a, b, c = ring[i - 1], ring[i], ring[(i + 1) % n]
-        cross = (b[0] - a[0]) * (c[1] - b[1]) - (b[1] - a[1]) * (c[0] - b[0])
-        if abs(cross) > 1e-12 * max(1.0, tol) ** 2 and np.hypot(*(b - a)) > 1e-9:
-            keep.append(b)
-    return np.array(keep)
+    thr = 1e-12 * max(1.0, tol) ** 2
+    while len(ring) >= 3:
+        prev, nxt = np.roll(ring, 1, axis=0), np.roll(ring, -1, axis=0)
+        cross = ((ring[:, 0] - prev[:, 0]) * (nxt[:, 1] - ring[:, 1])
+                 - (ring[:, 1] - prev[:, 1]) * (nxt[:, 0] - ring[:, 0]))
+        bad = (np.hypot(*(ring - prev).T) <= 1e-9) | (np.abs(cross) <= thr)
+        if not bad.any():
+            break
+        ring = np.delete(ring, int(np.flatnonzero(bad)[0]), axis=0)
+    return ring
 
 
 def _dedupe(ring: np.ndarray) -> np.ndarray:
@@ -361,10 +367,12 @@ def _dedupe(ring: np.ndarray) -> np.ndarray:
         cross = ((ring[:, 0] - prev[:, 0]) * (nxt[:, 1] - ring[:, 1])
                  - (ring[:, 1] - prev[:, 1]) * (nxt[:, 0] - ring[:, 0]))
         same = np.all(ring == prev, axis=1)
-        bad = same | (cross == 0)
-        if not bad.any():
+        if same.any():  # repeats first: the vertex before a repeat also has cross == 0
+            ring = ring[~same]
+            continue
+        if not np.any(cross == 0):
             return ring
-        ring = ring[~bad]
+        ring = np.delete(ring, int(np.flatnonzero(cross == 0)[0]), axis=0)
 
 
 def obstacles_for(g, workspace, *, tol: float, max_vertices: int = 200) -> list[np.ndarray]:
@@ -396,8 +404,7 @@ def obstacles_for(g, workspace, *, tol: float, max_vertices: int = 200) -> list[
         for grow in (0.01, 0.02, 0.04):
             grown = p.buffer(grow, join_style="mitre", mitre_limit=1.5).simplify(grow * 0.4)
             ring = _dedupe(np.round(_clean_ring(grown, tol), 2))
-            q = Polygon(ring)
-            if len(ring) >= 3 and q.is_valid and q.buffer(1e-9).covers(p):
+            if len(ring) >= 3 and (q := Polygon(ring)).is_valid and q.buffer(1e-9).covers(p):
                 break
         else:
             raise ValueError("could not round an obstacle outward")
