@@ -144,10 +144,13 @@ def result_progress(result) -> list[tuple[float, float | None]]:
     else :func:`fixed_interval_progress` of its improvements (:func:`result_cost_progress`)
     to the end of planning."""
     own = getattr(result, "progress_samples", None)
-    if own:
-        return [(float(t), None if c is None or not math.isfinite(float(c)) else float(c))
-                for t, c in own]
-    return fixed_interval_progress(result_cost_progress(result), float(result.planning_time))
+    end = float(result.planning_time)
+    if own:  # the planner's samples (they may run past the timed part: the outputs), on the
+        # grid of the run's own time, as OMPL's thread sees them
+        curve = [(float(t), float(c)) for t, c in own
+                 if c is not None and math.isfinite(float(c)) and float(t) <= end + 1e-12]
+        return fixed_interval_progress(curve + result_cost_progress(result)[-1:], end)
+    return fixed_interval_progress(result_cost_progress(result), end)
 
 
 def _graph_size(result, name: str) -> int | None:

@@ -210,14 +210,16 @@ def test_graph_size_and_planner_samples_are_written_when_the_planner_reports_the
     cases = {"reported": Reported(base, graph_states=822, graph_motions=820,
                                   progress_samples=((0.05, None), (0.1, 5.0))),
              "none": Reported(base, graph_states=None, graph_motions=None),
-             "absent": dataclasses.replace(base)}
+             "absent": dataclasses.replace(base, graph_states=None, graph_motions=None,
+                                           progress_samples=())}
     got = {}
     for key, result in cases.items():
         monkeypatch.setattr(pp, "plan", lambda *a, _r=result, **k: _r)
         got[key] = bm.run_once(case, "sst", time_limit=60, seed=1, steps=300)
     rep = got["reported"]
     assert (rep.properties["graph states"], rep.properties["graph motions"]) == (822, 820)
-    assert [(s["time"], s["best cost"]) for s in rep.progress] == [(0.05, None), (0.1, 5.0)]
+    grid = [(s["time"], s["best cost"]) for s in rep.progress]
+    assert grid[:2] == [(0.05, None), (0.1, 5.0)]  # the planner's own samples, on the grid
     for key in ("none", "absent"):
         props = got[key].properties
         assert props["graph states"] is None and props["graph motions"] is None
