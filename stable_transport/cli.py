@@ -221,6 +221,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="worker processes of the embedded cluster (default: one per core)")
     p.add_argument("--resume", action="store_true",
                    help="keep the rows already in DIR/sweep.csv and evaluate the rest")
+    p.add_argument("--dashboard", action="store_true",
+                   help="give the embedded cluster Dask's dashboard, on 127.0.0.1 (readable "
+                        "by anyone on this machine while the sweep runs)")
     p.set_defaults(run=cmd_sweep)
     parser.commands = sub.choices  # name -> sub-parser, for one-line errors from main()
     return parser

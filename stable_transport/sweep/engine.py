@@ -54,7 +54,30 @@ benchmarks/bench_sweep.py and a 2-worker cluster left idle:
   2-worker cluster burnt 13% of a core with the defaults, 4% with these (on 2 cores the
   difference is taken from the variants).
 
-The dashboard port is any free one (``:0``), not 8787, which another cluster may hold."""
+No dashboard unless asked for (``dashboard=True``, ``sweep --dashboard``): then on 127.0.0.1,
+any free port (``:0``), not 8787, which another cluster may hold."""
+
+NO_HTTP_ROUTES = {"distributed.scheduler.http.routes": [],
+                  "distributed.worker.http.routes": []}
+"""Without a dashboard: Dask's scheduler and workers still start an HTTP server (on
+127.0.0.1, any free port), which then has no pages at all (not the worker and task listings,
+logs and metrics it serves by default)."""
+
+
+def embedded_security():
+    """The embedded cluster's credentials (issue 20, High-5): TLS with a key pair and a
+    self-signed CA made for this run only (``distributed.security.Security.temporary``), kept
+    in this process's memory and handed to the worker processes through their spawn pipes.
+    The scheduler, the nannies and the workers accept only peers that present a certificate of
+    that CA (TLS both ways), so another local user, who can reach 127.0.0.1 but never sees the
+    key, can neither submit nor ``run`` anything."""
+    try:
+        from distributed.security import Security
+
+        return Security.temporary()
+    except ImportError as exc:  # cryptography is a dependency: a broken installation
+        raise StableTransportError(f"the embedded Dask cluster needs TLS credentials and "
+                                   f"cannot make them ({exc}); pip install cryptography") from None
 
 try:
     from distributed.diagnostics.plugin import WorkerPlugin
@@ -128,12 +151,17 @@ def _probe(metrics=None) -> int:
 
 @contextlib.contextmanager
 def dask_client(scheduler: str | None = None, workers: int | None = None,
-                metrics=MODEL_METRICS):
+                metrics=MODEL_METRICS, *, security=None, dashboard: bool = False):
     """A ``distributed.Client`` on ``scheduler`` (an address such as ``tcp://host:8786``) or on
     an embedded ``LocalCluster`` of ``workers`` processes; closed (with its cluster) on exit,
-    whatever happens, with SIGINT held off while closing. Every worker is warmed up for the
-    sweep's ``metrics`` before the client is handed out (:class:`WorkerSetup` on the embedded
-    cluster, :func:`_probe` on an existing one's current workers)."""
+    whatever happens, with SIGINT held off while closing. The embedded cluster speaks TLS
+    with this run's own credentials (:func:`embedded_security`) and has a dashboard (on
+    127.0.0.1) only when ``dashboard`` is true; ``security`` (a ``distributed.Security``)
+    is how the client authenticates to ``scheduler`` (default: Dask's configuration,
+    ``distributed.comm.tls.*``; see docs/sweeps.md, "Securing --scheduler"). Every worker
+    is warmed up for the sweep's ``metrics`` before the client is handed out
+    (:class:`WorkerSetup` on the embedded cluster, :func:`_probe` on an existing one's current
+    workers)."""
     import dask
     from distributed import Client, LocalCluster
 
@@ -142,7 +170,7 @@ def dask_client(scheduler: str | None = None, workers: int | None = None,
         try:
             if scheduler:
                 try:
-                    client = Client(scheduler, timeout=CONNECT_TIMEOUT)
+                    client = Client(scheduler, timeout=CONNECT_TIMEOUT, security=security)
                 except (OSError, TimeoutError, ValueError, TypeError) as exc:
                     raise UsageError(f"cannot reach a Dask scheduler at {scheduler} "
                                      f"({type(exc).__name__}: {exc}); start one with 'dask "
@@ -157,9 +185,16 @@ def dask_client(scheduler: str | None = None, workers: int | None = None,
             else:
                 n = default_workers() if workers is None else int(workers)
                 try:
-                    with dask.config.set(EMBEDDED_CONFIG):  # the nannies hand it on
+                    credentials = embedded_security()
+                    config = dict(EMBEDDED_CONFIG)
+                    if not dashboard:  # the HTTP server Dask always starts serves nothing
+                        config.update(NO_HTTP_ROUTES)
+                    with dask.config.set(config):  # the nannies hand it on
                         cluster = LocalCluster(n_workers=n, threads_per_worker=1,
-                                               processes=True, dashboard_address=":0",
+                                               processes=True, host="127.0.0.1",
+                                               protocol="tls://", security=credentials,
+                                               dashboard_address="127.0.0.1:0",
+                                               scheduler_kwargs={"dashboard": dashboard},
                                                silence_logs=logging.CRITICAL)
                 except (OSError, RuntimeError, TimeoutError) as exc:
                     raise StableTransportError(

@@ -102,9 +102,10 @@ class _Progress:
 
 def run_sweep(scenario: Scenario, out, *, scheduler: str | None = None,
               workers: int | None = None, resume: bool = False, progress: bool = True,
-              on_row=None) -> SweepResult:
+              on_row=None, dashboard: bool = False) -> SweepResult:
     """Evaluate every variant of ``scenario.sweep`` on Dask and write ``out``'s files (module
-    docstring). ``on_row(row)`` is called for each new row (tests). Raises
+    docstring). ``on_row(row)`` is called for each new row (tests). ``dashboard``: the
+    embedded cluster gets Dask's dashboard on 127.0.0.1 (its address on stderr). Raises
     :class:`SweepInterrupted` on Ctrl-C, after closing the cluster."""
     spec = scenario.sweep
     if spec is None:
@@ -133,8 +134,11 @@ def run_sweep(scenario: Scenario, out, *, scheduler: str | None = None,
             bar = _Progress(len(variants), len(kept), spec, progress)
             try:
                 with Appender(csv_path, columns) as csv_out, \
-                        engine.dask_client(scheduler, workers, spec.metrics) as client:
+                        engine.dask_client(scheduler, workers, spec.metrics,
+                                           dashboard=dashboard) as client:
                     n_workers = engine.n_workers(client)
+                    if dashboard and not scheduler:
+                        print(f"dashboard: {client.dashboard_link}", file=sys.stderr)
 
                     def on_result(task: Task, result: dict) -> None:
                         row = make_row(by_id[task.id], result, spec)
@@ -209,7 +213,7 @@ def run_sweep_cli(args) -> int:
     t0 = time.perf_counter()
     try:
         result = run_sweep(scenario, args.out, scheduler=args.scheduler, workers=args.workers,
-                           resume=args.resume)
+                           resume=args.resume, dashboard=getattr(args, "dashboard", False))
     except SweepInterrupted as exc:
         handled()  # reported here, with what the CSV keeps: the CLI adds no second line
         print(str(exc), file=sys.stderr)
