@@ -65,6 +65,17 @@ def _number(text: str) -> float:
         raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
 
 
+def _workers(text: str):
+    """``--workers``: ``auto`` or a whole number (its range is checked by the sweep)."""
+    if text.strip().lower() == "auto":
+        return "auto"
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number or auto, got {text!r}") \
+            from None
+
+
 def _finite(text: str) -> float:
     value = _number(text)
     if not math.isfinite(value):
@@ -217,8 +228,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="an existing Dask scheduler, e.g. tcp://host:8786 (default: an "
                         "embedded cluster of worker processes)")
-    p.add_argument("--workers", type=int, metavar="N",
-                   help="worker processes of the embedded cluster (default: one per core)")
+    p.add_argument("--workers", type=_workers, metavar="N",
+                   help="worker processes of the embedded cluster, or auto (default: the "
+                        "variants run in this process, and one worker process per core is "
+                        "started when the work pays for it)")
+    p.add_argument("--worker-timeout", type=_positive, metavar="SECONDS",
+                   help="how long to wait while the cluster has no worker (default 60)")
     p.add_argument("--resume", action="store_true",
                    help="keep the rows already in DIR/sweep.csv and evaluate the rest")
     p.add_argument("--dashboard", action="store_true",

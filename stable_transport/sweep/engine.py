@@ -23,7 +23,9 @@ import contextlib
 import logging
 import signal
 import threading
+import time
 from collections.abc import Callable, Iterable, Iterator
+from dataclasses import dataclass
 
 from ..errors import StableTransportError, UsageError
 from .metrics import MODEL_METRICS, Task, evaluate, warm_up
@@ -110,17 +112,25 @@ def default_workers() -> int:
     return max(1, int(CPU_COUNT))
 
 
+QUIET_LOGGERS = ("distributed", "tornado", "asyncio", "bokeh")
+
+
 @contextlib.contextmanager
 def _quiet() -> Iterator[None]:
-    """Dask's own log lines (worker restarts, lost connections) stay off the terminal: what
-    happened to a variant is in its row."""
-    log = logging.getLogger("distributed")
-    old = log.level
-    log.setLevel(logging.CRITICAL)
+    """Dask's own log lines (worker restarts, lost connections, a scheduler gone) stay off the
+    terminal: what happened to a variant is in its row, what happened to the run in its one
+    line. Every logger of those libraries is set, children too: Dask's configuration gives
+    some of them levels of their own (``distributed.client: warning``)."""
+    names = [n for n in logging.root.manager.loggerDict
+             if n.split(".")[0] in QUIET_LOGGERS] + list(QUIET_LOGGERS)
+    old = {n: logging.getLogger(n).level for n in names}
+    for n in names:
+        logging.getLogger(n).setLevel(logging.CRITICAL + 1)
     try:
         yield
     finally:
-        log.setLevel(old)
+        for n, level in old.items():
+            logging.getLogger(n).setLevel(level)
 
 
 @contextlib.contextmanager
@@ -162,8 +172,7 @@ def dask_client(scheduler: str | None = None, workers: int | None = None,
     is warmed up for the sweep's ``metrics`` before the client is handed out
     (:class:`WorkerSetup` on the embedded cluster, :func:`_probe` on an existing one's current
     workers)."""
-    import dask
-    from distributed import Client, LocalCluster
+    from distributed import Client
 
     cluster = client = None
     with _quiet():
@@ -184,77 +193,389 @@ def dask_client(scheduler: str | None = None, workers: int | None = None,
                                      f"{scheduler}'", argument="--scheduler") from None
             else:
                 n = default_workers() if workers is None else int(workers)
+                check_workers(n)
+                cluster, client = _start_embedded(n, metrics, dashboard)
+            if cluster is None:  # the embedded workers ran WorkerSetup, which imports it all
                 try:
-                    credentials = embedded_security()
-                    config = dict(EMBEDDED_CONFIG)
-                    if not dashboard:  # the HTTP server Dask always starts serves nothing
-                        config.update(NO_HTTP_ROUTES)
-                    with dask.config.set(config):  # the nannies hand it on
-                        cluster = LocalCluster(n_workers=n, threads_per_worker=1,
-                                               processes=True, host="127.0.0.1",
-                                               protocol="tls://", security=credentials,
-                                               dashboard_address="127.0.0.1:0",
-                                               scheduler_kwargs={"dashboard": dashboard},
-                                               silence_logs=logging.CRITICAL)
-                except (OSError, RuntimeError, TimeoutError) as exc:
-                    raise StableTransportError(
-                        f"the embedded Dask cluster of {n} worker processes did not start "
-                        f"({type(exc).__name__}: {exc}); a script that starts a sweep needs "
-                        "an 'if __name__ == \"__main__\":' guard (worker processes are "
-                        "spawned)") from None
-                client = Client(cluster)
-                client.register_plugin(WorkerSetup(metrics))
-            try:
-                client.run(_probe, None if cluster is not None else tuple(metrics))
-            except Exception as exc:  # noqa: BLE001 - whatever the workers raised
-                raise UsageError(f"the Dask workers cannot run stable-transport "
-                                 f"({type(exc).__name__}: {exc}); install it on every worker",
-                                 argument="--scheduler" if scheduler else "--workers") from None
+                    client.run(_probe, tuple(metrics))
+                except Exception as exc:  # noqa: BLE001 - whatever the workers raised
+                    raise UsageError(f"the Dask workers cannot run stable-transport "
+                                     f"({type(exc).__name__}: {exc}); install it on every "
+                                     "worker", argument="--scheduler") from None
             yield client
         finally:
             with _sigint_ignored():
-                if client is not None:
-                    client.close()
-                if cluster is not None:
-                    cluster.close()
+                _close(client, cluster)
+
+
+STARTS = 3
+"""Attempts at starting the embedded cluster: a worker process killed while the cluster
+starts (issue 20, Medium-9) fails that attempt, not the sweep."""
+CLOSE_TIMEOUT = 10.0
+"""Seconds for closing the client and the embedded cluster; its worker processes are killed
+if they are still there after that."""
+
+
+def _start_embedded(n: int, metrics, dashboard: bool):
+    """The embedded cluster of ``n`` worker processes and its client, its workers set up
+    (:class:`WorkerSetup`); up to ``STARTS`` attempts (each with new credentials)."""
+    import dask
+    from distributed import Client, LocalCluster
+
+    config = dict(EMBEDDED_CONFIG)
+    if not dashboard:  # the HTTP server Dask always starts serves nothing
+        config.update(NO_HTTP_ROUTES)
+    _tracker_ignoring_sighup()
+    for attempt in range(1, STARTS + 1):
+        cluster = client = None
+        try:
+            credentials = embedded_security()
+            with dask.config.set(config):  # the nannies hand it on
+                cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                                       host="127.0.0.1", protocol="tls://",
+                                       security=credentials, dashboard_address="127.0.0.1:0",
+                                       scheduler_kwargs={"dashboard": dashboard},
+                                       silence_logs=logging.CRITICAL)
+            client = Client(cluster)
+            client.register_plugin(WorkerSetup(metrics))
+            if n_workers(client) < n:  # one died after joining: the nanny brings it back
+                client.wait_for_workers(n, timeout=WORKER_TIMEOUT)
+            return cluster, client
+        except (OSError, RuntimeError, TimeoutError, ValueError) as exc:
+            with _sigint_ignored():
+                _close(client, cluster)
+            if attempt == STARTS:
+                raise StableTransportError(
+                    f"the embedded Dask cluster of {n} worker processes did not start in "
+                    f"{STARTS} attempts ({type(exc).__name__}: {' '.join(str(exc).split())}); "
+                    "a script that starts a sweep needs an 'if __name__ == \"__main__\":' "
+                    "guard (worker processes are spawned)") from None
+    raise AssertionError("unreachable")  # pragma: no cover
+
+
+def _tracker_ignoring_sighup() -> None:
+    """Start multiprocessing's resource tracker (a process that every spawned worker shares)
+    deaf to SIGHUP, before the workers: SIGHUP to the sweep's process group (its terminal
+    closed) would otherwise kill it, and the tracker started again while the cluster closes
+    prints a traceback for every semaphore it never saw (issue 20, Medium-10). It still ends
+    with the sweep (when the last process holding its pipe does)."""
+    if not hasattr(signal, "SIGHUP"):
+        return
+    from multiprocessing import resource_tracker
+
+    # blocked, not ignored: the tracker inherits the mask (and unblocks only SIGINT and
+    # SIGTERM, which it ignores); a SIGHUP for this process meanwhile is delivered after
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGHUP})
+    try:
+        resource_tracker.ensure_running()
+    except Exception:  # noqa: BLE001, S110 - the workers will start it, as before
+        pass
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
+def _close(client, cluster) -> None:
+    """Close the client and the cluster, whatever state they are in (a scheduler gone, a
+    cluster half started): errors are not the run's, and after ``CLOSE_TIMEOUT`` the
+    embedded cluster's worker processes are killed."""
+    if client is not None:
+        with contextlib.suppress(Exception):
+            client.close(timeout=CLOSE_TIMEOUT)
+    if cluster is not None:
+        pids = _worker_pids(cluster)
+        try:
+            cluster.close(timeout=CLOSE_TIMEOUT)
+        except Exception:  # noqa: BLE001 - a close that timed out or failed
+            _kill(pids)
+
+
+def _worker_pids(cluster) -> list[int]:
+    pids = []
+    for w in getattr(cluster, "workers", {}).values():
+        proc = getattr(getattr(w, "process", None), "process", None)
+        pid = getattr(proc, "pid", None)
+        if pid:
+            pids.append(pid)
+    return pids
+
+
+def _kill(pids) -> None:
+    import os
+
+    for pid in pids:
+        with contextlib.suppress(OSError):
+            os.kill(pid, signal.SIGKILL)
 
 
 def n_workers(client) -> int:
     return len(client.scheduler_info().get("workers", {}))
 
 
-def run_tasks(client, tasks: Iterable[Task], on_result: Callable[[Task, dict], None]) -> None:
-    """Submit every task at once (in order: Dask starts the earliest first) and call
-    ``on_result(task, row)`` in the main thread as each one completes. A task whose result
-    cannot be fetched (its worker died between finishing and handing it over, a lost
-    connection) is submitted again, up to ``RESUBMIT`` times; ``KilledWorker`` (the task
-    outlived ``allowed-failures`` workers: likely the variant's own doing) is a failed row."""
-    from distributed import as_completed
+MAX_WORKERS_PER_CORE = 4
+"""``--workers`` is at most this many per core (``dask.system.CPU_COUNT``): each worker is a
+process of its own (150 to 250 MB, a second or two of CPU to start) that runs one variant at
+a time on one thread, so beyond one per core more workers add memory and start-up, not
+speed; a bigger cluster is ``--scheduler``'s (issue 20, High-6)."""
+
+
+def max_workers() -> int:
+    return MAX_WORKERS_PER_CORE * default_workers()
+
+
+def check_workers(n: int) -> None:
+    """A UsageError (``--workers``) unless 1 <= n <= :func:`max_workers`."""
+    top = max_workers()
+    if not 1 <= n <= top:
+        raise UsageError(f"give 1 to {top} worker processes ({MAX_WORKERS_PER_CORE} per core "
+                         f"on this machine's {default_workers()}: each is a process of its "
+                         "own running one variant at a time, so more only add memory and "
+                         "start-up; use --scheduler for a bigger cluster), not "
+                         f"{_short(n)}", argument="--workers")
+
+
+def _short(n: int) -> str:
+    text = str(n)
+    return text if len(text) <= 12 else f"{text[:6]}...({len(text)} digits)"
+
+
+WORKER_LOSS_TIMEOUT = 60.0
+"""Default seconds (``--worker-timeout``) a sweep waits while its scheduler has no worker
+(issue 20, High-10)."""
+POLL = 1.0
+"""Seconds between looks at the scheduler while no result arrives."""
+
+
+class NoWorkers(StableTransportError):
+    """The scheduler had no worker for ``timeout`` seconds with variants still to run."""
+
+
+class SchedulerLost(StableTransportError):
+    """The connection to the scheduler is gone (it was killed, or its machine)."""
+
+
+def in_flight_limit(client) -> int:
+    """Tasks handed to the scheduler at a time: two per worker thread and a few more, so that
+    no worker waits, and a sweep of 100 000 variants holds a few of them, not all (issue 20,
+    High-9)."""
+    with contextlib.suppress(Exception):
+        return 2 * max(1, sum(client.nthreads().values())) + 4
+    return 8
+
+
+def _client_gone(client) -> bool:
+    return getattr(client, "status", "running") not in ("running", "connecting", "newly-created")
+
+
+def run_tasks(client, tasks: Iterable[Task], on_result: Callable[[Task, dict], None], *,
+              worker_timeout: float | None = WORKER_LOSS_TIMEOUT,
+              note: Callable[[str], None] | None = None) -> None:
+    """Hand the tasks to the scheduler in order, a few at a time (:func:`in_flight_limit`:
+    ``tasks`` may be a generator of any length), and call ``on_result(task, row)`` in the
+    main thread as each one completes. A task whose result cannot be fetched (its worker died
+    between finishing and handing it over, a lost connection) is submitted again, up to
+    ``RESUBMIT`` times; ``KilledWorker`` (the task outlived ``allowed-failures`` workers:
+    likely the variant's own doing) is a failed row.
+
+    While no result arrives the scheduler is looked at every ``POLL`` seconds: with no worker
+    left, ``note`` (a callable taking one line) says so once, and after ``worker_timeout``
+    seconds without one (None: for ever) :class:`NoWorkers` is raised; a scheduler that is
+    gone raises :class:`SchedulerLost`."""
+    from distributed import wait
     from distributed.scheduler import KilledWorker
 
-    futures, tries = {}, {}
-    for task in tasks:
-        futures[client.submit(evaluate, task, pure=False)] = task
-    pending = as_completed(list(futures))
-    for future in pending:
-        task = futures.pop(future)
+    it = iter(tasks)
+    futures: dict = {}
+    tries: dict = {}
+    limit = in_flight_limit(client)
+    since: float | None = None  # when the scheduler was first seen without workers
+
+    def submit(task: Task) -> None:
         try:
-            result = future.result()
-        except KilledWorker as exc:
-            result = _failed(task, f"KilledWorker: every worker that ran this variant died "
-                                   f"({exc})")
-        except Exception as exc:  # noqa: BLE001 - the infrastructure's, never the variant's
-            tries[task.id] = tries.get(task.id, 0) + 1
-            if tries[task.id] <= RESUBMIT:
-                again = client.submit(evaluate, task, pure=False)
-                futures[again] = task
-                pending.add(again)
-                future.release()
-                continue
-            result = _failed(task, f"{type(exc).__name__}: {exc} (after {RESUBMIT} "
-                                   "resubmissions)")
-        future.release()
+            futures[client.submit(evaluate, task, pure=False)] = task
+        except Exception as exc:  # noqa: BLE001 - a client that lost its scheduler
+            if _client_gone(client):
+                raise _lost(client, exc) from None
+            raise
+
+    def fill() -> None:
+        while len(futures) < limit:
+            task = next(it, None)
+            if task is None:
+                return
+            submit(task)
+
+    fill()
+    while futures:
+        try:
+            done = wait(list(futures), timeout=POLL, return_when="FIRST_COMPLETED").done
+        except TimeoutError:
+            done = ()
+        except Exception as exc:  # noqa: BLE001 - the scheduler went away
+            if _disconnected(client, exc):
+                raise _lost(client, exc) from None
+            raise
+        if not done:
+            if _client_gone(client):
+                raise _lost(client, None)
+            workers = _count_workers(client)
+            if workers == 0:
+                now = time.monotonic()
+                if since is None:
+                    since = now
+                    if note is not None:
+                        wait_for = ("for ever" if worker_timeout is None
+                                    else f"up to {worker_timeout:g} s (--worker-timeout)")
+                        note(f"the Dask scheduler has no workers left ({len(futures)} variants "
+                             f"waiting); waiting {wait_for} for one to join")
+                elif worker_timeout is not None and now - since >= worker_timeout:
+                    raise NoWorkers(f"the Dask scheduler had no workers for "
+                                    f"{worker_timeout:g} s (--worker-timeout); start some with "
+                                    "'dask worker ADDRESS' and run again with --resume")
+            elif workers and since is not None:
+                since = None
+                if note is not None:
+                    note(f"{workers} Dask worker{'s' if workers > 1 else ''} joined; going on")
+            continue
+        for future in [f for f in futures if f in done]:
+            task = futures.pop(future)
+            try:
+                result = future.result()
+            except KilledWorker as exc:
+                result = _failed(task, f"KilledWorker: every worker that ran this variant "
+                                       f"died ({exc})")
+            except Exception as exc:  # noqa: BLE001 - the infrastructure's, never the variant's
+                if _disconnected(client, exc):
+                    raise _lost(client, exc) from None
+                tries[task.id] = tries.get(task.id, 0) + 1
+                if tries[task.id] <= RESUBMIT:
+                    future.release()
+                    submit(task)
+                    continue
+                result = _failed(task, f"{type(exc).__name__}: {exc} (after {RESUBMIT} "
+                                       "resubmissions)")
+            future.release()
+            tries.pop(task.id, None)
+            on_result(task, result)
+        fill()
+
+
+def _disconnected(client, exc: BaseException) -> bool:
+    """Did ``exc`` come from losing the scheduler (the client is reconnecting or closed, or
+    the scheduler cancelled the futures as it went)?"""
+    import asyncio
+
+    return (getattr(client, "status", "running") != "running"
+            or isinstance(exc, asyncio.CancelledError) or "Cancelled" in type(exc).__name__)
+
+
+def _count_workers(client) -> int | None:
+    """Workers the scheduler has now (None: it did not answer)."""
+    try:
+        return len(client.nthreads())
+    except Exception:  # noqa: BLE001 - a scheduler that does not answer this once
+        return None
+
+
+def _lost(client, exc) -> SchedulerLost:
+    address = getattr(getattr(client, "scheduler", None), "address", None) or "its address"
+    why = f" ({type(exc).__name__})" if exc is not None else ""
+    return SchedulerLost(f"lost the connection to the Dask scheduler at {address}{why}; when "
+                         "it is back, run again with --resume")
+
+
+STARTUP_SECONDS = 3.0
+"""Wall seconds of starting the embedded cluster's worker processes (spawn, imports, TLS,
+warm-up) on a quiet machine with a core per worker: 2.5 to 3.5 s measured here for 1 and 2
+workers on 2 cores (docs/sweeps.md, "Which engine"). :func:`startup_estimate` scales it with
+the machine's load."""
+PAYOFF = 2.0
+"""Worker processes are started only when they are estimated to save this many times their
+start-up: a start-up twice as slow as estimated still does not make the sweep slower."""
+
+
+def startup_estimate(k: int) -> float:
+    """Estimated wall seconds to start ``k`` worker processes now: ``STARTUP_SECONDS``, longer
+    in proportion when the processes (with what else runs: the load average, less this
+    process) outnumber the cores."""
+    import os
+
+    cores = default_workers()
+    try:
+        others = max(0.0, os.getloadavg()[0] - 1.0)
+    except OSError:
+        others = 0.0
+    return STARTUP_SECONDS * max(1.0, (others + k) / cores)
+
+
+def processes_pay(remaining: int, cost: float, k: int) -> bool:
+    """Do ``k`` worker processes pay for the ``remaining`` variants, each estimated at
+    ``cost`` seconds in this process? Yes when they save (``remaining * cost * (1 - 1/k)``)
+    at least ``PAYOFF`` times their start-up (:func:`startup_estimate`)."""
+    if k < 2 or remaining < 2 * k:
+        return False
+    return remaining * cost * (1.0 - 1.0 / k) >= PAYOFF * startup_estimate(k)
+
+
+@dataclass(frozen=True)
+class EngineUsed:
+    """What ran a sweep's variants: ``in_process`` of them here, the rest on ``workers``
+    worker processes (0: none), and why (``reason``, one phrase)."""
+
+    in_process: int
+    workers: int
+    reason: str
+
+
+def run_local(tasks: Iterable[Task], total: int, on_result: Callable[[Task, dict], None], *,
+              workers: int | None = None, metrics=MODEL_METRICS, dashboard: bool = False,
+              note: Callable[[str], None] | None = None) -> EngineUsed:
+    """Run ``total`` tasks on this machine. ``workers`` given: on an embedded cluster of that
+    many processes (:func:`dask_client`). None (``--workers auto``): the work decides (issue
+    18, item 3). The variants are evaluated in this process, one after the other, timing each,
+    and worker processes (one per core) are started for the rest as soon as they pay
+    (:func:`processes_pay`: a few quick variants never start any; a slow one starts them after
+    its first variant). Rows are the same either way, bit for bit."""
+    if workers is not None:
+        check_workers(workers)
+        with dask_client(None, workers, metrics, dashboard=dashboard) as client:
+            run_tasks(client, tasks, on_result)
+            return EngineUsed(0, n_workers(client) or workers, "--workers")
+    it = iter(tasks)
+    k = default_workers()
+    done, first, spent = 0, 0.0, 0.0  # spent: seconds of the variants after the first
+    cost = None
+    while True:
+        n = min(k, total - done)
+        # the first variant also pays this process's first-use imports: the estimate is the
+        # mean of the later ones, or the first alone when it is as slow as a start-up
+        cost = (spent / (done - 1) if done >= 2 else
+                first if done == 1 and first >= startup_estimate(n) else None)
+        if cost is not None and processes_pay(total - done, cost, n):
+            break
+        task = next(it, None)
+        if task is None:
+            est = spent / (done - 1) if done >= 2 else first
+            why = ("this machine has one core" if k < 2 else
+                   f"{total} variants of about {_seconds(est)} each do not pay for starting "
+                   f"worker processes (about {startup_estimate(k):.2g} s now)")
+            return EngineUsed(done, 0, why)
+        t0 = time.perf_counter()
+        result = evaluate(task)
+        dt = time.perf_counter() - t0
+        if done == 0:
+            first = dt
+        else:
+            spent += dt
         on_result(task, result)
+        done += 1
+    reason = f"{total - done} variants of about {_seconds(cost)} pay for {n} worker processes"
+    with dask_client(None, n, metrics, dashboard=dashboard) as client:
+        run_tasks(client, it, on_result)
+        return EngineUsed(done, n_workers(client) or n, reason)
+
+
+def _seconds(x: float | None) -> str:
+    return "?" if x is None else f"{x:.2g} s"
 
 
 def _failed(task: Task, message: str) -> dict:

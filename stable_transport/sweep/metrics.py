@@ -27,6 +27,7 @@ an unexpected error is ``failed`` with its type and message. Neither stops the s
 
 from __future__ import annotations
 
+import copy
 import math
 import time
 from dataclasses import dataclass
@@ -200,7 +201,7 @@ def evaluate(task: Task) -> dict:
     values = dict.fromkeys(metric_columns(task.metrics))
     status, error = "ok", ""
     try:
-        scenario = scenario_from_dict(task.data, file=task.file)
+        scenario = scenario_from_dict(copy.deepcopy(task.data), file=task.file)  # shared
         values = compute_metrics(scenario, task.metrics, plan_steps=task.plan_steps)
     except ScenarioError as exc:
         status, error = "invalid", str(exc)

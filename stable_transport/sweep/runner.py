@@ -13,6 +13,7 @@ Exit status: 0 when some variant has the objective (``best.yaml`` written), 1 wh
 
 from __future__ import annotations
 
+import copy
 import math
 import sys
 import time
@@ -34,7 +35,7 @@ from .results import (
     read_rows,
     write_rows,
 )
-from .variants import Variant, expand_variants
+from .variants import Variant, base_data, count_variants, iter_variants, variant_data
 
 FINAL_FILES = ("sweep.png", "best.yaml")
 
@@ -42,8 +43,8 @@ FINAL_FILES = ("sweep.png", "best.yaml")
 @dataclass(frozen=True)
 class SweepResult:
     """Every row (variant order), the best row and its variant (None when no variant has the
-    objective), the number of variants evaluated by this run and of workers, and the files
-    written."""
+    objective), the number of variants evaluated by this run and of worker processes (0:
+    none), the files written, and what ran the variants (``engine``, one phrase)."""
 
     rows: list[Row]
     best: Row | None
@@ -51,6 +52,7 @@ class SweepResult:
     evaluated: int
     workers: int
     files: tuple[Path, ...]
+    engine: str = ""
 
 
 class SweepInterrupted(Exception):
@@ -62,11 +64,22 @@ class SweepInterrupted(Exception):
                          "again with --resume to finish")
 
 
-def tasks_for(scenario: Scenario, variants: list[Variant]) -> list[Task]:
+def tasks_for(scenario: Scenario, variants) -> list[Task]:
+    return list(iter_tasks(scenario, variants))
+
+
+def iter_tasks(scenario: Scenario, variants):
+    """The task of each variant, one at a time."""
     file = str(scenario.path) if scenario.path else "<sweep>"
     spec = scenario.sweep
-    return [Task(id=v.id, content=v.content, data=v.data, file=f"{file} variant {v.id}",
-                 metrics=spec.metrics, plan_steps=spec.plan_steps) for v in variants]
+    for v in variants:
+        yield Task(id=v.id, content=v.content, data=v.data, file=f"{file} variant {v.id}",
+                   metrics=spec.metrics, plan_steps=spec.plan_steps)
+
+
+def _light(v: Variant) -> Variant:
+    """The variant without its data (what the rows, the figure and the ranking need)."""
+    return Variant(index=v.index, id=v.id, values=v.values, data=None, content=v.content)
 
 
 class _Progress:
@@ -96,17 +109,32 @@ class _Progress:
         self.bar.set_postfix(post, refresh=False)
         self.bar.update(1)
 
+    def write(self, line: str) -> None:
+        """One line on stderr, above the bar when there is one."""
+        if self.bar.disable:
+            print(line, file=sys.stderr, flush=True)
+        else:
+            self.bar.write(line, file=sys.stderr)
+
     def close(self) -> None:
         self.bar.close()
 
 
 def run_sweep(scenario: Scenario, out, *, scheduler: str | None = None,
               workers: int | None = None, resume: bool = False, progress: bool = True,
-              on_row=None, dashboard: bool = False) -> SweepResult:
-    """Evaluate every variant of ``scenario.sweep`` on Dask and write ``out``'s files (module
-    docstring). ``on_row(row)`` is called for each new row (tests). ``dashboard``: the
-    embedded cluster gets Dask's dashboard on 127.0.0.1 (its address on stderr). Raises
+              on_row=None, dashboard: bool = False,
+              worker_timeout: float | None = None) -> SweepResult:
+    """Evaluate every variant of ``scenario.sweep`` and write ``out``'s files (module
+    docstring): on ``scheduler``'s cluster, on an embedded cluster of ``workers`` processes,
+    or (``workers`` None) here or on worker processes as the work decides
+    (:func:`stable_transport.sweep.engine.run_local`). Variants are made one at a time and
+    handed on a few at a time, so a sweep of any size runs in bounded memory (its rows aside).
+    ``on_row(row)`` is called for each new row (tests). ``dashboard``: the embedded cluster
+    gets Dask's dashboard on 127.0.0.1 (its address on stderr). ``worker_timeout``: seconds to
+    wait while the cluster has no worker (default ``engine.WORKER_LOSS_TIMEOUT``). Raises
     :class:`SweepInterrupted` on Ctrl-C, after closing the cluster."""
+    from . import engine
+
     spec = scenario.sweep
     if spec is None:
         raise ScenarioError("this scenario has no sweep: section (vary, metrics, objective; "
@@ -115,64 +143,112 @@ def run_sweep(scenario: Scenario, out, *, scheduler: str | None = None,
     if workers is not None and (scheduler or workers < 1):
         raise UsageError("give a number of workers >= 1 for the embedded cluster (an existing "
                          "--scheduler has its own workers)", argument="--workers")
-    variants = expand_variants(scenario)
+    if workers is not None:
+        engine.check_workers(workers)
+    if worker_timeout is None:
+        worker_timeout = engine.WORKER_LOSS_TIMEOUT
+    total = count_variants(spec)
     columns = header(spec)
+    light: dict[str, Variant] = {}
     with output_dir_lock(out) as out_dir:
         csv_path = out_dir / CSV_NAME
-        kept = read_rows(csv_path, spec, variants) if resume and csv_path.exists() else []
+        kept: list[Row] = []
+        if resume and csv_path.exists():  # every variant's id and hash, to check the rows
+            light = {v.id: _light(v) for v in iter_variants(scenario)}
+            kept = read_rows(csv_path, spec, list(light.values()))
         write_rows(csv_path, columns, kept)  # drops failed and torn rows; new file otherwise
         for name in FINAL_FILES:  # an older run's must not sit beside a partial sweep.csv
             (out_dir / name).unlink(missing_ok=True)
-        done = {r.id for r in kept}
-        todo = [v for v in variants if v.id not in done]
         rows = {r.id: r for r in kept}
-        by_id = {v.id: v for v in variants}
-        n_workers = 0
-        if todo:
-            from . import engine
 
-            bar = _Progress(len(variants), len(kept), spec, progress)
+        def todo():
+            for v in iter_variants(scenario):
+                light.setdefault(v.id, _light(v))
+                if v.id not in rows:
+                    yield v
+
+        n_todo = total - len(rows)
+        used = engine.EngineUsed(0, 0, "nothing to evaluate")
+        if n_todo:
+            bar = _Progress(total, len(kept), spec, progress)
+
+            def note(line: str) -> None:
+                bar.write(f"sweep: {line}")
+
             try:
-                with Appender(csv_path, columns) as csv_out, \
-                        engine.dask_client(scheduler, workers, spec.metrics,
-                                           dashboard=dashboard) as client:
-                    n_workers = engine.n_workers(client)
-                    if dashboard and not scheduler:
-                        print(f"dashboard: {client.dashboard_link}", file=sys.stderr)
+                with Appender(csv_path, columns) as csv_out:
 
                     def on_result(task: Task, result: dict) -> None:
-                        row = make_row(by_id[task.id], result, spec)
+                        row = make_row(light[task.id], result, spec)
                         csv_out.write(row.cells)
                         rows[row.id] = row
                         bar.add(row)
                         if on_row is not None:
                             on_row(row)
 
-                    engine.run_tasks(client, tasks_for(scenario, todo), on_result)
+                    tasks = iter_tasks(scenario, todo())
+                    if scheduler:
+                        with engine.dask_client(scheduler, None, spec.metrics) as client:
+                            engine.run_tasks(client, tasks, on_result,
+                                             worker_timeout=worker_timeout, note=note)
+                            used = engine.EngineUsed(0, engine.n_workers(client),
+                                                     "--scheduler")
+                    else:
+                        used = engine.run_local(tasks, n_todo, on_result, workers=workers,
+                                                metrics=spec.metrics, dashboard=dashboard,
+                                                note=note)
             except KeyboardInterrupt:
                 bar.close()
-                raise SweepInterrupted(len(rows), len(variants), csv_path) from None
+                raise SweepInterrupted(len(rows), total, csv_path) from None
+            except engine.StableTransportError as exc:  # no workers, scheduler lost
+                bar.close()
+                if isinstance(exc, (engine.NoWorkers, engine.SchedulerLost)):
+                    raise type(exc)(f"{exc} ({len(rows)} of {total} variants are in "
+                                    f"{csv_path})") from None
+                raise
             bar.close()
+        else:
+            for _ in todo():  # every variant's values, for the figure
+                pass
         ordered = sorted(rows.values(), key=lambda r: r.index)
         write_rows(csv_path, columns, ordered)
         ranked = rank(ordered, spec)
         best = ranked[0] if ranked else None
+        best_variant = None
+        if best is not None:
+            v = light[best.id]
+            data = copy.deepcopy(variant_data(base_data(scenario), spec, v.values))
+            best_variant = Variant(index=v.index, id=v.id, values=v.values, data=data,
+                                   content=v.content)
         files = [csv_path]
         from ..plotting import save_figure
         from .best import write_best
         from .figure import plot_sweep
 
         name = scenario.name
+        variants = sorted(light.values(), key=lambda v: v.index)
         with output_set(out_dir, FINAL_FILES) as stage:
             save_figure(plot_sweep(spec, variants, ordered, best, title=name,
                                    length_unit=scenario.units.get("length")),
                         stage / "sweep.png")
             if best is not None:
-                write_best(stage / "best.yaml", spec, by_id[best.id], best,
+                write_best(stage / "best.yaml", spec, best_variant, best,
                            source=str(scenario.path or "<sweep>"), default_name=name)
         files += [out_dir / n for n in FINAL_FILES if (out_dir / n).exists()]
-    return SweepResult(rows=ordered, best=best, best_variant=by_id[best.id] if best else None,
-                       evaluated=len(todo), workers=n_workers, files=tuple(files))
+    return SweepResult(rows=ordered, best=best, best_variant=best_variant,
+                       evaluated=n_todo, workers=used.workers, files=tuple(files),
+                       engine=_engine_phrase(used, scheduler))
+
+
+def _engine_phrase(used, scheduler: str | None) -> str:
+    def on(n: int) -> str:
+        return f"on {n} worker{'s' if n != 1 else ''}"
+
+    if scheduler or (used.workers and not used.in_process):
+        return on(used.workers)
+    if used.workers == 0:
+        return f"in this process ({used.reason})" if used.in_process else ""
+    return f"({used.in_process} in this process, the rest {on(used.workers)}: {used.reason})"
 
 
 def _fmt(v) -> str:
@@ -181,14 +257,17 @@ def _fmt(v) -> str:
     return "inf" if math.isinf(v) else f"{v:.4g}"
 
 
-def summary(scenario: Scenario, result: SweepResult, elapsed: float) -> str:
+def summary(scenario: Scenario, result: SweepResult, elapsed: float,
+            command: float | None = None) -> str:
+    """The run's lines: counts, time (``elapsed`` for the variants' part, ``command`` since
+    the process started), what ran the variants, the best variant and the files."""
     spec = scenario.sweep
     counts = {s: sum(r.status == s for r in result.rows) for s in ("ok", "invalid", "failed")}
-    where = (f" on {result.workers} worker{'s' if result.workers > 1 else ''}"
-             if result.workers else "")
+    where = f" {result.engine}" if result.engine else ""
+    whole = f" The whole command took {command:.1f} s." if command is not None else ""
     lines = [f"{scenario.name}: {len(result.rows)} variants ({counts['ok']} ok, "
              f"{counts['invalid']} invalid, {counts['failed']} failed); evaluated "
-             f"{result.evaluated} in {elapsed:.1f} s{where}."]
+             f"{result.evaluated} in {elapsed:.1f} s{where}.{whole}"]
     if result.best is None:
         lines.append(f"No variant has a value of the objective {spec.objective}; best.yaml "
                      "was not written.")
@@ -204,6 +283,19 @@ def summary(scenario: Scenario, result: SweepResult, elapsed: float) -> str:
     return "\n".join(lines)
 
 
+def _since_start() -> float | None:
+    """Seconds since this process started (the whole command, as its user waits for it);
+    None when the process is not the command itself (``cli.main`` called from Python)."""
+    if Path(sys.argv[0]).name not in ("stable-transport", "__main__.py"):
+        return None
+    try:
+        import psutil
+
+        return time.time() - psutil.Process().create_time()
+    except Exception:  # noqa: BLE001 - no psutil, no /proc: the figure is left out
+        return None
+
+
 def run_sweep_cli(args) -> int:
     """The ``sweep`` command (see :func:`stable_transport.cli.cmd_sweep`)."""
     scenario = load_scenario(args.scenario)
@@ -212,8 +304,10 @@ def run_sweep_cli(args) -> int:
                             "see docs/sweeps.md)", file=args.scenario, key="sweep")
     t0 = time.perf_counter()
     try:
-        result = run_sweep(scenario, args.out, scheduler=args.scheduler, workers=args.workers,
-                           resume=args.resume, dashboard=getattr(args, "dashboard", False))
+        result = run_sweep(scenario, args.out, scheduler=args.scheduler,
+                           workers=None if args.workers in (None, "auto") else args.workers,
+                           resume=args.resume, dashboard=getattr(args, "dashboard", False),
+                           worker_timeout=getattr(args, "worker_timeout", None))
     except SweepInterrupted as exc:
         handled()  # reported here, with what the CSV keeps: the CLI adds no second line
         print(str(exc), file=sys.stderr)
@@ -223,5 +317,5 @@ def run_sweep_cli(args) -> int:
         print(f"sweep interrupted; {Path(args.out) / CSV_NAME} keeps every finished row (run "
               "again with --resume to finish)", file=sys.stderr)
         return 130
-    print(summary(scenario, result, time.perf_counter() - t0))
+    print(summary(scenario, result, time.perf_counter() - t0, _since_start()))
     return 0 if result.best is not None else 1

@@ -14,7 +14,7 @@ import copy
 import hashlib
 import itertools
 import json
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 
 from ..scenario import Scenario, SweepSpec
@@ -66,18 +66,56 @@ def variant_id(index: int) -> str:
     return f"v{index:04d}"
 
 
-def expand_variants(scenario: Scenario) -> list[Variant]:
-    """Every variant of the scenario's ``sweep:`` section, in product order."""
+def _put(node, path: tuple, value):
+    """``node`` with ``value`` at ``path``, copying only the containers on the path (the rest
+    is shared with ``node``, which is left as it was)."""
+    if not path:
+        return value
+    head, rest = path[0], path[1:]
+    out = list(node) if isinstance(node, list) else dict(node)
+    out[head] = _put(node[head], rest, value)
+    return out
+
+
+def variant_data(base: Mapping, spec: SweepSpec, values) -> dict:
+    """The data of the variant with these axis ``values``: ``base`` (the scenario without its
+    ``sweep:`` section) with each value at its axis's key path. Shares every untouched value
+    with ``base`` and the values themselves: copy it before changing anything."""
+    data = dict(base)
+    for axis, value in zip(spec.vary, values, strict=True):
+        data = _put(data, axis.path, value)
+    return data
+
+
+def base_data(scenario: Scenario) -> dict:
+    """The scenario's mapping without its ``sweep:`` section (what every variant starts from)."""
+    return {k: v for k, v in scenario.raw.items() if k != "sweep"}
+
+
+def count_variants(spec: SweepSpec) -> int:
+    n = 1
+    for axis in spec.vary:
+        n *= len(axis.values)
+    return n
+
+
+def iter_variants(scenario: Scenario) -> Iterator[Variant]:
+    """Every variant of the scenario's ``sweep:`` section, in product order, one at a time (a
+    sweep of 100 000 variants never holds them all). Each variant's ``data`` shares its
+    untouched values with the scenario's and the other variants' (:func:`variant_data`): read
+    it, or copy it first (:func:`expand_variants` gives independent copies)."""
     spec = scenario.sweep
     if spec is None:
         raise ValueError("the scenario has no sweep: section")
-    base = {k: v for k, v in scenario.raw.items() if k != "sweep"}
-    out = []
+    base = base_data(scenario)
     for i, values in enumerate(itertools.product(*(v.values for v in spec.vary))):
-        data = base
-        for axis, value in zip(spec.vary, values, strict=True):
-            data = substitute(data, axis.path, value)
-        data = copy.deepcopy(data)
-        out.append(Variant(index=i, id=variant_id(i), values=tuple(values), data=data,
-                           content=variant_hash(data, spec)))
-    return out
+        data = variant_data(base, spec, values)
+        yield Variant(index=i, id=variant_id(i), values=tuple(values), data=data,
+                      content=variant_hash(data, spec))
+
+
+def expand_variants(scenario: Scenario) -> list[Variant]:
+    """Every variant of the scenario's ``sweep:`` section, in product order, each with data
+    of its own (a deep copy)."""
+    return [Variant(index=v.index, id=v.id, values=v.values, data=copy.deepcopy(v.data),
+                    content=v.content) for v in iter_variants(scenario)]
