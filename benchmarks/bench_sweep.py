@@ -2,8 +2,11 @@
 the bundled fixture-design sweep (scenarios/sweep_fixture_fig9.yaml), and the per-variant cost.
 
 Run: ``python benchmarks/bench_sweep.py [--scenario FILE ...] [--repeat N] [--stock-dask]``
-(prints figures and ratios; not a test). Every configuration evaluates the same variants
-under the same conditions, and its set-up is timed apart from the variants:
+(prints figures and ratios; not a test). ``--whole`` times what a user sees instead: the
+whole ``stable-transport sweep`` command in a fresh process with ``--workers 1``, ``2`` and
+``auto``, on a 6-variant cut of the study and on the study (:func:`whole_command`).
+Otherwise every configuration evaluates the same variants under the same conditions, and its
+set-up is timed apart from the variants:
 
 * one process (no Dask): a fresh process (spawned, like a Dask worker), which imports the
   evaluation and runs ``metrics.warm_up`` before the clock starts (the same warm-up as a
@@ -195,8 +198,67 @@ def bench(path: str, repeat: int, stock: bool) -> None:
     print(f"load average after: {_load()}")
 
 
+def six_variants(directory: Path) -> Path:
+    """The Fig. 9 study cut to 6 variants: its first two pushers (the paper's L, a short
+    floor) at its three pushing frictions."""
+    import yaml
+
+    data = yaml.safe_load((ROOT / "scenarios" / "sweep_fixture_fig9.yaml").read_text())
+    for axis in data["sweep"]["vary"]:
+        if axis["key"] == "pusher.polygon":
+            axis["values"] = axis["values"][:2]
+    path = directory / "sweep_six.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return path
+
+
+def whole_command(paths, repeat: int, configs=("1", "2", "auto")) -> None:
+    """``stable-transport sweep`` as a user runs it: a fresh process per run, from an empty
+    cache, timed from before the process starts to its end (``--workers 1``, ``2`` and
+    ``auto``), interleaved in rounds; prints every run, the median and best per
+    configuration and the load average."""
+    import subprocess
+
+    exe = Path(sys.executable).with_name("stable-transport")
+    for path in paths:
+        sc = load_scenario(path)
+        n = len(expand_variants(sc))
+        times: dict = {c: [] for c in configs}
+        chosen: dict = {c: set() for c in configs}
+        loads = [_load()]
+        for _ in range(repeat):
+            for c in configs:
+                with tempfile.TemporaryDirectory(prefix="bench-sweep-") as tmp:
+                    env = dict(ENV, STABLE_TRANSPORT_CACHE=str(Path(tmp) / "cache"))
+                    t0 = time.perf_counter()
+                    r = subprocess.run([str(exe), "sweep", str(path), "--out",
+                                        str(Path(tmp) / "out"), "--workers", c], env=env,
+                                       capture_output=True, text=True)
+                    dt = time.perf_counter() - t0
+                    assert r.returncode in (0, 1), r.stderr
+                    times[c].append(dt)
+                    first = r.stdout.splitlines()[0]
+                    chosen[c].add(first.split(" s ", 1)[1].split(".")[0] if " s " in first
+                                  else first)
+            loads.append(_load())
+        print(f"{sc.name} ({Path(path).name}): {n} variants, whole command (fresh process, "
+              f"empty cache), {repeat} runs each; load average {' / '.join(loads)}")
+        for c in configs:
+            ts = times[c]
+            print(f"  --workers {c}: median {statistics.median(ts):.2f} s, best {min(ts):.2f} s "
+                  f"(runs: {', '.join(f'{t:.2f}' for t in ts)}); engine: "
+                  f"{'; '.join(sorted(chosen[c]))}")
+        one = statistics.median(times["1"])
+        print("  speed-up over --workers 1 (medians): " + ", ".join(
+            f"--workers {c} {one / statistics.median(times[c]):.2f}x" for c in configs[1:]))
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--whole", action="store_true",
+                    help="time the whole command instead (fresh stable-transport processes, "
+                         "--workers 1, 2 and auto) on a 6-variant cut of the Fig. 9 study and "
+                         "on the study itself")
     ap.add_argument("--scenario", nargs="+",
                     default=[str(ROOT / "scenarios" / "sweep_fixture_fig9.yaml")])
     ap.add_argument("--repeat", type=int, default=1, help="runs per configuration (best kept)")
@@ -204,6 +266,10 @@ def main() -> None:
                     help="also run 2 workers with Dask's own nanny environment "
                          "(MALLOC_TRIM_THRESHOLD_=65536), which sweep's cluster drops")
     args = ap.parse_args()
+    if args.whole:
+        with tempfile.TemporaryDirectory() as tmp:
+            whole_command([six_variants(Path(tmp)), *args.scenario], args.repeat)
+        return
     for i, path in enumerate(args.scenario):
         if i:
             print()

@@ -412,3 +412,85 @@ def test_bundled_fixture_study_and_its_documented_gain(scenario_path):
     assert round(paper["turning_radius_ccw"]) == 698 and round(best["turning_radius_ccw"]) == 462
     assert round(paper["turning_radius_cw"]) == 904 and round(best["turning_radius_cw"]) == 845
     assert best["translation_width"] - paper["translation_width"] == pytest.approx(1.42, abs=0.01)
+
+
+# --------------------------------------------------------------------------- the engine
+
+
+def test_workers_is_bounded_and_says_why(tmp_path, capsys):
+    from stable_transport.sweep import engine
+
+    f = write_scenario(tmp_path / "s.yaml", TWO_PARTS)
+    top = engine.max_workers()
+    for n in ("99999999999999999999", str(top + 1)):
+        status, _, err = _run(["sweep", str(f), "--out", str(tmp_path / "o"), "--workers", n],
+                              capsys)
+        assert status == 2 and err.count("\n") == 1, err
+        assert err.startswith(f"stable-transport sweep: --workers: give 1 to {top} worker "
+                              "processes"), err
+        assert "more only add memory and start-up" in err and "--scheduler" in err
+    assert not (tmp_path / "o" / "sweep.csv").exists()  # refused before anything ran
+
+
+def test_auto_engine_pays_for_processes_only_when_the_work_does(monkeypatch):
+    from stable_transport.sweep import engine
+
+    monkeypatch.setattr(engine, "default_workers", lambda: 2)
+    monkeypatch.setattr(os, "getloadavg", lambda: (0.0, 0.0, 0.0))
+    assert engine.startup_estimate(2) == engine.STARTUP_SECONDS  # a quiet machine
+    s = engine.STARTUP_SECONDS
+    # 2 workers save half of the remaining work: they pay when that is PAYOFF start-ups
+    assert engine.processes_pay(1000, 4 * s / 1000, 2)
+    assert not engine.processes_pay(1000, 3.9 * s / 1000, 2)
+    assert not engine.processes_pay(3, 100.0, 2)  # too few variants to share out
+    assert not engine.processes_pay(1000, 100.0, 1)  # one core: nothing to gain
+    monkeypatch.setattr(os, "getloadavg", lambda: (5.0, 0.0, 0.0))  # 4 others on 2 cores
+    assert engine.startup_estimate(2) == pytest.approx(3 * s)
+
+
+def test_auto_engine_runs_a_few_quick_variants_in_this_process(tmp_path, capsys,
+                                                             monkeypatch):
+    from stable_transport.sweep import engine
+
+    started = []
+    monkeypatch.setattr(engine, "dask_client", lambda *a, **k: started.append(a))
+    monkeypatch.setattr(engine, "startup_estimate", lambda k: 1e9)  # never pays
+    f = write_scenario(tmp_path / "s.yaml", TWO_PARTS)
+    status, out, err = _run(["sweep", str(f), "--out", str(tmp_path / "o")], capsys)
+    assert status == 0 and err == "", err
+    assert "evaluated 8 in " in out and " in this process (8 variants of about " in out
+    assert started == []
+    rows = (tmp_path / "o" / "sweep.csv").read_text().splitlines()
+    assert len(rows) == 9
+
+
+def test_auto_engine_hands_the_rest_to_processes_when_they_pay(tmp_path, monkeypatch):
+    """The decision point, without a cluster: with processes that pay, the remaining tasks go
+    to them after two variants here (the first variant, slower than a start-up, would be
+    trusted alone), in order, none twice."""
+    from stable_transport.sweep import engine
+    from stable_transport.sweep.metrics import Task
+
+    monkeypatch.setattr(engine, "default_workers", lambda: 2)
+    monkeypatch.setattr(engine, "startup_estimate", lambda k: 60.0)
+    monkeypatch.setattr(engine, "processes_pay", lambda remaining, cost, k: True)
+    ran_here, handed = [], []
+    monkeypatch.setattr(engine, "evaluate", lambda t: ran_here.append(t.id) or {"id": t.id})
+
+    class Client:
+        def __enter__(self):
+            return self
+
+        def __exit__(self, *exc):
+            return False
+
+    monkeypatch.setattr(engine, "dask_client", lambda *a, **k: Client())
+    monkeypatch.setattr(engine, "n_workers", lambda client: 2)
+    monkeypatch.setattr(engine, "run_tasks",
+                        lambda client, tasks, on_result: handed.extend(t.id for t in tasks))
+    tasks = (Task(id=f"v{i:04d}", content="", data={}, file="", metrics=(), plan_steps=1)
+             for i in range(10))
+    used = engine.run_local(tasks, 10, lambda task, row: None)
+    assert ran_here == ["v0000", "v0001"]  # the first one's cost alone is not trusted
+    assert handed == [f"v{i:04d}" for i in range(2, 10)]
+    assert (used.in_process, used.workers) == (2, 2)
