@@ -485,9 +485,9 @@ def _lost(client, exc) -> SchedulerLost:
 
 STARTUP_SECONDS = 3.0
 """Wall seconds of starting the embedded cluster's worker processes (spawn, imports, TLS,
-warm-up) on a quiet machine with a core per worker: 2.5 to 3.5 s measured here for 1 and 2
-workers on 2 cores (docs/sweeps.md, "Which engine"). :func:`startup_estimate` scales it with
-the machine's load."""
+warm-up) on a quiet machine with a core per worker: issue 18 measured 3.0 to 5.6 s for two
+workers on this 2-core machine (whole command, 2 workers against 1); 3 s is the quiet end
+(docs/sweeps.md, "Which engine"). :func:`startup_estimate` scales it with the load."""
 PAYOFF = 2.0
 """Worker processes are started only when they are estimated to save this many times their
 start-up: a start-up twice as slow as estimated still does not make the sweep slower."""
