@@ -238,8 +238,8 @@ def whole_command(paths, repeat: int, configs=("1", "2", "auto")) -> None:
                     assert r.returncode in (0, 1), r.stderr
                     times[c].append(dt)
                     first = r.stdout.splitlines()[0]
-                    chosen[c].add(first.split(" s ", 1)[1].split(".")[0] if " s " in first
-                                  else first)
+                    what = first.split(" s ", 1)[1] if " s " in first else first
+                    chosen[c].add(what.split(". The whole command")[0])
             loads.append(_load())
         print(f"{sc.name} ({Path(path).name}): {n} variants, whole command (fresh process, "
               f"empty cache), {repeat} runs each; load average {' / '.join(loads)}")
