@@ -494,3 +494,27 @@ def test_auto_engine_hands_the_rest_to_processes_when_they_pay(tmp_path, monkeyp
     assert ran_here == ["v0000", "v0001"]  # the first one's cost alone is not trusted
     assert handed == [f"v{i:04d}" for i in range(2, 10)]
     assert (used.in_process, used.workers) == (2, 2)
+
+
+def test_auto_engine_goes_on_in_this_process_when_processes_do_not_start(monkeypatch):
+    from stable_transport.errors import StableTransportError
+    from stable_transport.sweep import engine
+    from stable_transport.sweep.metrics import Task
+
+    monkeypatch.setattr(engine, "default_workers", lambda: 2)
+    monkeypatch.setattr(engine, "startup_estimate", lambda k: 60.0)
+    monkeypatch.setattr(engine, "processes_pay", lambda remaining, cost, k: True)
+    monkeypatch.setattr(engine, "evaluate", lambda t: {"id": t.id})
+
+    def no_cluster(*a, **k):
+        raise StableTransportError("the embedded Dask cluster did not start")
+
+    monkeypatch.setattr(engine, "dask_client", no_cluster)
+    rows, notes = [], []
+    tasks = (Task(id=f"v{i:04d}", content="", data={}, file="", metrics=(), plan_steps=1)
+             for i in range(6))
+    used = engine.run_local(tasks, 6, lambda task, row: rows.append(row["id"]),
+                            note=notes.append)
+    assert rows == [f"v{i:04d}" for i in range(6)]  # every variant once, in order
+    assert (used.in_process, used.workers) == (6, 0)
+    assert len(notes) == 1 and "going on in this process" in notes[0]

@@ -569,7 +569,16 @@ def run_local(tasks: Iterable[Task], total: int, on_result: Callable[[Task, dict
         on_result(task, result)
         done += 1
     reason = f"{total - done} variants of about {_seconds(cost)} pay for {n} worker processes"
-    with dask_client(None, n, metrics, dashboard=dashboard) as client:
+    with contextlib.ExitStack() as stack:
+        try:
+            client = stack.enter_context(dask_client(None, n, metrics, dashboard=dashboard))
+        except StableTransportError as exc:  # the processes would not start: go on here
+            if note is not None:
+                note(f"worker processes did not start ({exc}); going on in this process")
+            for task in it:
+                on_result(task, evaluate(task))
+                done += 1
+            return EngineUsed(done, 0, "worker processes did not start")
         run_tasks(client, it, on_result)
         return EngineUsed(done, n_workers(client) or n, reason)
 
