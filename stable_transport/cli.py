@@ -221,19 +221,21 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("sweep", help="evaluate many variants of a scenario on Dask",
                        description="Evaluate every variant of the scenario's sweep: section "
-                                   "(fixture design, robustness studies) on a Dask cluster and "
+                                   "(fixture design, robustness studies) in this process or on a "
+                                   "Dask cluster and "
                                    "write sweep.csv, sweep.png and best.yaml to DIR.")
     p.add_argument("scenario", help="scenario YAML file with a sweep: section")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
     p.add_argument("--scheduler", metavar="ADDRESS",
-                   help="an existing Dask scheduler, e.g. tcp://host:8786 (default: an "
-                        "embedded cluster of worker processes)")
+                   help="an existing Dask scheduler, e.g. tcp://host:8786 (default: this "
+                        "machine, see --workers)")
     p.add_argument("--workers", type=_workers, metavar="N",
                    help="worker processes of the embedded cluster, or auto (default: the "
                         "variants run in this process, and one worker process per core is "
                         "started when the work pays for it)")
     p.add_argument("--worker-timeout", type=_positive, metavar="SECONDS",
-                   help="how long to wait while the cluster has no worker (default 60)")
+                   help="how long to wait while --scheduler's cluster has no worker "
+                        "(default 60)")
     p.add_argument("--resume", action="store_true",
                    help="keep the rows already in DIR/sweep.csv and evaluate the rest")
     p.add_argument("--dashboard", action="store_true",
