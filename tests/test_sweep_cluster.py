@@ -236,3 +236,22 @@ def test_existing_scheduler_and_worker_subprocesses(tmp_path, capsys):
             except subprocess.TimeoutExpired:
                 p.kill()
                 p.wait()
+
+
+def test_auto_engine_starts_processes_for_the_rest_and_the_rows_are_the_same(tmp_path, capsys,
+                                                                            monkeypatch):
+    """``--workers auto`` on work that pays (a start-up estimated as next to free, so that the
+    first variant alone decides): one variant here, the seven others on two worker
+    processes; every row equals the direct evaluation's."""
+    from stable_transport.sweep import engine
+
+    monkeypatch.setattr(engine, "default_workers", lambda: 2)
+    monkeypatch.setattr(engine, "startup_estimate", lambda k: 1e-9)
+    f = write_scenario(tmp_path / "s.yaml", TWO_PARTS)
+    out = tmp_path / "out"
+    status = cli.main(["sweep", str(f), "--out", str(out), "--workers", "auto"])
+    stdout, stderr = capsys.readouterr()
+    assert status == 0 and stderr == "", stderr
+    assert "(1 in this process, the rest on 2 workers: 7 variants of about " in stdout, stdout
+    assert "The whole command" not in stdout  # cli.main called from Python: not a command
+    _check_outputs(out, f, direct_rows(f))

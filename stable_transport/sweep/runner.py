@@ -286,7 +286,9 @@ def summary(scenario: Scenario, result: SweepResult, elapsed: float,
 def _since_start() -> float | None:
     """Seconds since this process started (the whole command, as its user waits for it);
     None when the process is not the command itself (``cli.main`` called from Python)."""
-    if Path(sys.argv[0]).name not in ("stable-transport", "__main__.py"):
+    program = Path(sys.argv[0])
+    if program.name != "stable-transport" and (program.name, program.parent.name) != (
+            "__main__.py", "stable_transport"):
         return None
     try:
         import psutil
