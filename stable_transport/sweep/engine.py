@@ -538,6 +538,7 @@ def run_local(tasks: Iterable[Task], total: int, on_result: Callable[[Task, dict
     if workers is not None:
         check_workers(workers)
         with dask_client(None, workers, metrics, dashboard=dashboard) as client:
+            _say_dashboard(client, dashboard, note)
             run_tasks(client, tasks, on_result)
             return EngineUsed(0, n_workers(client) or workers, "--workers")
     it = iter(tasks)
@@ -579,8 +580,15 @@ def run_local(tasks: Iterable[Task], total: int, on_result: Callable[[Task, dict
                 on_result(task, evaluate(task))
                 done += 1
             return EngineUsed(done, 0, "worker processes did not start")
+        _say_dashboard(client, dashboard, note)
         run_tasks(client, it, on_result)
         return EngineUsed(done, n_workers(client) or n, reason)
+
+
+def _say_dashboard(client, dashboard: bool, note) -> None:
+    if dashboard and note is not None:
+        with contextlib.suppress(Exception):
+            note(f"dashboard: {client.dashboard_link}")
 
 
 def _seconds(x: float | None) -> str:
