@@ -90,9 +90,14 @@ SLOW_MODULES = frozenset({
     "test_benchmark.py", "test_cone_worker.py", "test_plan_animate.py", "test_planners.py",
     "test_planning_bounds.py", "test_planning_kernels.py", "test_planning_v2.py",
     "test_signals.py", "test_simulation.py", "test_simulation_dart.py", "test_sweep.py",
-    "test_sweep_cluster.py",
+    "test_sweep_cluster.py", "test_planning_v3.py", "test_simulation_executed.py",
+    "test_simulation_perturb.py", "test_sweep_failures.py", "test_sweep_security.py",
+    "test_first_run.py", "test_attack_memory.py", "test_attack_files.py",
+    "test_support_intervals.py", "test_exactness_motions.py", "test_issue21_exact_input.py",
+    "test_cache_forged.py",
 })
-"""Modules that plan, simulate, run sweeps on Dask or signal whole command runs: all slow."""
+"""Modules that plan, simulate, run sweeps on Dask, signal or limit whole command runs, or
+search exact cones over many random inputs: all slow."""
 
 SLOW_TESTS = frozenset("""
 test_animation.py::test_path_gif_frames_size_and_bytes
