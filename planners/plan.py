@@ -63,7 +63,8 @@ from . import fastgeom
 from .bounds import LowerBound, bound_geometry, gate_bound, lower_bound
 from .collision import World, assembly_bodies
 from .kinematics import se2_exp, wrap_angle
-from .reachability import no_plan
+from .reachability import LEAD_CELLS_PER_SIZE, no_plan
+from .reachability import lead as reach_lead
 
 CLEARANCE_FRACTION = 0.02
 STEP_FRACTION = 0.5
@@ -124,6 +125,13 @@ NOPLAN_SHARE, NOPLAN_MAX = 0.1, 1.0
 the limit, at most this many seconds."""
 N_PUSHES = 7
 """Translations of the stable arc the steering words use."""
+STRATEGIES = {"lead": "sst"}
+"""Search strategies beside OMPL's planners, and the OMPL planner each runs (``lead``: SST leg
+by leg along a lead through free space, :mod:`.lead`)."""
+LEAD_SHARE, LEAD_MAX = 0.1, 1.5
+"""The lead's grid search stops after this share of the limit, at most this many seconds."""
+LEAD_MARGIN = 0.5
+"""The lead keeps this many lead cells of extra clearance (it is retried without)."""
 
 
 @dataclass(frozen=True)
@@ -417,7 +425,7 @@ def _plan(scenario, *, planner, time_limit, seed, steps, out_dir, progress, anim
     from .steering import Steering  # noqa: PLC0415
 
     cpu0 = time.process_time()
-    cfg = _settings(scenario, planner, time_limit, seed, steps, oa.PLANNERS)
+    cfg = _settings(scenario, planner, time_limit, seed, steps, (*oa.PLANNERS, *STRATEGIES))
     file, spec, name, limit, seed, steps = (cfg.file, cfg.spec, cfg.name, cfg.limit,
                                             cfg.seed, cfg.steps)
     out = prepare_output_dir(out_dir) if out_dir is not None else None  # fail early
@@ -507,7 +515,7 @@ def _plan(scenario, *, planner, time_limit, seed, steps, out_dir, progress, anim
                      search_time=time.perf_counter() - t_begin, moves=0, stopped="converged",
                      search_duration=float(np.sum(durations)), search_cpu=0.0)
     else:
-        if name not in oa.available_planners():
+        if STRATEGIES.get(name, name) not in oa.available_planners():
             raise ScenarioError(f"planner {name!r} needs ompl 1.7.x (installed: "
                                 f"{oa.BINDING}); choose rrt, kpiece1 or est", file=file,
                                 key="planning.planner")
@@ -547,6 +555,24 @@ def _plan(scenario, *, planner, time_limit, seed, steps, out_dir, progress, anim
                 f" of the {limit:g} s limit: the run may end late (give a longer "
                 "--time-limit)",)
             reserve = (1 - MIN_SEARCH_SHARE) * limit
+        wps = None
+        if name == "lead":  # the lead through free space, once (planners/lead.py)
+            from . import lead as lead_mod  # noqa: PLC0415
+            t_lead = time.perf_counter() + min(LEAD_MAX, LEAD_SHARE * limit)
+            fam = np.vstack([turns, pushes]) if len(turns) else np.asarray(pushes)
+            fam = np.vstack([fam, -fam]) if cs.reverse else fam
+            lead_dirs = np.arctan2(fam[:, 1], fam[:, 0])
+            chain = None
+            for margin in (LEAD_MARGIN * size / LEAD_CELLS_PER_SIZE, 0.0):
+                chain = reach_lead(bodies, world.grown, world.inner, start, goal, tol_p,
+                                   tol_a, speed_linear=v, speed_angular=om, margin=margin,
+                                   directions=lead_dirs, deadline=t_lead)
+                if chain is not None or time.perf_counter() > t_lead:
+                    break
+            wps = lead_mod.waypoints(chain, size) if chain is not None else None
+            if not wps:
+                common["notes"] += ("lead: no free-space chain found in time (or none "
+                                    "needed): plain SST",)
         search_budget = None if steps is None else int(ROUNDS_SHARE * steps)
         t_search_end = t_begin + ROUNDS_SHARE * max(0.0, limit - reserve)
         best_path, first, stopped = None, None, "converged"
@@ -589,7 +615,7 @@ def _plan(scenario, *, planner, time_limit, seed, steps, out_dir, progress, anim
                 bounds=(tuple(ws[0]), tuple(ws[1])), start=tuple(start), goal=tuple(goal),
                 tol_position=tol_p, tol_angle=tol_a, speed_linear=v, speed_angular=om,
                 control=cs_map, propagate=propagate, step=step, min_steps=1,
-                max_steps=max_steps, planner=name,
+                max_steps=max_steps, planner=STRATEGIES.get(name, name),
                 time_limit=max(0.0, deadline - reserve - t_round), seed=seed * 7919 + rnd,
                 max_propagations=left_steps, selection_radius=SST_SELECTION * push_time,
                 pruning_radius=SST_PRUNING * push_time, goal_bias=GOAL_BIAS,
@@ -597,7 +623,7 @@ def _plan(scenario, *, planner, time_limit, seed, steps, out_dir, progress, anim
                 connect_radius=CONNECT_RADIUS * size, done=done, progress=on_search_progress,
                 progress_interval=PROGRESS_INTERVAL)
             cpu_s = time.process_time()
-            sol = oa.solve(problem)
+            sol = lead_mod.solve(problem, wps, size) if wps else oa.solve(problem)
             search_cpu += time.process_time() - cpu_s
             search_time += time.perf_counter() - t_round
             tot_props += sol.propagations

@@ -268,3 +268,113 @@ def no_plan(bodies, obstacles, workspace, start, goal, tol_position, tol_angle, 
         if sampled.reachable is False:
             return sampled
     return last
+
+
+LEAD_CELLS_PER_SIZE, LEAD_HEADINGS = 4, 24
+"""The lead's grid: floor squares per assembly size, heading bins."""
+
+
+def lead(bodies, obstacles, workspace, start, goal, tol_position: float, tol_angle: float, *,
+         speed_linear: float, speed_angular: float, cell: float | None = None,
+         headings: int = LEAD_HEADINGS, margin: float = 0.0, directions=None,
+         deadline: float | None = None):
+    """A **lead** for the search (issue 22, Syclop's idea on our own grid): the cheapest chain
+    of free cells (the sampled variant of :func:`search`, obstacles grown by ``margin``) from
+    the start's cell to a cell meeting the goal region, 26-connected with the heading periodic,
+    each move costing its travel time (``|dxy| / speed_linear + |dtheta| / speed_angular``);
+    Dijkstra on the free cells (``scipy.sparse.csgraph``). With ``directions`` (body-frame
+    angles of the translations the assembly can be pushed in) a move is allowed only when its
+    direction, seen from the body, is within the grid's resolution of one of them (no turn in
+    place: a car-like lead). Returns the cell-centre poses
+    ``(n, 3)`` from start to goal, or None (no chain at this resolution, or past ``deadline``).
+    Only a guide: nothing is certified or proven by it."""
+    from scipy.sparse import coo_matrix  # noqa: PLC0415
+    from scipy.sparse.csgraph import dijkstra  # noqa: PLC0415
+
+    ws = np.asarray(workspace, float)
+    fp = shapely.union_all([shapely.Polygon(b) for b in bodies])
+    pts = np.vstack([np.asarray(b, float) for b in bodies])
+    rmax = float(np.max(np.hypot(pts[:, 0], pts[:, 1])))
+    size = float(max(pts.max(axis=0) - pts.min(axis=0)))
+    span = ws[1] - ws[0] + 2 * rmax
+    h = cell if cell is not None else max(size / LEAD_CELLS_PER_SIZE,
+                                          math.sqrt(span[0] * span[1] / MAX_CELLS))
+    lo, hi = ws[0], ws[1]
+    xs = np.arange(lo[0] + h / 2, hi[0], h)
+    ys = np.arange(lo[1] + h / 2, hi[1], h)
+    obs = obstacles
+    if margin > 0:
+        u = obstacles if isinstance(obstacles, shapely.Geometry) else \
+            shapely.union_all([shapely.Polygon(o) for o in obstacles])
+        obs = u.buffer(margin, quad_segs=2) if not u.is_empty else u
+        ws = np.array([ws[0] + margin, ws[1] - margin])
+    occ = _occupied(obs, ws[0], ws[1], xs, ys, h, inner=False)
+    hw = math.pi / headings
+    thetas = -math.pi + hw + 2 * hw * np.arange(headings)
+    free = np.empty((headings, len(xs), len(ys)), bool)
+    corr = _Correlator(occ, int(math.ceil(rmax / h)) + 1)
+    for k, th in enumerate(thetas):
+        if deadline is not None and time.perf_counter() > deadline:
+            return None
+        free[k] = ~corr(_offsets(fp, rmax, h, float(th), 0.0, False))
+    nk, nx, ny = free.shape
+    ids = -np.ones(free.shape, np.int64)
+    ids[free] = np.arange(int(free.sum()))
+    rows, cols, wts = [], [], []
+    dirs = None if directions is None else np.asarray(directions, float).ravel()
+    slack = math.pi / 8 + hw + math.radians(2)  # 8 grid directions, the heading bin
+    for dk in (-1, 0, 1):
+        for di in (-1, 0, 1):
+            for dj in (-1, 0, 1):
+                if (di, dj) == (0, 0) and (dk == 0 or dirs is not None):
+                    continue  # no turn in place for a pushed assembly
+                a = ids[:, max(0, -di):nx - max(0, di), max(0, -dj):ny - max(0, dj)]
+                b = np.roll(ids, -dk, axis=0)[:, max(0, di):nx - max(0, -di),
+                                              max(0, dj):ny - max(0, -dj)]
+                m = (a >= 0) & (b >= 0)
+                if dirs is not None:  # the move's direction in the body frame is pushable
+                    body = math.atan2(dj, di) - (thetas + dk * hw)
+                    err = np.abs((body[:, None] - dirs[None, :] + math.pi) % (2 * math.pi)
+                                 - math.pi).min(axis=1)
+                    m &= (err <= slack)[:, None, None]
+                rows.append(a[m])
+                cols.append(b[m])
+                wts.append(np.full(int(m.sum()), h * math.hypot(di, dj) / speed_linear
+                                   + abs(dk) * 2 * hw / speed_angular + 1e-9))
+    if deadline is not None and time.perf_counter() > deadline:
+        return None
+    n = int(free.sum())
+    g = coo_matrix((np.concatenate(wts), (np.concatenate(rows), np.concatenate(cols))),
+                   shape=(n, n)).tocsr()
+
+    def index(x, y, th):
+        kk = int(((th + math.pi) % (2 * math.pi)) // (2 * hw)) % headings
+        return kk, int(min(nx - 1, max(0, (x - lo[0]) // h))), \
+            int(min(ny - 1, max(0, (y - lo[1]) // h)))
+
+    s = ids[index(*start)]
+    if s < 0:  # the start's cell blocked at this resolution: its free neighbour nearest
+        k0, i0, j0 = index(*start)
+        near = [ids[(k0 + dk) % nk, i0 + di, j0 + dj] for dk in (-1, 0, 1)
+                for di in (-1, 0, 1) for dj in (-1, 0, 1)
+                if 0 <= i0 + di < nx and 0 <= j0 + dj < ny]
+        near = [c for c in near if c >= 0]
+        if not near:
+            return None
+        s = near[0]
+    dist, pred = dijkstra(g, directed=True, indices=int(s), return_predecessors=True)
+    g_ = np.asarray(goal, float)
+    X, Y = np.meshgrid(xs, ys, indexing="ij")
+    near_g = np.hypot(X - g_[0], Y - g_[1]) <= max(tol_position, h)
+    dth = np.abs((thetas - g_[2] + math.pi) % (2 * math.pi) - math.pi)
+    goal_ids = ids[(dth <= tol_angle + hw)[:, None, None] & near_g[None] & free]
+    if len(goal_ids) == 0 or not np.isfinite(dist[goal_ids]).any():
+        return None
+    node = int(goal_ids[np.argmin(dist[goal_ids])])
+    chain = []
+    while node >= 0:
+        chain.append(node)
+        node = int(pred[node])
+    kk, ii, jj = np.nonzero(free)
+    chain = np.array(chain[::-1])
+    return np.column_stack([xs[ii[chain]], ys[jj[chain]], thetas[kk[chain]]])
