@@ -17,12 +17,15 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
+import sys
 import time
 
 import numpy as np
 
 from . import ompl_adapter as oa
 
+_DEBUG = bool(os.environ.get("STABLE_TRANSPORT_LEAD_DEBUG"))
 SPACING = 2.5
 """Waypoints at most this many assembly sizes of lead length apart."""
 TURN = math.radians(60)
@@ -103,7 +106,8 @@ def solve(base: oa.Problem, wps: list, size: float) -> oa.Solution:
                 _p(elapsed + _o, nsteps + _s, found and _f)
         leg = dataclasses.replace(
             base, planner=UNDERLYING, start=cur,
-            time_limit=left_t if final else min(left_t * share, LEG_TIME * base.time_limit),
+            time_limit=left_t if final or left_s is not None else
+            min(left_t * share, LEG_TIME * base.time_limit),  # a step budget: steps decide
             max_propagations=left_s if final else
             min(LEG_STEPS, LEG_STEPS if left_s is None else max(1, int(left_s * share))),
             seed=None if base.seed is None else base.seed * 1009 + tries,
@@ -122,6 +126,11 @@ def solve(base: oa.Problem, wps: list, size: float) -> oa.Solution:
         graph[0] += sol.graph_states or 0
         graph[1] += sol.graph_motions or 0
         last = sol
+        if _DEBUG:
+            print(f"leg {k}/{len(targets)} wp={wp} from={tuple(round(float(c), 1) for c in cur)} "
+                  f"found={sol.found} t={sol.planning_time:.2f}/{leg.time_limit:.2f} "
+                  f"steps={sol.propagations}/{leg.max_propagations} closest={sol.closest:.3g}",
+                  file=sys.stderr)
         if not sol.found:
             if stack and backtracks < MAX_BACKTRACKS:
                 # the leg's start may be a bad pose (boxed in, turned away): take the last leg again
@@ -156,3 +165,60 @@ def solve(base: oa.Problem, wps: list, size: float) -> oa.Solution:
                        closest=last.closest if last else math.inf,
                        stopped_by=stopped if stopped in ("time", "budget") else "time",
                        graph_states=graph[0], graph_motions=graph[1])
+
+
+BIAS = 0.6
+"""Share of the state samples drawn along the lead (the rest uniform over the floor)."""
+AHEAD, BEHIND = 3.0, 1.0
+"""Lead samples come from the stretch this many assembly sizes ahead of / behind the
+frontier (the farthest lead point a tree state has come near)."""
+SPREAD_XY, SPREAD_TH = 0.5, math.radians(30)
+"""Standard deviations of a lead sample about its lead pose (assembly sizes; radians)."""
+
+
+def biased(base: oa.Problem, chain: np.ndarray, size: float, cell: float) -> oa.Problem:
+    """``base`` with a state sampler biased to the lead (Syclop's idea in one SST tree): a
+    share ``BIAS`` of the samples lies about the lead poses just ahead of the frontier, the
+    farthest lead point near which a propagated state has landed (tracked in the propagation);
+    the rest uniform, so every state stays reachable by sampling. Deterministic: the samples
+    come from a generator seeded by the problem's seed."""
+    n = len(chain)
+    steps_len = np.r_[0.0, np.cumsum(np.hypot(*np.diff(chain[:, :2], axis=0).T))]
+    lo = np.asarray(base.bounds[0], float)
+    hi = np.asarray(base.bounds[1], float)
+    shape = np.maximum(1, np.ceil((hi - lo) / cell).astype(int) + 1)
+    near = -np.ones(tuple(shape), np.int64)  # floor cell -> the farthest lead index near it
+    reach = int(math.ceil(0.75 * size / cell))
+    for i, (x, y, _) in enumerate(chain):
+        ci, cj = int((x - lo[0]) // cell), int((y - lo[1]) // cell)
+        sl = (slice(max(0, ci - reach), ci + reach + 1), slice(max(0, cj - reach), cj + reach + 1))
+        near[sl] = np.maximum(near[sl], i)
+    frontier = [0]
+    rng = np.random.default_rng([0 if base.seed is None else int(base.seed), 7])
+    prop = base.propagate
+
+    def propagate(x, y, th, vx, vy, w, t):
+        out = prop(x, y, th, vx, vy, w, t)
+        if out[3]:
+            ci, cj = int((out[0] - lo[0]) // cell), int((out[1] - lo[1]) // cell)
+            if 0 <= ci < shape[0] and 0 <= cj < shape[1]:
+                k = near[ci, cj]
+                if k > frontier[0]:
+                    frontier[0] = int(k)
+        return out
+
+    def sample():
+        if rng.random() >= BIAS:
+            return (float(rng.uniform(lo[0], hi[0])), float(rng.uniform(lo[1], hi[1])),
+                    float(rng.uniform(-math.pi, math.pi)))
+        f = steps_len[frontier[0]]
+        a = np.searchsorted(steps_len, f - BEHIND * size)
+        b = np.searchsorted(steps_len, f + AHEAD * size, side="right")
+        i = int(rng.integers(a, max(a + 1, min(n, b))))
+        x, y, th = chain[i]
+        x = float(np.clip(x + rng.normal(0, SPREAD_XY * size), lo[0], hi[0]))
+        y = float(np.clip(y + rng.normal(0, SPREAD_XY * size), lo[1], hi[1]))
+        th = float((th + rng.normal(0, SPREAD_TH) + math.pi) % (2 * math.pi) - math.pi)
+        return x, y, th
+
+    return dataclasses.replace(base, propagate=propagate, sampler=sample)

@@ -104,6 +104,8 @@ class Problem:
     done: Callable[[int, float, bool], bool] | None = None
     progress: Callable[[float, int, bool], None] | None = None
     progress_interval: float = 0.2
+    sampler: Callable[[], tuple[float, float, float]] | None = None
+    """The planner's state samples (a pose); None: OMPL's uniform sampler."""
 
 
 @dataclass(frozen=True)
@@ -250,6 +252,38 @@ def _graph_size(ss, si) -> tuple[int | None, int | None]:
         return None, None
 
 
+class _Sampler(ob.StateSampler):
+    """States from a Python function (the lead's bias, :mod:`.lead`)."""
+
+    def __init__(self, space, fn):
+        super().__init__(space)
+        self._fn = fn
+
+    def sampleUniform(self, state):  # noqa: N802  (OMPL's names)
+        x, y, th = self._fn()
+        state.setX(x)
+        state.setY(y)
+        state.setYaw(th)
+
+    def sampleUniformNear(self, state, near, distance):  # noqa: N802
+        self.sampleUniform(state)
+
+    def sampleGaussian(self, state, mean, stddev):  # noqa: N802
+        self.sampleUniform(state)
+
+
+def _use_sampler(space, fn) -> None:
+    keep = []
+
+    def alloc(sp):
+        smp = _Sampler(sp, fn)
+        keep.append(smp)  # the C++ side holds it; keep the Python object alive too
+        return smp
+
+    space._samplers = keep
+    space.setStateSamplerAllocator(ob.StateSamplerAllocator(alloc) if _V1 else alloc)
+
+
 def solve(problem: Problem) -> Solution:
     """Plan with OMPL; never raises for "no path" (``found`` is False then)."""
     ou.setLogLevel(ou.LogLevel.LOG_NONE)
@@ -261,6 +295,8 @@ def solve(problem: Problem) -> Solution:
         b.setLow(i, float(problem.bounds[0][i]))
         b.setHigh(i, float(problem.bounds[1][i]))
     space.setBounds(b)
+    if problem.sampler is not None:
+        _use_sampler(space, problem.sampler)
     space.setSubspaceWeight(0, 1.0 / problem.speed_linear)
     space.setSubspaceWeight(1, 1.0 / problem.speed_angular)
     cspace = oc.RealVectorControlSpace(space, 3)

@@ -125,9 +125,10 @@ NOPLAN_SHARE, NOPLAN_MAX = 0.1, 1.0
 the limit, at most this many seconds."""
 N_PUSHES = 7
 """Translations of the stable arc the steering words use."""
-STRATEGIES = {"lead": "sst"}
-"""Search strategies beside OMPL's planners, and the OMPL planner each runs (``lead``: SST leg
-by leg along a lead through free space, :mod:`.lead`)."""
+STRATEGIES = {"lead": "sst", "legs": "sst"}
+"""Search strategies beside OMPL's planners, and the OMPL planner each runs (:mod:`.lead`):
+``lead``: one SST tree whose samples follow a lead through free space; ``legs``: SST leg by leg
+between waypoints of the lead."""
 LEAD_SHARE, LEAD_MAX = 0.1, 1.5
 """The lead's grid search stops after this share of the limit, at most this many seconds."""
 LEAD_MARGIN = 0.5
@@ -556,13 +557,13 @@ def _plan(scenario, *, planner, time_limit, seed, steps, out_dir, progress, anim
                 "--time-limit)",)
             reserve = (1 - MIN_SEARCH_SHARE) * limit
         wps = None
-        if name == "lead":  # the lead through free space, once (planners/lead.py)
+        chain = None
+        if name in ("lead", "legs"):  # the lead through free space, once (planners/lead.py)
             from . import lead as lead_mod  # noqa: PLC0415
             t_lead = time.perf_counter() + min(LEAD_MAX, LEAD_SHARE * limit)
             fam = np.vstack([turns, pushes]) if len(turns) else np.asarray(pushes)
             fam = np.vstack([fam, -fam]) if cs.reverse else fam
             lead_dirs = np.arctan2(fam[:, 1], fam[:, 0])
-            chain = None
             for margin in (LEAD_MARGIN * size / LEAD_CELLS_PER_SIZE, 0.0):
                 chain = reach_lead(bodies, world.grown, world.inner, start, goal, tol_p,
                                    tol_a, speed_linear=v, speed_angular=om, margin=margin,
@@ -570,9 +571,8 @@ def _plan(scenario, *, planner, time_limit, seed, steps, out_dir, progress, anim
                 if chain is not None or time.perf_counter() > t_lead:
                     break
             wps = lead_mod.waypoints(chain, size) if chain is not None else None
-            if not wps:
-                common["notes"] += ("lead: no free-space chain found in time (or none "
-                                    "needed): plain SST",)
+            if chain is None:
+                common["notes"] += ("lead: no free-space chain found in time: plain SST",)
         search_budget = None if steps is None else int(ROUNDS_SHARE * steps)
         t_search_end = t_begin + ROUNDS_SHARE * max(0.0, limit - reserve)
         best_path, first, stopped = None, None, "converged"
@@ -623,7 +623,13 @@ def _plan(scenario, *, planner, time_limit, seed, steps, out_dir, progress, anim
                 connect_radius=CONNECT_RADIUS * size, done=done, progress=on_search_progress,
                 progress_interval=PROGRESS_INTERVAL)
             cpu_s = time.process_time()
-            sol = lead_mod.solve(problem, wps, size) if wps else oa.solve(problem)
+            if name == "legs" and wps:
+                sol = lead_mod.solve(problem, wps, size)
+            elif name == "lead" and chain is not None:
+                sol = oa.solve(lead_mod.biased(problem, chain, size,
+                                               size / LEAD_CELLS_PER_SIZE))
+            else:
+                sol = oa.solve(problem)
             search_cpu += time.process_time() - cpu_s
             search_time += time.perf_counter() - t_round
             tot_props += sol.propagations
