@@ -37,6 +37,34 @@ def assembly_bodies(assembly: Assembly) -> tuple[np.ndarray, ...]:
                                                         for p in assembly.parts)
 
 
+TILE = 4.0
+"""The kernels' copy of a large obstacle is cut into tiles of this many assembly radii (their
+union is the obstacle, so every answer stays the same; the kernels' bounding-box test then
+skips most edges: a maze drawn as one polygon of 150 vertices was checked edge by edge)."""
+MIN_SPLIT_VERTICES = 16
+
+
+def _pieces(poly, tile: float) -> list:
+    """``poly`` cut by a grid of squares of side ``tile`` (the pieces cover it exactly; a piece's
+    hole, if any, the kernels fill: only more conservative)."""
+    x0, y0, x1, y1 = poly.bounds
+    n_v = len(poly.exterior.coords) + sum(len(i.coords) for i in poly.interiors)
+    if n_v <= MIN_SPLIT_VERTICES or max(x1 - x0, y1 - y0) <= tile:
+        return [poly]
+    out = []
+    for i in range(int(math.ceil((x1 - x0) / tile))):
+        for j in range(int(math.ceil((y1 - y0) / tile))):
+            cell = shapely.box(x0 + i * tile, y0 + j * tile, x0 + (i + 1) * tile,
+                               y0 + (j + 1) * tile)
+            part = poly.intersection(cell)
+            if part.is_empty:
+                continue
+            for q in getattr(part, "geoms", [part]):
+                if isinstance(q, shapely.Polygon) and q.area > 0:
+                    out.append(q)
+    return out or [poly]
+
+
 @dataclass(frozen=True)
 class World:
     """Workspace rectangle ``[[xmin, ymin], [xmax, ymax]]``, obstacles and the moving bodies.
@@ -83,8 +111,9 @@ class World:
         shapely.prepare(raw)
         object.__setattr__(self, "_raw", raw)
         # the kernels' copy: each grown obstacle's exterior (a hole, if any, is filled)
-        packed = fastgeom.pack_world(outline, [np.asarray(gp.exterior.coords)[:-1]
-                                               for gp in grown_each if not gp.is_empty],
+        pieces = [q for gp in grown_each if not gp.is_empty for q in _pieces(gp, TILE * r)]
+        packed = fastgeom.pack_world(outline, [np.asarray(q.exterior.coords)[:-1]
+                                               for q in pieces],
                                      self._inner[0], self._inner[1], r)
         object.__setattr__(self, "_packed", packed)
 

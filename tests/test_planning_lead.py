@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import shapely
 
 from stable_transport.errors import PlanningFailed
 from stable_transport.planners import lead as lead_mod
@@ -133,3 +134,36 @@ def test_lead_solves_the_trap_certified_and_checked(trap, tmp_path):
     assert (tmp_path / "a" / "trajectory.csv").read_bytes() == \
         (tmp_path / "b" / "trajectory.csv").read_bytes()
 
+
+
+def test_tiled_obstacles_give_the_same_answers():
+    """The kernels' copy of the unique maze (two polygons of 48 and 102 vertices) is cut into
+    tiles; poses and motions get the same answers as with the whole polygons."""
+    from stable_transport.planners import fastgeom  # noqa: PLC0415
+    from stable_transport.planners.collision import _pieces  # noqa: PLC0415
+
+    sc = load_scenario(ROOT / "benchmarks" / "maps" / "unique_maze.yaml")
+    spec = sc.planning
+    bodies = assembly_bodies(sc.assembly)
+    world = World(spec.workspace, tuple(spec.obstacles), bodies,
+                  plan_mod.CLEARANCE_FRACTION * plan_mod._size(bodies))
+    tiled = world.packed
+    grown = [shapely.Polygon(o).buffer(world.buffer / math.cos(math.pi / 16), quad_segs=4)
+             for o in spec.obstacles]
+    assert sum(len(_pieces(g, 4.0 * world.radius)) for g in grown) > 2 * len(grown)
+    outline = world._outline
+    whole = fastgeom.pack_world(outline, [np.asarray(g.exterior.coords)[:-1] for g in grown],
+                                world.inner[0], world.inner[1], world.radius)
+    rng = np.random.default_rng(5)
+    ws = np.asarray(spec.workspace, float)
+    poses = np.column_stack([rng.uniform(ws[0, 0], ws[1, 0], 3000),
+                             rng.uniform(ws[0, 1], ws[1, 1], 3000),
+                             rng.uniform(-math.pi, math.pi, 3000)])
+    a = [fastgeom.pose_hits(tiled, *p) for p in poses]
+    b = [fastgeom.pose_hits(whole, *p) for p in poses]
+    assert a == b and 0 < sum(a) < len(a)
+    tw = rng.uniform(-1, 1, (3000, 3)) * [7, 7, 0.35]
+    pairs = list(zip(poses, tw, strict=True))
+    m_a = [fastgeom.motion_free(tiled, 2 * world.buffer, *p, *t, 3.0) for p, t in pairs]
+    m_b = [fastgeom.motion_free(whole, 2 * world.buffer, *p, *t, 3.0) for p, t in pairs]
+    assert m_a == m_b and 0 < sum(m_a) < len(m_a)
