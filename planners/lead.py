@@ -15,9 +15,11 @@ Deterministic with a step budget (each leg ends at its first solution or its bud
 
 from __future__ import annotations
 
+import bisect
 import dataclasses
 import math
 import os
+import random
 import sys
 import time
 
@@ -194,31 +196,37 @@ def biased(base: oa.Problem, chain: np.ndarray, size: float, cell: float) -> oa.
         sl = (slice(max(0, ci - reach), ci + reach + 1), slice(max(0, cj - reach), cj + reach + 1))
         near[sl] = np.maximum(near[sl], i)
     frontier = [0]
-    rng = np.random.default_rng([0 if base.seed is None else int(base.seed), 7])
+    rng = random.Random(0 if base.seed is None else int(base.seed) * 7 + 3)  # plain floats:
+    # this runs once per OMPL iteration, where numpy's scalar calls would cost more than a step
     prop = base.propagate
+    near_l = near.tolist()
+    cum = steps_len.tolist()
+    pts = chain.tolist()
+    (x_lo, y_lo), (x_hi, y_hi) = lo.tolist(), hi.tolist()
+    nx_, ny_ = int(shape[0]), int(shape[1])
+    sd_xy = SPREAD_XY * size
 
     def propagate(x, y, th, vx, vy, w, t):
         out = prop(x, y, th, vx, vy, w, t)
         if out[3]:
-            ci, cj = int((out[0] - lo[0]) // cell), int((out[1] - lo[1]) // cell)
-            if 0 <= ci < shape[0] and 0 <= cj < shape[1]:
-                k = near[ci, cj]
+            ci, cj = int((out[0] - x_lo) // cell), int((out[1] - y_lo) // cell)
+            if 0 <= ci < nx_ and 0 <= cj < ny_:
+                k = near_l[ci][cj]
                 if k > frontier[0]:
-                    frontier[0] = int(k)
+                    frontier[0] = k
         return out
 
     def sample():
         if rng.random() >= BIAS:
-            return (float(rng.uniform(lo[0], hi[0])), float(rng.uniform(lo[1], hi[1])),
-                    float(rng.uniform(-math.pi, math.pi)))
-        f = steps_len[frontier[0]]
-        a = np.searchsorted(steps_len, f - BEHIND * size)
-        b = np.searchsorted(steps_len, f + AHEAD * size, side="right")
-        i = int(rng.integers(a, max(a + 1, min(n, b))))
-        x, y, th = chain[i]
-        x = float(np.clip(x + rng.normal(0, SPREAD_XY * size), lo[0], hi[0]))
-        y = float(np.clip(y + rng.normal(0, SPREAD_XY * size), lo[1], hi[1]))
-        th = float((th + rng.normal(0, SPREAD_TH) + math.pi) % (2 * math.pi) - math.pi)
+            return (rng.uniform(x_lo, x_hi), rng.uniform(y_lo, y_hi),
+                    rng.uniform(-math.pi, math.pi))
+        f = cum[frontier[0]]
+        a = bisect.bisect_left(cum, f - BEHIND * size)
+        b = bisect.bisect_right(cum, f + AHEAD * size)
+        x, y, th = pts[rng.randrange(a, max(a + 1, min(n, b)))]
+        x = min(x_hi, max(x_lo, x + rng.gauss(0.0, sd_xy)))
+        y = min(y_hi, max(y_lo, y + rng.gauss(0.0, sd_xy)))
+        th = (th + rng.gauss(0.0, SPREAD_TH) + math.pi) % (2 * math.pi) - math.pi
         return x, y, th
 
     return dataclasses.replace(base, propagate=propagate, sampler=sample)

@@ -625,7 +625,8 @@ def _plan(scenario, *, planner, time_limit, seed, steps, out_dir, progress, anim
             cpu_s = time.process_time()
             if name == "legs" and wps:
                 sol = lead_mod.solve(problem, wps, size)
-            elif name == "lead" and chain is not None:
+            elif name == "lead" and chain is not None and (best_path is None or rnd % 2 == 0):
+                # once a path exists, every other round is plain SST (other homotopy classes)
                 sol = oa.solve(lead_mod.biased(problem, chain, size,
                                                size / LEAD_CELLS_PER_SIZE))
             else:

@@ -49,7 +49,7 @@ planning:
   time_limit: 600
   seed: 1
 """
-STEPS, SEED = 2500, 3
+STEPS, SEED = 3000, 1
 """The step budget and seed of both runs (the steps decide, not the clock: a 600 s limit)."""
 
 
