@@ -18,16 +18,13 @@ from __future__ import annotations
 import bisect
 import dataclasses
 import math
-import os
 import random
-import sys
 import time
 
 import numpy as np
 
 from . import ompl_adapter as oa
 
-_DEBUG = bool(os.environ.get("STABLE_TRANSPORT_LEAD_DEBUG"))
 SPACING = 2.5
 """Waypoints at most this many assembly sizes of lead length apart."""
 TURN = math.radians(60)
@@ -128,11 +125,6 @@ def solve(base: oa.Problem, wps: list, size: float) -> oa.Solution:
         graph[0] += sol.graph_states or 0
         graph[1] += sol.graph_motions or 0
         last = sol
-        if _DEBUG:
-            print(f"leg {k}/{len(targets)} wp={wp} from={tuple(round(float(c), 1) for c in cur)} "
-                  f"found={sol.found} t={sol.planning_time:.2f}/{leg.time_limit:.2f} "
-                  f"steps={sol.propagations}/{leg.max_propagations} closest={sol.closest:.3g}",
-                  file=sys.stderr)
         if not sol.found:
             if stack and backtracks < MAX_BACKTRACKS:
                 # the leg's start may be a bad pose (boxed in, turned away): take the last leg again
