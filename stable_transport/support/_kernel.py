@@ -103,65 +103,8 @@ def footprint_bounds(sp, w, e1, verts, centers, reach, factor, vertex_cells, h, 
     for k in range(14):
         bases[k] = basis0
     for b in range(B):
-        ey0, ey1 = e1[b, 0], e1[b, 1]
-        ex0, ex1 = ey1, -ey0
-        wb = w[b]
-        s = sp[b]
-        # COR relative to the CM (assembly frame): q - c = J V(c) / w
-        qx = -s * ey1 / wb
-        qy = s * ey0 / wb
-        for k in range(C):
-            dx = max(abs(qx - centers[k, 0]) - h, 0.0)
-            dy = max(abs(qy - centers[k, 1]) - h, 0.0)
-            rho = math.sqrt(dx * dx + dy * dy)
-            if rho < near_cells * h:
-                nearc[k] = True
-                P[k] = 0.0
-                Q[k] = 0.0
-            else:
-                nearc[k] = False
-                P[k] = factor[k] * 3.0 / (rho * rho)
-                Q[k] = factor[k] * (2.0 / rho + 3.0 * reach[k] / (rho * rho)) / r
-        for v in range(V):
-            x0 = ex0 * verts[v, 0] + ex1 * verts[v, 1]
-            x1 = ey0 * verts[v, 0] + ey1 * verts[v, 1]
-            xl[v, 0] = x0
-            xl[v, 1] = x1
-            vx = -wb * x1
-            vy = s + wb * x0
-            nv = math.sqrt(vx * vx + vy * vy)
-            if nv > 0:
-                ux = vx / nv
-                uy = vy / nv
-                if uy > 0:
-                    dyy = -(ux * ux) / (1.0 + uy)
-                else:
-                    dyy = uy - 1.0
-            else:
-                ux = 0.0
-                uy = 0.0
-                dyy = -1.0
-            base[v, 0] = ux
-            base[v, 1] = dyy
-            base[v, 2] = (x0 * uy - x1 * ux) / r
-            pm = 0.0
-            qm = 0.0
-            fa = False
-            ne = False
-            for j in range(vertex_cells.shape[1]):
-                k = vertex_cells[v, j]
-                if k >= C:
-                    continue
-                if nearc[k]:
-                    ne = True
-                else:
-                    fa = True
-                    pm = max(pm, P[k])
-                    qm = max(qm, Q[k])
-            Pv[v] = pm
-            Qv[v] = qm
-            far[v] = fa
-            near[v] = ne
+        _vertex_terms(b, sp, w, e1, verts, centers, reach, factor, vertex_cells, h, r,
+                      near_cells, P, Q, nearc, base, Pv, Qv, far, near, xl)
         # stage 1: the six axes a = +-e_j
         hb = np.empty(6)
         for jj in range(6):
