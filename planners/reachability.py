@@ -74,6 +74,21 @@ class Reach:
                 f"({res}; cells tested at their centres, not a proof)")
 
 
+def _grid(bodies, workspace, cell, cells_per_size):
+    """``(workspace array, footprint polygon, reach of the footprint from the frame origin,
+    cell size)``: ``cell``, or the footprint's size over ``cells_per_size`` (at least what keeps
+    the floor grown by the reach under ``MAX_CELLS`` cells)."""
+    ws = np.asarray(workspace, float)
+    fp = shapely.union_all([shapely.Polygon(b) for b in bodies])
+    pts = np.vstack([np.asarray(b, float) for b in bodies])
+    rmax = float(np.max(np.hypot(pts[:, 0], pts[:, 1])))
+    size = float(max(pts.max(axis=0) - pts.min(axis=0)))
+    span = ws[1] - ws[0] + 2 * rmax
+    h = cell if cell is not None else max(size / cells_per_size,
+                                          math.sqrt(span[0] * span[1] / MAX_CELLS))
+    return ws, fp, rmax, h
+
+
 def _occupied(obstacles, lo, hi, xs, ys, h, inner: bool) -> np.ndarray:
     """Floor squares (len(xs), len(ys)) wholly in an obstacle or outside ``[lo, hi]``
     (``inner``), or whose centre is (``inner=False``); ``obstacles``: polygons or one shapely
@@ -185,14 +200,7 @@ def search(bodies, obstacles, workspace, start, goal, tol_position: float, tol_a
     ``window`` only the floor within that distance of the goal is searched, its border open
     (joined to the start): a no is then a proof that the goal's free region is enclosed."""
     t0 = time.perf_counter()
-    ws = np.asarray(workspace, float)
-    fp = shapely.union_all([shapely.Polygon(b) for b in bodies])
-    pts = np.vstack([np.asarray(b, float) for b in bodies])
-    rmax = float(np.max(np.hypot(pts[:, 0], pts[:, 1])))
-    size = float(max(pts.max(axis=0) - pts.min(axis=0)))
-    span = ws[1] - ws[0] + 2 * rmax
-    h = cell if cell is not None else max(size / CELLS_PER_SIZE,
-                                          math.sqrt(span[0] * span[1] / MAX_CELLS))
+    ws, fp, rmax, h = _grid(bodies, workspace, cell, CELLS_PER_SIZE)
     lo, hi = ws[0] - rmax, ws[1] + rmax  # the origin stays within rmax of the workspace
     g = np.asarray(goal, float)
     opened = False
@@ -291,14 +299,7 @@ def lead(bodies, obstacles, workspace, start, goal, tol_position: float, tol_ang
     from scipy.sparse import coo_matrix  # noqa: PLC0415
     from scipy.sparse.csgraph import dijkstra  # noqa: PLC0415
 
-    ws = np.asarray(workspace, float)
-    fp = shapely.union_all([shapely.Polygon(b) for b in bodies])
-    pts = np.vstack([np.asarray(b, float) for b in bodies])
-    rmax = float(np.max(np.hypot(pts[:, 0], pts[:, 1])))
-    size = float(max(pts.max(axis=0) - pts.min(axis=0)))
-    span = ws[1] - ws[0] + 2 * rmax
-    h = cell if cell is not None else max(size / LEAD_CELLS_PER_SIZE,
-                                          math.sqrt(span[0] * span[1] / MAX_CELLS))
+    ws, fp, rmax, h = _grid(bodies, workspace, cell, LEAD_CELLS_PER_SIZE)
     lo, hi = ws[0], ws[1]
     xs = np.arange(lo[0] + h / 2, hi[0], h)
     ys = np.arange(lo[1] + h / 2, hi[1], h)
