@@ -16,6 +16,15 @@ origin of the assembly frame, ``headings`` bins of width ``2 hw`` for its headin
   ``k``: wherever the origin is in square ``c``, that body point lies in square ``c + o``,
   inside an obstacle or outside the workspace.
 
+The heading bin's slack can sit on the obstacles' side instead (for thin bodies such as a
+fixture's walls, which hold no point ``|o| hw`` deep): a cell is also blocked when some offset
+``o`` with ``R(-theta_k) o`` in the bodies has ``depth(c + o) > h / sqrt(2) + |o| hw``, where
+``depth`` is the distance from that square's centre to free floor (inside an obstacle or
+outside the workspace, exact shapely distances): for every pose of the cell that body point
+lies within ``h / sqrt(2) + |o| hw`` of the square's centre (the origin within the square, the
+point's arc no longer than ``|o| hw``), so inside. Offsets are tested in ``DEPTH_LEVELS`` bands
+of ``|o|``, each against its band's largest ``|o|``.
+
 Any collision-free motion passes through a chain of cells that touch (faces, edges or
 corners; headings wrap round), none of them blocked. So when no unblocked cell that meets the
 goal region is connected to the start's cell (26-connectivity, with the heading periodic), no
@@ -46,6 +55,8 @@ CELLS_PER_SIZE = 8
 """Floor squares per assembly size (coarser on large floors, ``MAX_CELLS``)."""
 MAX_CELLS = 60_000
 """At most this many floor squares per heading bin."""
+DEPTH_LEVELS = 4
+"""Bands of lattice offsets by distance from the frame origin for the obstacle-side test."""
 
 
 @dataclass(frozen=True)
@@ -104,6 +115,25 @@ def _occupied(obstacles, lo, hi, xs, ys, h, inner: bool) -> np.ndarray:
         if not u.is_empty:
             shapely.prepare(u)
             out |= shapely.contains_xy(u, X, Y) if inner else shapely.intersects_xy(u, X, Y)
+    return out
+
+
+def _depth(obstacles, lo, hi, xs, ys) -> np.ndarray:
+    """At each square's centre, a lower bound on its distance to free floor: the larger of its
+    depth inside the obstacles' union and its distance outside ``[lo, hi]`` (0 on free floor;
+    exact shapely distances)."""
+    X, Y = np.meshgrid(xs, ys, indexing="ij")
+    out = np.hypot(np.maximum(0.0, np.maximum(lo[0] - X, X - hi[0])),
+                   np.maximum(0.0, np.maximum(lo[1] - Y, Y - hi[1])))
+    u = obstacles if isinstance(obstacles, shapely.Geometry) else \
+        shapely.union_all([shapely.Polygon(o) for o in obstacles]) if len(obstacles) else None
+    if u is not None and not u.is_empty:
+        shapely.prepare(u)
+        ins = shapely.contains_xy(u, X, Y)
+        if ins.any():
+            d = np.zeros(X.shape)
+            d[ins] = shapely.distance(u.boundary, shapely.points(X[ins], Y[ins]))
+            out = np.maximum(out, d)
     return out
 
 
@@ -191,6 +221,34 @@ def _connected(free, start_idx, goal_mask, open_border: bool = False) -> bool:
     return any(find(int(g)) in roots for g in goals if g > 0)
 
 
+def _free(fp, rmax, h, thetas, obstacles, ws, xs, ys, proof: bool, deadline=None):
+    """Free cells ``(len(thetas), len(xs), len(ys))`` (heading bins centred on ``thetas``,
+    squares centred on ``xs`` x ``ys``), or None past ``deadline``. Proof mode blocks a cell by
+    either test of the module docstring: the turn's slack inside the body, or inside the
+    obstacles (``DEPTH_LEVELS`` bands of offsets)."""
+    hw = math.pi / len(thetas)
+    occ = _occupied(obstacles, ws[0], ws[1], xs, ys, h, inner=proof)
+    free = np.empty((len(thetas), len(xs), len(ys)), bool)
+    reach_cells = int(math.ceil(rmax / h)) + 1
+    corr = _Correlator(occ, reach_cells)
+    if proof:
+        depth = _depth(obstacles, ws[0], ws[1], xs, ys)
+        radii = rmax * np.arange(1, DEPTH_LEVELS + 1) / DEPTH_LEVELS
+        deep = [_Correlator(depth > (h * math.sqrt(0.5) + r * hw) * (1 + 1e-9) + 1e-12,
+                            reach_cells) for r in radii]
+    for k, th in enumerate(thetas):
+        if deadline is not None and time.perf_counter() > deadline:
+            return None
+        blocked = corr(_offsets(fp, rmax, h, float(th), hw, proof))
+        if proof:
+            o = _offsets(fp, rmax, h, float(th), 0.0, proof)
+            band = np.searchsorted(radii, np.hypot(*o.T) * h * (1 - 1e-12))
+            for j, c in enumerate(deep):
+                blocked |= c(o[band == j])
+        free[k] = ~blocked
+    return free
+
+
 def search(bodies, obstacles, workspace, start, goal, tol_position: float, tol_angle: float,
            *, headings: int = HEADINGS, cell: float | None = None,
            deadline: float | None = None, proof: bool = True,
@@ -210,15 +268,11 @@ def search(bodies, obstacles, workspace, start, goal, tol_position: float, tol_a
         lo, hi = wlo, whi
     xs = np.arange(lo[0] + h / 2, hi[0] + h, h)
     ys = np.arange(lo[1] + h / 2, hi[1] + h, h)
-    occ = _occupied(obstacles, ws[0], ws[1], xs, ys, h, inner=proof)
     hw = math.pi / headings
     thetas = -math.pi + hw + 2 * hw * np.arange(headings)
-    free = np.empty((headings, len(xs), len(ys)), bool)
-    corr = _Correlator(occ, int(math.ceil(rmax / h)) + 1)
-    for k, th in enumerate(thetas):
-        if deadline is not None and time.perf_counter() > deadline:
-            return Reach(None, proof, h, headings, time.perf_counter() - t0)
-        free[k] = ~corr(_offsets(fp, rmax, h, float(th), hw, proof))
+    free = _free(fp, rmax, h, thetas, obstacles, ws, xs, ys, proof, deadline)
+    if free is None:
+        return Reach(None, proof, h, headings, time.perf_counter() - t0)
 
     def index(x, y, th):
         kk = int(((th + math.pi) % (2 * math.pi)) // (2 * hw)) % headings
