@@ -63,8 +63,9 @@ from . import fastgeom
 from .bounds import LowerBound, bound_geometry, gate_bound, lower_bound
 from .collision import World, assembly_bodies
 from .kinematics import se2_exp, wrap_angle
-from .reachability import LEAD_CELLS_PER_SIZE, no_plan
-from .reachability import lead as reach_lead
+from .reachability import no_plan
+from .strategies import STRATEGIES, Context, planner_of
+from .strategies import make as make_strategy
 
 CLEARANCE_FRACTION = 0.02
 STEP_FRACTION = 0.5
@@ -125,16 +126,6 @@ NOPLAN_SHARE, NOPLAN_MAX = 0.1, 1.0
 the limit, at most this many seconds."""
 N_PUSHES = 7
 """Translations of the stable arc the steering words use."""
-STRATEGIES = {"lead": "sst", "legs": "sst"}
-"""Search strategies beside OMPL's planners, and the OMPL planner each runs (:mod:`.lead`):
-``lead``: one SST tree whose samples follow a lead through free space; ``legs``: SST leg by leg
-between waypoints of the lead."""
-LEAD_SHARE, LEAD_MAX = 0.1, 1.5
-"""The lead's grid search stops after this share of the limit, at most this many seconds."""
-LEAD_MARGIN = 0.5
-"""The lead keeps this many lead cells of extra clearance (it is retried without)."""
-
-
 @dataclass(frozen=True)
 class PlanResult:
     """A found, certified plan and its statistics (``plan`` raises PlanningFailed otherwise)."""
@@ -177,6 +168,9 @@ class PlanResult:
     summed over the rounds; None when nothing was searched (issue 19: ``benchmark.db``'s
     ``graph states`` / ``graph motions``)."""
     progress_samples: tuple = ()
+    stage_times: tuple = ()
+    """``(stage, seconds)`` of the timed part in order (bound, no_plan, prepare, rounds, polish,
+    certificate, check, files): where the limit went."""
     """``(seconds since the limit started, best duration or inf)`` every
     ``PROGRESS_INTERVAL`` s over the whole timed part, first sample at 0 (OMPL's Benchmark
     samples its progress properties this way), the last at the end of the run."""
@@ -420,174 +414,281 @@ def _world_stage(scenario, cs, limit: float, *, files: bool) -> WorldStage:
 
 def _plan(scenario, *, planner, time_limit, seed, steps, out_dir, progress, animate,
           shortening=True, controls=CONTROLS, clock=None) -> PlanResult:
+    """The stages in order: settings, control set, world (start-up), then within the limit
+    the bound, the no-plan proof, the search rounds and shortening (or the straight push),
+    the certificate and the files (:class:`_Run`)."""
     from . import ompl_adapter as oa  # noqa: PLC0415  (OMPL only when planning)
-    from .optimize import Path as WPath  # noqa: PLC0415
-    from .optimize import cut_loops, shorten  # noqa: PLC0415
-    from .steering import Steering  # noqa: PLC0415
 
     cpu0 = time.process_time()
     cfg = _settings(scenario, planner, time_limit, seed, steps, (*oa.PLANNERS, *STRATEGIES))
-    file, spec, name, limit, seed, steps = (cfg.file, cfg.spec, cfg.name, cfg.limit,
-                                            cfg.seed, cfg.steps)
     out = prepare_output_dir(out_dir) if out_dir is not None else None  # fail early
     files = {"csv": out / "trajectory.csv", "png": out / "path.png"} if out else {}
-
-    assembly = scenario.assembly
     cs, cs_time = _control_set_stage(scenario)
-    ws_ = _world_stage(scenario, cs, limit, files=out is not None)
-    bodies, size, world, geometry = ws_.bodies, ws_.size, ws_.world, ws_.geometry
-    buffer, step, certifier, reserve_of = ws_.world.buffer, ws_.step, ws_.certifier, ws_.reserve
-    notes, startup = list(ws_.notes), ws_.startup_time
-    v, om = spec.speed_linear, spec.speed_angular
-
-    t_begin = time.perf_counter()  # the time limit counts from here
+    stage = _world_stage(scenario, cs, cfg.limit, files=out is not None)
+    run = _Run(scenario, cfg, cs, stage, progress, files, cs_time)
     if clock is not None:
-        clock["t_begin"] = t_begin
-    deadline = t_begin + limit
-    m = max(1, math.ceil(step / MAX_DT - 1e-9))
-    dt = step / m  # CSV time step: every control switch falls on a row
-    start, goal = np.asarray(spec.start, float), np.asarray(spec.goal, float)
-    tol_p, tol_a = spec.goal_tolerance_position, spec.goal_tolerance_angle
-    for which, pose in (("start", start), ("goal", goal)):
-        if not world.pose_free(*pose):
-            raise ScenarioError(f"the assembly at this pose is closer than the planning "
-                                f"clearance {buffer:.3g} to an obstacle or the workspace edge",
-                                file=file, key=f"planning.{which}")
-    lb = lower_bound(bodies=bodies, obstacles=spec.obstacles, start=start, goal=goal,
-                     tol_position=tol_p, tol_angle=tol_a, speed_linear=v, speed_angular=om,
-                     workspace=spec.workspace, gates=False,
-                     deadline=t_begin + BOUND_SHARE * limit, geometry=geometry)
-
-    def with_gates(lb):  # the gate part, computed once a first path exists
-        t_g = time.perf_counter() + BOUND_SHARE * limit
-        g = max(gate_bound(bodies=bodies, obstacles=spec.obstacles, workspace=spec.workspace,
-                           start=start, goal=goal, tol_position=tol_p, tol_angle=tol_a,
-                           speed_linear=v, speed_angular=om, axis=ax, deadline=t_g)
-                for ax in (0, 1)) if len(spec.obstacles) else 0.0
-        return dataclasses.replace(lb, gate_time=g, duration=max(lb.duration, g))
-
-    common = dict(control_set=cs, seed=seed, time_limit=limit, files=files, lower_bound=lb,
-                  steps=steps, control_set_time=cs_time, startup_time=startup,
-                  notes=tuple(notes))
-    ep0, ea0 = pose_error(start, goal)
-    if ep0 <= tol_p and ea0 <= tol_a:  # nothing to do: a plan with no segments
-        traj = Trajectory(start=start, twists=np.zeros((0, 3)), durations=np.zeros(0),
-                          labels=np.zeros(0, dtype="<U1"), margins=np.zeros(0), dt=dt)
+        clock["t_begin"] = run.t_begin
+    run.check_poses()
+    run.bound()
+    if run.at_goal():  # nothing to do: a plan with no segments
+        traj = Trajectory(start=run.start, twists=np.zeros((0, 3)), durations=np.zeros(0),
+                          labels=np.zeros(0, dtype="<U1"), margins=np.zeros(0), dt=run.dt)
         result = PlanResult(trajectory=traj, planner="none (start within the goal tolerance)",
                             binding="none", planning_time=0.0, first_solution_time=0.0,
                             propagations=0, stopped_by="zero-length",
-                            total_time=time.perf_counter() - t_begin, **common)
+                            total_time=time.perf_counter() - run.t_begin, **run.common)
         if out is not None:
-            result = write_outputs(result, scenario, out, animate=animate, t_begin=t_begin)
-        return _finish(result, t_begin, cpu0)
-    if not math.isfinite(lb.duration):
-        raise PlanningFailed("no path found: no path of the assembly frame's origin around the "
-                             "obstacles reaches the goal (the goal is walled in), so no plan "
-                             "exists", status="unreachable")
-
-    reach = no_plan(bodies, world.grown, world.inner, start, goal, tol_p, tol_a,
-                    deadline=time.perf_counter() + min(NOPLAN_MAX, NOPLAN_SHARE * limit))
-    units = getattr(scenario, "units", None)
-    unit = (units.get("length", "") if isinstance(units, dict) else "") or ""
-    if reach.reachable is False and reach.proof:
-        raise PlanningFailed(f"no plan exists: {reach.describe(unit)}; answered after "
-                             f"{time.perf_counter() - t_begin:.2f} s", status="unreachable")
-    if reach.reachable is False:
-        common["notes"] += (reach.describe(unit),)
-    turns, pushes = _turns_and_pushes(cs) if cs.kind == "cone" else (np.zeros((0, 3)),
-                                                                     np.zeros((0, 3)))
-    steering = Steering(turns, pushes, dt, world.motion_free, contains=cs.contains,
-                        scale=lambda t: csm.scale_to_speed(t, v, om), world=world,
-                        control_set=cs)
-    best = [math.inf, t_begin, [], []]  # best duration, clock origin, curve, samples
-
-    def report(phase_elapsed=None, nsteps=0):
-        if progress is not None:
-            progress(time.perf_counter() - t_begin, limit, best[0],
-                     common["lower_bound"].duration, nsteps)
-
+            result = write_outputs(result, scenario, out, animate=animate, t_begin=run.t_begin)
+        return _finish(result, run.t_begin, cpu0)
+    run.no_plan()
     if cs.kind == "line":
-        lb = with_gates(lb)
-        common["lower_bound"] = lb
-        segments, _ = _plan_line(cs, world, start, goal, tol_p, tol_a, dt)
-        twists, durations = segments
-        stats = dict(planner="straight push (Section V-C)", binding="none",
-                     planning_time=time.perf_counter() - t_begin, first=None, props=0,
-                     search_time=time.perf_counter() - t_begin, moves=0, stopped="converged",
-                     search_duration=float(np.sum(durations)), search_cpu=0.0)
+        twists, durations, stats = run.straight_push()
     else:
-        if STRATEGIES.get(name, name) not in oa.available_planners():
+        twists, durations, stats = run.search(make_strategy(cfg.name), shortening=shortening,
+                                              controls=controls)
+    result = run.certified(twists, durations, stats)
+    _sample(run.best)
+    if out is not None:
+        result = write_outputs(result, scenario, out, animate=animate, t_begin=run.t_begin)
+    _sample(run.best, final=True, at=result.total_time or None)
+    return _finish(dataclasses.replace(result, progress_samples=tuple(run.best[3])),
+                   run.t_begin, cpu0)
+
+
+class _Run:
+    """One ``plan`` run inside its time limit, stage by stage (each method one stage). The
+    limit counts from the construction (``t_begin``); ``deadline`` is its end."""
+
+    def __init__(self, scenario, cfg: Settings, cs, stage: WorldStage, progress, files,
+                 cs_time: float):
+        self.scenario, self.cfg, self.cs, self.stage = scenario, cfg, cs, stage
+        self.spec, self.world, self.size = cfg.spec, stage.world, stage.size
+        self.progress, self.reserve_of, self.step = progress, stage.reserve, stage.step
+        self.limit, self.seed, self.steps = cfg.limit, cfg.seed, cfg.steps
+        self.v, self.om = self.spec.speed_linear, self.spec.speed_angular
+        self.t_begin = time.perf_counter()  # the time limit counts from here
+        self.deadline = self.t_begin + self.limit
+        m = max(1, math.ceil(self.step / MAX_DT - 1e-9))
+        self.dt = self.step / m  # CSV time step: every control switch falls on a row
+        self.start = np.asarray(self.spec.start, float)
+        self.goal = np.asarray(self.spec.goal, float)
+        self.tol_p = self.spec.goal_tolerance_position
+        self.tol_a = self.spec.goal_tolerance_angle
+        units = getattr(scenario, "units", None)
+        self.unit = (units.get("length", "") if isinstance(units, dict) else "") or ""
+        self.best = [math.inf, self.t_begin, [], []]  # best duration, origin, curve, samples
+        self.work = [0]  # steps used: propagation steps + MOVE_STEPS per shortening move
+        self.stages: list = []  # (stage, seconds) of the timed part
+        self._last = self.t_begin
+        self.common = dict(control_set=cs, seed=cfg.seed, time_limit=cfg.limit, files=files,
+                           lower_bound=None, steps=cfg.steps, control_set_time=cs_time,
+                           startup_time=stage.startup_time, notes=tuple(stage.notes))
+
+    def mark(self, stage: str) -> None:
+        """The stage ``stage`` ended now (its seconds: since the last mark)."""
+        now = time.perf_counter()
+        self.stages.append((stage, now - self._last))
+        self._last = now
+
+    # -- stages before the search -------------------------------------------------------
+    def check_poses(self) -> None:
+        for which, pose in (("start", self.start), ("goal", self.goal)):
+            if not self.world.pose_free(*pose):
+                raise ScenarioError(
+                    f"the assembly at this pose is closer than the planning clearance "
+                    f"{self.world.buffer:.3g} to an obstacle or the workspace edge",
+                    file=self.cfg.file, key=f"planning.{which}")
+
+    def bound(self) -> None:
+        """The lower bound without its gates (:mod:`.bounds`), under its share of the limit."""
+        self.common["lower_bound"] = lower_bound(
+            bodies=self.stage.bodies, obstacles=self.spec.obstacles, start=self.start,
+            goal=self.goal, tol_position=self.tol_p, tol_angle=self.tol_a,
+            speed_linear=self.v, speed_angular=self.om, workspace=self.spec.workspace,
+            gates=False, deadline=self.t_begin + BOUND_SHARE * self.limit,
+            geometry=self.stage.geometry)
+        self.mark("bound")
+
+    def with_gates(self) -> None:
+        """The bound's gate part, once a first path exists, under its share of the limit and
+        never past the time the end of the run needs (no gate then: the bound stays one)."""
+        lb, spec = self.common["lower_bound"], self.spec
+        t_g = min(time.perf_counter() + BOUND_SHARE * self.limit,
+                  self.deadline - self.reserve_of([], GUESS_FACTOR * lb.duration,
+                                                  extra_turns=GUESS_TURNS, safety=1.0))
+        g = max(gate_bound(bodies=self.stage.bodies, obstacles=spec.obstacles,
+                           workspace=spec.workspace, start=self.start, goal=self.goal,
+                           tol_position=self.tol_p, tol_angle=self.tol_a,
+                           speed_linear=self.v, speed_angular=self.om, axis=ax, deadline=t_g)
+                for ax in (0, 1)) if len(spec.obstacles) else 0.0
+        self.common["lower_bound"] = dataclasses.replace(lb, gate_time=g,
+                                                         duration=max(lb.duration, g))
+
+    def at_goal(self) -> bool:
+        ep0, ea0 = pose_error(self.start, self.goal)
+        return ep0 <= self.tol_p and ea0 <= self.tol_a
+
+    def no_plan(self) -> None:
+        """Refuse a walled-in goal, and a goal the free-space search proves unreachable
+        (:mod:`.reachability`); a resolution-limited no becomes a note."""
+        if not math.isfinite(self.common["lower_bound"].duration):
+            raise PlanningFailed("no path found: no path of the assembly frame's origin around "
+                                 "the obstacles reaches the goal (the goal is walled in), so "
+                                 "no plan exists", status="unreachable")
+        self.reach = no_plan(self.stage.bodies, self.world.grown, self.world.inner,
+                             self.start, self.goal, self.tol_p, self.tol_a,
+                             deadline=time.perf_counter() + min(NOPLAN_MAX,
+                                                                NOPLAN_SHARE * self.limit))
+        if self.reach.reachable is False and self.reach.proof:
+            raise PlanningFailed(f"no plan exists: {self.reach.describe(self.unit)}; answered "
+                                 f"after {time.perf_counter() - self.t_begin:.2f} s",
+                                 status="unreachable")
+        self.mark("no_plan")
+        if self.reach.reachable is False:
+            self.common["notes"] += (self.reach.describe(self.unit),)
+
+    def report(self, nsteps=0) -> None:
+        if self.progress is not None:
+            self.progress(time.perf_counter() - self.t_begin, self.limit, self.best[0],
+                          self.common["lower_bound"].duration, nsteps)
+
+    # -- the straight push (Section V-C) -------------------------------------------------
+    def straight_push(self):
+        self.with_gates()
+        (twists, durations), _ = _plan_line(self.cs, self.world, self.start, self.goal,
+                                            self.tol_p, self.tol_a, self.dt)
+        now = time.perf_counter() - self.t_begin
+        return twists, durations, dict(
+            planner="straight push (Section V-C)", binding="none", planning_time=now,
+            first=None, props=0, search_time=now, moves=0, stopped="converged",
+            search_duration=float(np.sum(durations)), search_cpu=0.0)
+
+    # -- the search: rounds, then the best path polished ---------------------------------
+    def search(self, strategy, *, shortening: bool, controls: str):
+        """Rounds of ``strategy`` (each shortened, loops cut), the best path polished; the
+        twists and durations of the result and the run's statistics."""
+        from . import ompl_adapter as oa  # noqa: PLC0415
+        from .steering import Steering  # noqa: PLC0415
+
+        cs, world, name = self.cs, self.world, self.cfg.name
+        if planner_of(name) not in oa.available_planners():
             raise ScenarioError(f"planner {name!r} needs ompl 1.7.x (installed: "
-                                f"{oa.BINDING}); choose rrt, kpiece1 or est", file=file,
-                                key="planning.planner")
-        ws = np.asarray(spec.workspace, float)
+                                f"{oa.BINDING}); choose rrt, kpiece1 or est",
+                                file=self.cfg.file, key="planning.planner")
+        self.turns, self.pushes = _turns_and_pushes(cs)
+        self.steering = Steering(self.turns, self.pushes, self.dt, world.motion_free,
+                                 contains=cs.contains,
+                                 scale=lambda t: csm.scale_to_speed(t, self.v, self.om),
+                                 world=world, control_set=cs)
+        self.cs_map = _primitive_map(cs, self.turns, self.pushes) \
+            if controls == "primitives" else _control_map(cs)
+        reserve = self.reserve_of([], GUESS_FACTOR * self.common["lower_bound"].duration,
+                                  extra_turns=GUESS_TURNS)
+        if reserve > (1 - MIN_SEARCH_SHARE) * self.limit:  # the search gets a share anyway
+            self.common["notes"] += (
+                f"at this machine's load the certificate and files need about {reserve:.2f} s"
+                f" of the {self.limit:g} s limit: the run may end late (give a longer "
+                "--time-limit)",)
+            reserve = (1 - MIN_SEARCH_SHARE) * self.limit
+        fam = np.vstack([self.turns, self.pushes]) if len(self.turns) else \
+            np.asarray(self.pushes)
+        fam = np.vstack([fam, -fam]) if cs.reverse else fam
+        self.common["notes"] += strategy.prepare(Context(
+            bodies=self.stage.bodies, size=self.size, obstacles=world.grown,
+            inner=world.inner, start=self.start, goal=self.goal, tol_position=self.tol_p,
+            tol_angle=self.tol_a, speed_linear=self.v, speed_angular=self.om,
+            directions=np.arctan2(fam[:, 1], fam[:, 0]), limit=self.limit))
+        self.mark("prepare")
+        best_path, stats = self._rounds(strategy, reserve, shortening)
+        self.mark("rounds")
+        stopped = stats["stopped"]
+        if shortening and stopped not in ("time", "budget"):  # polish the best path
+            best_path, moves, stop = self._shorten(best_path, STALL_MOVES, MAX_ROUNDS)
+            stats["moves"] += moves
+            stopped = stop.why
+        if shortening and self._cut_loops(best_path):  # full turns it does not need go
+            stopped = "time"
+        self.mark("polish")
+        segs = best_path.segments()
+        stats.update(planner=name, planning_time=time.perf_counter() - self.t_begin,
+                     stopped=stopped)
+        return (np.array([tw for tw, _ in segs], float).reshape(-1, 3),
+                np.array([t for _, t in segs], float), stats)
+
+    def _shorten(self, path, stall_moves, key):
+        """Exact-steering shortening until ``stall_moves`` moves without gain, the budget or
+        the deadline; the random stream is ``(seed, key)``."""
+        from .optimize import shorten  # noqa: PLC0415
+
+        stop = _stop_rule(path, stall_moves, self.steps, self.work,
+                          lambda: self.deadline - self.reserve_of.of(path), self.best,
+                          self.progress, lambda w: self.report(nsteps=w),
+                          self.stage.certifier,
+                          lambda: self.deadline - self.reserve_of.of(path, safety=1.0))
+        new, moves = shorten(path, self.steering, goal=self.goal, tol_position=self.tol_p,
+                             tol_angle=self.tol_a, size=self.size,
+                             rng=np.random.default_rng([self.seed, key]), stop=stop,
+                             pose_free=self.world.pose_free)
+        return new, moves, stop
+
+    def _cut_loops(self, path) -> bool:
+        """Cut the full turns ``path`` does not need while the clock allows; True when the
+        clock stopped it (the path is then clock-dependent)."""
+        from .optimize import cut_loops  # noqa: PLC0415
+
+        loop_stop = _clock_stop(lambda: self.deadline - self.reserve_of.of(path, 1.0))
+        cut_loops(path, self.steering, stop=loop_stop)
+        return loop_stop.fired
+
+    def _problem(self, strategy, rnd, left_steps, done, on_progress, time_limit):
+        """Round ``rnd``'s OMPL problem (its seed from the run's seed and ``rnd``)."""
+        from . import ompl_adapter as oa  # noqa: PLC0415
+
+        ws = np.asarray(self.spec.workspace, float)
         diag = float(np.hypot(*(ws[1] - ws[0])))
-        max_steps = max(2, int(math.ceil(MAX_SEGMENT_FRACTION * diag / v / step)))
-        push_time = size / v
-        packed, b2 = world.packed, 2 * world.buffer
-        kernel = fastgeom.propagate
+        packed, b2, kernel = self.world.packed, 2 * self.world.buffer, fastgeom.propagate
+        goal, steer = self.goal, self.steering.steer
+        push_time = self.size / self.v
 
         def propagate(x, y, th, vx, vy, w, t):
             return kernel(packed, b2, x, y, th, vx, vy, w, t)
 
         def connect(x, y, th):
-            return steering.steer((x, y, th), goal)
+            return steer((x, y, th), goal)
 
-        cs_map = _primitive_map(cs, turns, pushes) if controls == "primitives" else \
-            _control_map(cs)
-        work = [0]  # steps used so far: propagation steps + MOVE_STEPS per shortening move
+        return oa.Problem(
+            bounds=(tuple(ws[0]), tuple(ws[1])), start=tuple(self.start), goal=tuple(goal),
+            tol_position=self.tol_p, tol_angle=self.tol_a, speed_linear=self.v,
+            speed_angular=self.om, control=self.cs_map, propagate=propagate, step=self.step,
+            min_steps=1,
+            max_steps=max(2, int(math.ceil(MAX_SEGMENT_FRACTION * diag / self.v / self.step))),
+            planner=strategy.planner, time_limit=time_limit, seed=self.seed * 7919 + rnd,
+            max_propagations=left_steps, selection_radius=SST_SELECTION * push_time,
+            pruning_radius=SST_PRUNING * push_time, goal_bias=GOAL_BIAS,
+            control_attempts=CONTROL_ATTEMPTS, connect=connect,
+            connect_radius=CONNECT_RADIUS * self.size, done=done, progress=on_progress,
+            progress_interval=PROGRESS_INTERVAL)
 
-        def shorten_for(path, stall_moves, key):
-            """Exact-steering shortening until ``stall_moves`` moves without gain, the budget or
-            the deadline; the random stream is ``(seed, key)``."""
-            stop = _stop_rule(path, stall_moves, steps, work,
-                              lambda: deadline - reserve_of.of(path), best, progress,
-                              lambda w: report(nsteps=w), certifier,
-                              lambda: deadline - reserve_of.of(path, safety=1.0))
-            new, moves = shorten(path, steering, goal=goal, tol_position=tol_p, tol_angle=tol_a,
-                                 size=size, rng=np.random.default_rng([seed, key]), stop=stop,
-                                 pose_free=world.pose_free)
-            return new, moves, stop
+    def _rounds(self, strategy, reserve: float, shortening: bool):
+        """Search rounds (module docstring): each stops at its first solution plus
+        ``SEARCH_EXTRA``, its path is shortened and its loops cut; rounds go on while less
+        than ``ROUNDS_SHARE`` of the limit (or the budget) is used. The best path and the
+        statistics; PlanningFailed when no round found one."""
+        from .optimize import Path as WPath  # noqa: PLC0415
 
-        reserve = reserve_of([], GUESS_FACTOR * lb.duration, extra_turns=GUESS_TURNS)
-        if reserve > (1 - MIN_SEARCH_SHARE) * limit:  # the search gets a share in any case
-            common["notes"] += (
-                f"at this machine's load the certificate and files need about {reserve:.2f} s"
-                f" of the {limit:g} s limit: the run may end late (give a longer "
-                "--time-limit)",)
-            reserve = (1 - MIN_SEARCH_SHARE) * limit
-        wps = None
-        chain = None
-        if name in ("lead", "legs"):  # the lead through free space, once (planners/lead.py)
-            from . import lead as lead_mod  # noqa: PLC0415
-            t_lead = time.perf_counter() + min(LEAD_MAX, LEAD_SHARE * limit)
-            fam = np.vstack([turns, pushes]) if len(turns) else np.asarray(pushes)
-            fam = np.vstack([fam, -fam]) if cs.reverse else fam
-            lead_dirs = np.arctan2(fam[:, 1], fam[:, 0])
-            for margin in (LEAD_MARGIN * size / LEAD_CELLS_PER_SIZE, 0.0):
-                chain = reach_lead(bodies, world.grown, world.inner, start, goal, tol_p,
-                                   tol_a, speed_linear=v, speed_angular=om, margin=margin,
-                                   directions=lead_dirs, deadline=t_lead)
-                if chain is not None or time.perf_counter() > t_lead:
-                    break
-            wps = lead_mod.waypoints(chain, size) if chain is not None else None
-            if chain is None:
-                common["notes"] += ("lead: no free-space chain found in time: plain SST",)
+        steps, limit, work = self.steps, self.limit, self.work
         search_budget = None if steps is None else int(ROUNDS_SHARE * steps)
-        t_search_end = t_begin + ROUNDS_SHARE * max(0.0, limit - reserve)
-        best_path, first, stopped = None, None, "converged"
+        t_search_end = self.t_begin + ROUNDS_SHARE * max(0.0, limit - reserve)
+        best_path, last_states, first, stopped = None, None, None, "converged"
         tot_props, search_time, search_cpu, moves_total, rounds = 0, 0.0, 0.0, 0, 0
         search_duration = math.nan
         graph = [None, None]
-
-        def out_of_time(t_end):
-            return time.perf_counter() >= t_end
-
+        sol = None
         for rnd in range(MAX_ROUNDS):
             if best_path is not None:  # later rounds only within the rounds' share
                 if steps is not None and work[0] >= search_budget:
                     break
-                if steps is None and out_of_time(t_search_end):
+                if steps is None and time.perf_counter() >= t_search_end:
                     break
             left_steps = None if steps is None else max(1, steps - work[0])
             sol_first = [None, None]
@@ -604,33 +705,15 @@ def _plan(scenario, *, planner, time_limit, seed, steps, out_dir, progress, anim
                     return nsteps - sol_first[0] >= extra
                 return elapsed - sol_first[1] >= SEARCH_EXTRA * limit
 
-            def on_search_progress(elapsed, nsteps, found):
-                _sample(best)
-                if progress is not None:
-                    progress(time.perf_counter() - t_begin, limit, best[0],
-                             common["lower_bound"].duration, work[0] + nsteps)
+            def on_progress(elapsed, nsteps, found):
+                _sample(self.best)
+                self.report(work[0] + nsteps)
 
             t_round = time.perf_counter()
-            problem = oa.Problem(
-                bounds=(tuple(ws[0]), tuple(ws[1])), start=tuple(start), goal=tuple(goal),
-                tol_position=tol_p, tol_angle=tol_a, speed_linear=v, speed_angular=om,
-                control=cs_map, propagate=propagate, step=step, min_steps=1,
-                max_steps=max_steps, planner=STRATEGIES.get(name, name),
-                time_limit=max(0.0, deadline - reserve - t_round), seed=seed * 7919 + rnd,
-                max_propagations=left_steps, selection_radius=SST_SELECTION * push_time,
-                pruning_radius=SST_PRUNING * push_time, goal_bias=GOAL_BIAS,
-                control_attempts=CONTROL_ATTEMPTS, connect=connect,
-                connect_radius=CONNECT_RADIUS * size, done=done, progress=on_search_progress,
-                progress_interval=PROGRESS_INTERVAL)
+            problem = self._problem(strategy, rnd, left_steps, done, on_progress,
+                                    max(0.0, self.deadline - reserve - t_round))
             cpu_s = time.process_time()
-            if name == "legs" and wps:
-                sol = lead_mod.solve(problem, wps, size)
-            elif name == "lead" and chain is not None and (best_path is None or rnd % 2 == 0):
-                # once a path exists, every other round is plain SST (other homotopy classes)
-                sol = oa.solve(lead_mod.biased(problem, chain, size,
-                                               size / LEAD_CELLS_PER_SIZE))
-            else:
-                sol = oa.solve(problem)
+            sol = strategy.solve(problem, rnd, last_states)
             search_cpu += time.process_time() - cpu_s
             search_time += time.perf_counter() - t_round
             tot_props += sol.propagations
@@ -639,88 +722,78 @@ def _plan(scenario, *, planner, time_limit, seed, steps, out_dir, progress, anim
                 graph[1] = (graph[1] or 0) + (sol.graph_motions or 0)
             work[0] += sol.propagations
             if first is None and sol.first_solution_time is not None:
-                first = (t_round - t_begin) + sol.first_solution_time
+                first = (t_round - self.t_begin) + sol.first_solution_time
             rounds += 1
             if rounds == 1:
-                lb = with_gates(lb)
-                common["lower_bound"] = lb
+                self.with_gates()
             if not sol.found:
                 if sol.stopped_by in ("time", "budget"):
                     stopped = sol.stopped_by
                     break
                 continue
-            links = [((cs_map(*u), d),) for u, d in sol.segments]
+            links = [((self.cs_map(*u), d),) for u, d in sol.segments]
             wps = [np.array(p) for p in sol.states]
             if sol.link:
                 links.append(tuple(sol.link))
                 wps.append(_end(wps[-1], sol.link))
             if not links:
                 continue
+            last_states = wps
             path = WPath(wps, links)
             if math.isnan(search_duration) or path.duration < search_duration:
                 search_duration = path.duration
             if not shortening:
                 best_path, stopped = path, sol.stopped_by
                 break
-            path, moves, stop = shorten_for(path, ROUND_STALL, rnd)
-            loop_stop = _clock_stop(lambda path=path: deadline - reserve_of.of(path, 1.0))
-            cut_loops(path, steering, stop=loop_stop)  # loops go while there is time
-            if loop_stop.fired and stop.why == "converged":
+            path, moves, stop = self._shorten(path, ROUND_STALL, rnd)
+            if self._cut_loops(path) and stop.why == "converged":
                 stop.why = "time"  # the clock shaped this path: it may differ elsewhere
             moves_total += moves
             if best_path is None or path.duration < best_path.duration - 1e-12:
                 best_path = path
-            _improve(best, best_path.duration)
+            _improve(self.best, best_path.duration)
             if stop.why in ("time", "budget"):
                 stopped = stop.why
                 break
         if best_path is None:
+            closest = sol.closest if sol is not None else math.inf
             raise PlanningFailed(
-                f"no path found by {name} within the time limit ({limit:g} s: "
-                f"{time.perf_counter() - t_begin:.2f} s used, {search_time:.2f} s of search "
-                f"after the bound and the free-space search, {reserve:.2f} s kept for the "
-                f"certificate and files; {tot_props} propagation steps; closest approach "
-                f"{sol.closest:.4g} "
-                f"against a tolerance of {tol_p:g}; {reach.describe(unit)}); try a longer "
-                "--time-limit, another --planner or --seed", status=sol.status)
-        if shortening and stopped not in ("time", "budget"):  # polish the best path
-            best_path, moves, stop = shorten_for(best_path, STALL_MOVES, MAX_ROUNDS)
-            moves_total += moves
-            stopped = stop.why
-        if shortening:  # full turns the path does not need never survive (issue 22)
-            loop_stop = _clock_stop(lambda: deadline - reserve_of.of(best_path, 1.0))
-            cut_loops(best_path, steering, stop=loop_stop)
-            if loop_stop.fired:
-                stopped = "time"
-        segs = best_path.segments()
-        twists = np.array([tw for tw, _ in segs], float).reshape(-1, 3)
-        durations = np.array([t for _, t in segs], float)
-        stats = dict(planner=name, binding=sol.binding, planning_time=time.perf_counter() -
-                     t_begin, first=first, props=tot_props, search_time=search_time,
-                     moves=moves_total, stopped=stopped, search_duration=search_duration,
-                     search_cpu=search_cpu, rounds=rounds, graph=tuple(graph))
+                f"no path found by {self.cfg.name} within the time limit ({limit:g} s: "
+                f"{time.perf_counter() - self.t_begin:.2f} s used, {search_time:.2f} s of "
+                f"search after the bound and the free-space search, {reserve:.2f} s kept for "
+                f"the certificate and files; {tot_props} propagation steps; closest approach "
+                f"{closest:.4g} against a tolerance of {self.tol_p:g}; "
+                f"{self.reach.describe(self.unit)}); try a longer --time-limit, another "
+                "--planner or --seed", status=sol.status if sol is not None else "timeout")
+        return best_path, dict(binding=sol.binding, first=first, props=tot_props,
+                               search_time=search_time, moves=moves_total, stopped=stopped,
+                               search_duration=search_duration, search_cpu=search_cpu,
+                               rounds=rounds, graph=tuple(graph))
 
-    traj, cert = certify(assembly, start, twists, durations, dt, certifier,
-                         deadline - reserve_of([], traj_duration(durations), safety=1.0)
-                         + reserve_of.fixed if cs.kind == "cone" else None)
-    _check_result(traj, world, goal, tol_p, tol_a)
-    _improve(best, traj.duration)
-    result = PlanResult(trajectory=traj, planner=stats["planner"], binding=stats["binding"],
-                        planning_time=stats["planning_time"],
-                        first_solution_time=stats["first"], propagations=stats["props"],
-                        stopped_by=stats["stopped"], search_time=stats["search_time"],
-                        search_duration=stats["search_duration"], moves=stats["moves"],
-                        search_cpu_time=stats["search_cpu"], rounds=stats.get("rounds", 0),
-                        loops=count_loops(traj), certificate=cert.summary(),
-                        cost_progress=tuple(best[2]),
-                        graph_states=stats.get("graph", (None, None))[0],
-                        graph_motions=stats.get("graph", (None, None))[1], **common)
-    _sample(best)
-    if out is not None:
-        result = write_outputs(result, scenario, out, animate=animate, t_begin=t_begin)
-    _sample(best, final=True, at=result.total_time or None)
-    return _finish(dataclasses.replace(result, progress_samples=tuple(best[3])), t_begin,
-                   cpu0)
+    # -- the certificate -----------------------------------------------------------------
+    def certified(self, twists, durations, stats) -> PlanResult:
+        """Certify the path (under what is left of the limit, less the re-check's and the
+        figure's share), re-check it against the obstacles, and build the result."""
+        r = self.reserve_of
+        traj, cert = certify(self.scenario.assembly, self.start, twists, durations, self.dt,
+                             self.stage.certifier,
+                             self.deadline - r([], traj_duration(durations), safety=1.0)
+                             + r.fixed if self.cs.kind == "cone" else None)
+        self.mark("certificate")
+        _check_result(traj, self.world, self.goal, self.tol_p, self.tol_a)
+        self.mark("check")
+        _improve(self.best, traj.duration)
+        graph = stats.get("graph", (None, None))
+        return PlanResult(trajectory=traj, planner=stats["planner"], binding=stats["binding"],
+                          planning_time=stats["planning_time"],
+                          first_solution_time=stats["first"], propagations=stats["props"],
+                          stopped_by=stats["stopped"], search_time=stats["search_time"],
+                          search_duration=stats["search_duration"], moves=stats["moves"],
+                          search_cpu_time=stats["search_cpu"], rounds=stats.get("rounds", 0),
+                          loops=count_loops(traj), certificate=cert.summary(),
+                          cost_progress=tuple(self.best[2]), graph_states=graph[0],
+                          graph_motions=graph[1], stage_times=tuple(self.stages),
+                          **self.common)
 
 
 def _improve(best: list, duration: float) -> None:
@@ -1097,7 +1170,10 @@ def write_outputs(result: PlanResult, scenario, out: Path, *, animate: bool = Fa
                   title=f"{scenario.name}: {result.planner}, {traj.duration:.1f} s",
                   goal_tolerance=spec.goal_tolerance_position)
         if t_begin is not None:  # the timed part ends here: the animation is not planning
-            timed = {"total_time": time.perf_counter() - t_begin}
+            now = time.perf_counter()
+            timed = {"total_time": now - t_begin,
+                     "stage_times": result.stage_times + (
+                         ("files", now - t_begin - sum(t for _, t in result.stage_times)),)}
         if animate and traj.n_segments:
             from .animation import write_path_gif, write_path_html  # noqa: PLC0415
 
@@ -1189,7 +1265,8 @@ JSON_UNITS = {"duration": "s", "lower_bound": "s", "ratio": "1", "length": "{len
               "first_solution_time": "s", "search_duration": "s", "control_set_time": "s",
               "startup_time": "s", "cpu_time": "s", "propagations": "steps",
               "moves": "moves", "steps": "steps", "segments": "1", "switches": "1",
-              "loops": "full turns", "graph_states": "states", "graph_motions": "motions"}
+              "loops": "full turns", "graph_states": "states", "graph_motions": "motions",
+              "stage_times": "s"}
 """The unit of every number of ``plan --json`` (its ``units`` object; ``{length}`` is the
 scenario's ``units.length``; "1": a pure number)."""
 
@@ -1215,6 +1292,7 @@ def as_json(result: PlanResult, length_unit: str = "") -> dict:
         "startup_time": _num(result.startup_time), "cpu_time": _num(result.cpu_time),
         "certificate": result.certificate or None,
         "graph_states": result.graph_states, "graph_motions": result.graph_motions,
+        "stage_times": {k: _num(v) for k, v in result.stage_times},
         "files": {k: str(v) for k, v in result.files.items()},
         "units": units,
     }

@@ -20,7 +20,22 @@ def _draw_bodies(ax, bodies, pose, *, color, alpha, lw=0.6, zorder=2):
                                 edgecolor="k", alpha=alpha, lw=lw, zorder=zorder))
 
 
+def _draw_footprints(ax, bodies, poses, *, color, alpha, lw=0.6, zorder=2):
+    """The assembly at every pose of ``poses``, as two collections (pusher, parts): the
+    drawing cost hardly grows with the number of footprints."""
+    poses = np.asarray(poses, float).reshape(-1, 3)
+    for group, face in ((bodies[:1], "0.35"), (bodies[1:], color)):
+        polys = [se2.apply(p, b) for p in poses for b in group]
+        if polys:
+            ax.add_collection(PolyCollection(polys, closed=True, facecolors=face,
+                                             edgecolors="k", alpha=alpha, linewidths=lw,
+                                             zorder=zorder))
+
+
 _WARM: list = []
+PNG_COMPRESSION = 1
+"""zlib level of ``path.png``: the figure is written inside the time limit, and level 1 is
+several times faster than the default 6 for a slightly larger file."""
 
 
 def warm_up() -> None:
@@ -44,7 +59,8 @@ def plot_path(path, *, workspace, obstacles, bodies, start, goal, poses=None,
                       goal=goal, poses=poses, footprints=footprints, title=title,
                       goal_tolerance=goal_tolerance)
     out = path if hasattr(path, "write") else Path(path)
-    fig.savefig(out, dpi=110, bbox_inches="tight", format="png", metadata={"Software": None})
+    fig.savefig(out, dpi=110, format="png", metadata={"Software": None},
+                pil_kwargs={"compress_level": PNG_COMPRESSION})
     return out
 
 
@@ -59,7 +75,8 @@ def path_figure(*, workspace, obstacles, bodies, start, goal, poses=None, footpr
     ws = np.asarray(workspace, dtype=float)
     fig = new_figure(figsize=(8, 8 * (ws[1, 1] - ws[0, 1]) / max(ws[1, 0] - ws[0, 0], 1e-9)
                               if ws[1, 0] > ws[0, 0] else 8))
-    ax = fig.subplots()
+    fig.subplots_adjust(left=0.08, right=0.98, bottom=0.05, top=0.95)  # fixed margins: one
+    ax = fig.subplots()  # draw at savefig (a tight bounding box would draw twice)
     ax.add_patch(Rectangle(ws[0], *(ws[1] - ws[0]), fill=False, lw=1.5, edgecolor="k"))
     if len(obstacles):  # one collection: drawing cost stays small on maps of many obstacles
         ax.add_collection(PolyCollection([np.asarray(o, float) for o in obstacles],
@@ -69,8 +86,7 @@ def path_figure(*, workspace, obstacles, bodies, start, goal, poses=None, footpr
         if footprints is None:
             idx = np.unique(np.linspace(0, len(poses) - 1, 12).round().astype(int))
             footprints = poses[idx]
-        for p in footprints:
-            _draw_bodies(ax, bodies, p, color="tab:blue", alpha=0.25)
+        _draw_footprints(ax, bodies, footprints, color="tab:blue", alpha=0.25)
         ax.plot(poses[:, 0], poses[:, 1], "-", color="tab:blue", lw=1.2, zorder=3,
                 label="path of the assembly frame")
     _draw_bodies(ax, bodies, start, color="tab:green", alpha=0.7, zorder=4)

@@ -279,3 +279,15 @@ def test_a_failed_plan_reports_its_timed_part(room, capsys):
     out = json.loads(capsys.readouterr().out)
     assert out["found"] is False and out["planning_time"] >= 0
     assert out["units"]["planning_time"] == "s"
+
+
+def test_every_strategy_is_a_planner_choice():
+    """``scenario.PLANNERS`` (YAML and ``--planner``) names exactly the OMPL planners and the
+    strategies of :mod:`stable_transport.planners.strategies`, each of which can be made."""
+    from stable_transport import scenario
+    from stable_transport.planners import ompl_adapter, strategies
+
+    assert set(scenario.PLANNERS) == set(ompl_adapter.PLANNERS) | set(strategies.STRATEGIES)
+    for name in scenario.PLANNERS:
+        s = strategies.make(name)
+        assert s.planner in ompl_adapter.PLANNERS and s.name == name

@@ -69,3 +69,4 @@ def test_the_public_no_plan_query_is_proven_unreachable():
     got = rc.no_plan(bodies, world.grown, world.inner, spec.start, spec.goal,
                      spec.goal_tolerance_position, spec.goal_tolerance_angle)
     assert got.reachable is False and got.proof
+

@@ -1,0 +1,141 @@
+"""Search strategies (issue 22, ARCHITECTURE "Search strategies"): one interface for the ways a
+``plan`` round searches, all of them around OMPL's control-based planners.
+
+A strategy is made once per run (:func:`make`), may look at the map once before the rounds
+(:meth:`Strategy.prepare`, inside the time limit, under its own deadline) and then answers each
+round's :class:`.ompl_adapter.Problem` with an :class:`.ompl_adapter.Solution`
+(:meth:`Strategy.solve`). Everything else (bound, rounds, shortening, certificate, files) is the
+same for every strategy (:mod:`.plan`).
+
+- an OMPL planner by name (``sst``, ``rrt``, ``kpiece1``, ``est``, ...): :class:`Ompl`, the
+  problem as it is;
+- ``lead``: one SST tree whose samples follow a lead through free space (:func:`.lead.biased`);
+  once a path exists, every other round is plain SST (other homotopy classes);
+- ``legs``: SST leg by leg between waypoints of the lead (:func:`.lead.solve`); later rounds go
+  leg by leg between the states of the round before.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import ompl_adapter as oa
+
+LEAD_SHARE, LEAD_MAX = 0.1, 1.5
+"""The lead's grid search stops after this share of the limit, at most this many seconds."""
+LEAD_MARGIN = 0.5
+"""The lead keeps this many lead cells of extra clearance (it is retried without)."""
+
+
+@dataclass(frozen=True)
+class Context:
+    """What a strategy may use to prepare: the moving bodies and their size, the planner's
+    grown obstacles and shrunk workspace, the query, the speeds, the certified directions of
+    motion (angles of the primitives' linear velocities), the limit (s)."""
+
+    bodies: tuple
+    size: float
+    obstacles: tuple
+    inner: np.ndarray
+    start: np.ndarray
+    goal: np.ndarray
+    tol_position: float
+    tol_angle: float
+    speed_linear: float
+    speed_angular: float
+    directions: np.ndarray
+    limit: float
+
+
+class Strategy:
+    """The interface (module docstring). ``planner``: the OMPL planner the rounds run."""
+
+    name: str = ""
+    planner: str = ""
+
+    def prepare(self, ctx: Context) -> tuple[str, ...]:
+        """Once, before the first round; returns notes for the summary."""
+        return ()
+
+    def solve(self, problem: oa.Problem, rnd: int, last_states) -> oa.Solution:
+        """Round ``rnd``'s search; ``last_states``: the poses of the last path found (or
+        None)."""
+        return oa.solve(problem)
+
+
+class Ompl(Strategy):
+    """An OMPL planner on the problem as it is."""
+
+    def __init__(self, name: str):
+        self.name = self.planner = name
+
+
+class _Led(Strategy):
+    """A strategy that first computes the lead (:func:`.reachability.lead`)."""
+
+    planner = "sst"
+
+    def __init__(self):
+        self.chain = None
+        self.wps = None
+        self.size = 0.0
+
+    def prepare(self, ctx: Context) -> tuple[str, ...]:
+        from . import lead as lead_mod  # noqa: PLC0415
+        from .reachability import LEAD_CELLS_PER_SIZE  # noqa: PLC0415
+        from .reachability import lead as reach_lead  # noqa: PLC0415
+
+        self.size, self.cell = ctx.size, ctx.size / LEAD_CELLS_PER_SIZE
+        t_lead = time.perf_counter() + min(LEAD_MAX, LEAD_SHARE * ctx.limit)
+        for margin in (LEAD_MARGIN * self.cell, 0.0):
+            self.chain = reach_lead(ctx.bodies, ctx.obstacles, ctx.inner, ctx.start, ctx.goal,
+                                    ctx.tol_position, ctx.tol_angle,
+                                    speed_linear=ctx.speed_linear,
+                                    speed_angular=ctx.speed_angular, margin=margin,
+                                    directions=ctx.directions, deadline=t_lead)
+            if self.chain is not None or time.perf_counter() > t_lead:
+                break
+        if self.chain is None:
+            return ("lead: no free-space chain found in time: plain SST",)
+        self.wps = lead_mod.waypoints(self.chain, self.size)
+        return ()
+
+
+class Lead(_Led):
+    name = "lead"
+
+    def solve(self, problem, rnd, last_states):
+        from . import lead as lead_mod  # noqa: PLC0415
+
+        if self.chain is not None and (last_states is None or rnd % 2 == 0):
+            return oa.solve(lead_mod.biased(problem, self.chain, self.size, self.cell))
+        return oa.solve(problem)
+
+
+class Legs(_Led):
+    name = "legs"
+
+    def solve(self, problem, rnd, last_states):
+        from . import lead as lead_mod  # noqa: PLC0415
+
+        wps = self.wps if last_states is None else list(last_states)
+        if wps:
+            return lead_mod.solve(problem, wps, self.size)
+        return oa.solve(problem)
+
+
+STRATEGIES = {"lead": Lead, "legs": Legs}
+"""Strategies beside OMPL's planners (each runs ``.planner``)."""
+
+
+def make(name: str) -> Strategy:
+    """The strategy called ``name``: one of ``STRATEGIES`` or an OMPL planner."""
+    return STRATEGIES[name]() if name in STRATEGIES else Ompl(name)
+
+
+def planner_of(name: str) -> str:
+    """The OMPL planner the strategy ``name`` runs."""
+    return STRATEGIES[name].planner if name in STRATEGIES else name
