@@ -110,6 +110,11 @@ times over (the machine's load can change between the measurement and the end)."
 RESERVE_FIXED = (0.05, 0.03)
 """Plus ``RESERVE_FIXED[0] + RESERVE_FIXED[1] * limit`` seconds for the rest (CSV, output set,
 the clock's last look)."""
+FIGURE_PROBE = (2000, 40)
+"""The start-up measure of ``path.png`` draws a path of this many poses with this many
+footprints (a long plan's figure, not an empty one)."""
+RECALIBRATE = 0.5
+"""Seconds between re-timings of the reserve's probe (:meth:`Reserve.slowdown`)."""
 PAYOFF_MOVES = 150
 """Past the reserve's deadline with several unchecked directions, at most this many more
 shortening moves (until one stalls) before paying them off (:func:`_stop_rule`)."""
@@ -582,14 +587,12 @@ class _Run:
                                  world=world, control_set=cs)
         self.cs_map = _primitive_map(cs, self.turns, self.pushes) \
             if controls == "primitives" else _control_map(cs)
-        reserve = self.reserve_of([], GUESS_FACTOR * self.common["lower_bound"].duration,
-                                  extra_turns=GUESS_TURNS)
+        reserve = self._guess(capped=False)
         if reserve > (1 - MIN_SEARCH_SHARE) * self.limit:  # the search gets a share anyway
             self.common["notes"] += (
                 f"at this machine's load the certificate and files need about {reserve:.2f} s"
                 f" of the {self.limit:g} s limit: the run may end late (give a longer "
                 "--time-limit)",)
-            reserve = (1 - MIN_SEARCH_SHARE) * self.limit
         fam = np.vstack([self.turns, self.pushes]) if len(self.turns) else \
             np.asarray(self.pushes)
         fam = np.vstack([fam, -fam]) if cs.reverse else fam
@@ -599,7 +602,7 @@ class _Run:
             tol_angle=self.tol_a, speed_linear=self.v, speed_angular=self.om,
             directions=np.arctan2(fam[:, 1], fam[:, 0]), limit=self.limit))
         self.mark("prepare")
-        best_path, stats = self._rounds(strategy, reserve, shortening)
+        best_path, stats = self._rounds(strategy, self._guess(), shortening)
         self.mark("rounds")
         stopped = stats["stopped"]
         if shortening and stopped not in ("time", "budget"):  # polish the best path
@@ -614,6 +617,13 @@ class _Run:
                      stopped=stopped)
         return (np.array([tw for tw, _ in segs], float).reshape(-1, 3),
                 np.array([t for _, t in segs], float), stats)
+
+    def _guess(self, capped: bool = True) -> float:
+        """The reserve kept back before a path exists (``GUESS_*``, at the machine's load
+        now), at most ``1 - MIN_SEARCH_SHARE`` of the limit (``capped``)."""
+        r = self.reserve_of([], GUESS_FACTOR * self.common["lower_bound"].duration,
+                            extra_turns=GUESS_TURNS)
+        return min((1 - MIN_SEARCH_SHARE) * self.limit, r) if capped else r
 
     def _shorten(self, path, stall_moves, key):
         """Exact-steering shortening until ``stall_moves`` moves without gain, the budget or
@@ -710,6 +720,7 @@ class _Run:
                 self.report(work[0] + nsteps)
 
             t_round = time.perf_counter()
+            reserve = self._guess() if best_path is None else reserve
             problem = self._problem(strategy, rnd, left_steps, done, on_progress,
                                     max(0.0, self.deadline - reserve - t_round))
             cpu_s = time.process_time()
@@ -828,13 +839,16 @@ def _stop_rule(path, stall_moves, steps, work, t_end, best, progress, report,
     less the reserve the current path needs, asked again at each gain); ``.why`` says
     which."""
     state = {"stall": 0, "d": path.duration, "last": time.perf_counter(), "moves": 0,
-             "end": t_end()}
+             "end": t_end(), "last_end": time.perf_counter()}
 
     def stop(moves):
         d = path.duration
         if d < state["d"] - 1e-12:
             state["stall"], state["d"] = 0, d
             state["end"] = t_end()  # the reserve follows the path (fewer segments, less)
+        elif time.perf_counter() - state["last_end"] >= RECALIBRATE:
+            state["end"], state["last_end"] = t_end(), time.perf_counter()  # ... and the
+            # machine's load (Reserve.slowdown)
         else:
             state["stall"] += 1
         work[0] += (moves - state["moves"]) * MOVE_STEPS
@@ -887,15 +901,32 @@ class Reserve:
     """Seconds to draw ``path.png`` with this map's obstacles (0 without files)."""
     fixed: float
     step: float
+    probe: tuple = ()
+    """``(world, pose, twist, duration, seconds)``: a small re-check timed at start-up, timed
+    again during the run (:meth:`slowdown`)."""
+    _slow: list = field(default_factory=lambda: [1.0, -math.inf], compare=False, repr=False)
+
+    def slowdown(self) -> float:
+        """How much slower the machine is now than at start-up (at least 1): the probe's
+        median of three over its start-up time, re-timed at most every ``RECALIBRATE`` s, so
+        a load that rises during the run moves the reserve with it."""
+        now = time.perf_counter()
+        if self.probe and now - self._slow[1] >= RECALIBRATE:
+            world, pose, tw, d, t0 = self.probe
+            self._slow[:] = [max(1.0, _median_time(lambda: world.motion_clear(pose, tw, d))
+                                 / t0), time.perf_counter()]
+        return self._slow[0]
 
     def __call__(self, twists, duration: float, extra_turns: int = 0,
                  safety: float = RESERVE_SAFETY) -> float:
         """Seconds for a path of ``twists`` lasting ``duration`` (plus ``extra_turns``
-        unchecked turning directions: a path not found yet), ``safety`` times the measure."""
+        unchecked turning directions: a path not found yet), ``safety`` times the measure
+        (times the :meth:`slowdown` since start-up)."""
         d = duration if math.isfinite(duration) else 0.0
         c = self.certifier
         cert = c.seconds(twists) + extra_turns * (c.fast_cost or c.turn_cost)
-        return safety * (cert + d / self.step * self.check + self.figure) + self.fixed
+        return safety * self.slowdown() * (cert + d / self.step * self.check + self.figure) \
+            + self.fixed
 
     def of(self, path, safety: float = RESERVE_SAFETY) -> float:
         """The reserve of a :class:`stable_transport.planners.optimize.Path`."""
@@ -923,6 +954,8 @@ class Reserve:
         t0 = time.perf_counter()
         world.motion_clear(start, tw[-1], 4 * step)
         t_check = (time.perf_counter() - t0) / 4
+        probe = (world, start, tw[-1], step,
+                 max(1e-6, _median_time(lambda: world.motion_clear(start, tw[-1], step))))
         t_fig = 0.0
         if files:
             import io  # noqa: PLC0415
@@ -932,13 +965,25 @@ class Reserve:
 
             warm_plots()  # matplotlib's import and font set-up are start-up, not the figure
             t0 = time.perf_counter()
+            line = start + np.linspace(0.0, 1.0, FIGURE_PROBE[0])[:, None] * (
+                np.asarray(spec.goal, float) - start)  # a path's worth of drawing
             plot_path(io.BytesIO(), workspace=spec.workspace, obstacles=spec.obstacles,
-                      bodies=world.bodies, start=spec.start, goal=spec.goal,
-                      poses=np.array([start, spec.goal]), title="x",
+                      bodies=world.bodies, start=spec.start, goal=spec.goal, poses=line,
+                      footprints=line[::FIGURE_PROBE[0] // FIGURE_PROBE[1]], title="x",
                       goal_tolerance=spec.goal_tolerance_position)
             t_fig = time.perf_counter() - t0
         return cls(certifier=certifier, check=t_check, figure=t_fig,
-                   fixed=RESERVE_FIXED[0] + RESERVE_FIXED[1] * limit, step=step)
+                   fixed=RESERVE_FIXED[0] + RESERVE_FIXED[1] * limit, step=step, probe=probe)
+
+
+def _median_time(f) -> float:
+    """The median wall time of three calls of ``f``."""
+    ts = []
+    for _ in range(3):
+        t0 = time.perf_counter()
+        f()
+        ts.append(time.perf_counter() - t0)
+    return sorted(ts)[1]
 
 
 def _clock_stop(end):

@@ -133,6 +133,34 @@ def test_certificate_once_per_direction_agrees_with_the_full_check():
     assert ours.certified == full.certified
 
 
+def test_the_reserve_follows_the_machine_s_load(monkeypatch):
+    """The probe re-timed during the run scales the measured part of the reserve by the
+    slowdown since start-up (never below 1), at most every ``RECALIBRATE`` s. A fake clock
+    that the probe's re-check advances stands for the machine."""
+    clock = [100.0]
+    cost = [1e-3]
+
+    class Probe:
+        def motion_clear(self, pose, twist, duration):
+            clock[0] += cost[0]
+            return True
+
+    monkeypatch.setattr(plan_mod.time, "perf_counter", lambda: clock[0])
+    r = plan_mod.Reserve(certifier=plan_mod.Certifier.__new__(plan_mod.Certifier), check=0.0,
+                         figure=0.2, fixed=0.05, step=1.0,
+                         probe=(Probe(), (0, 0, 0), (1, 0, 0), 1.0, 1e-3))
+    r.certifier.turn_cost = r.certifier.fast_cost = 0.0
+    monkeypatch.setattr(type(r.certifier), "seconds", lambda self, tw, fast=True: 0.0)
+    assert r([], 0.0, safety=1.0) == pytest.approx(0.25)
+    cost[0] = 3e-3  # three times slower now
+    assert r([], 0.0, safety=1.0) == pytest.approx(0.25)  # not re-timed yet
+    clock[0] += plan_mod.RECALIBRATE
+    assert r([], 0.0, safety=1.0) == pytest.approx(3 * 0.2 + 0.05)
+    cost[0] = 0.5e-3  # faster than at start-up: the measure stands
+    clock[0] += plan_mod.RECALIBRATE
+    assert r([], 0.0, safety=1.0) == pytest.approx(0.25)
+
+
 def test_the_reserve_follows_what_is_left_to_check():
     sc = load_scenario(ROOT / "scenarios" / "open_floor.yaml")
     spec = sc.planning
