@@ -600,7 +600,9 @@ class _Run:
             bodies=self.stage.bodies, size=self.size, obstacles=world.grown,
             inner=world.inner, start=self.start, goal=self.goal, tol_position=self.tol_p,
             tol_angle=self.tol_a, speed_linear=self.v, speed_angular=self.om,
-            directions=np.arctan2(fam[:, 1], fam[:, 0]), limit=self.limit))
+            directions=np.arctan2(fam[:, 1], fam[:, 0]), limit=self.limit, world=world,
+            control_set=cs, turns=self.turns, pushes=self.pushes, step=self.step, dt=self.dt,
+            steps=self.steps))
         self.mark("prepare")
         best_path, stats = self._rounds(strategy, self._guess(), shortening)
         self.mark("rounds")
@@ -732,8 +734,10 @@ class _Run:
                 graph[0] = (graph[0] or 0) + sol.graph_states
                 graph[1] = (graph[1] or 0) + (sol.graph_motions or 0)
             work[0] += sol.propagations
-            if first is None and sol.first_solution_time is not None:
-                first = (t_round - self.t_begin) + sol.first_solution_time
+            if first is None and sol.first_solution_time is not None:  # (a strategy that
+                # searched in prepare says when it began)
+                first = (getattr(sol, "t_start", t_round) - self.t_begin) + \
+                    sol.first_solution_time
             rounds += 1
             if rounds == 1:
                 self.with_gates()
@@ -742,8 +746,11 @@ class _Run:
                     stopped = sol.stopped_by
                     break
                 continue
-            links = [((self.cs_map(*u), d),) for u, d in sol.segments]
-            wps = [np.array(p) for p in sol.states]
+            if getattr(sol, "links", None):  # a strategy's own path (waypoints and links)
+                links, wps = list(sol.links), [np.array(p) for p in sol.wps]
+            else:  # an OMPL path: its states and controls
+                links = [((self.cs_map(*u), d),) for u, d in sol.segments]
+                wps = [np.array(p) for p in sol.states]
             if sol.link:
                 links.append(tuple(sol.link))
                 wps.append(_end(wps[-1], sol.link))

@@ -34,7 +34,8 @@ LEAD_MARGIN = 0.5
 class Context:
     """What a strategy may use to prepare: the moving bodies and their size, the planner's
     grown obstacles and shrunk workspace, the query, the speeds, the certified directions of
-    motion (angles of the primitives' linear velocities), the limit (s)."""
+    motion (angles of the primitives' linear velocities), the limit (s), the collision world,
+    control set, primitives and steps."""
 
     bodies: tuple
     size: float
@@ -48,6 +49,16 @@ class Context:
     speed_angular: float
     directions: np.ndarray
     limit: float
+    world: object = None
+    """The planner's collision world (:class:`.collision.World`)."""
+    control_set: object = None
+    turns: np.ndarray | None = None
+    pushes: np.ndarray | None = None
+    """The certified primitives of the search (full-speed turning twists, translations)."""
+    step: float = 0.0
+    dt: float = 0.0
+    steps: int | None = None
+    """The propagation step (s), the CSV's time step (s) and the run's step budget."""
 
 
 class Strategy:
@@ -62,7 +73,10 @@ class Strategy:
 
     def solve(self, problem: oa.Problem, rnd: int, last_states) -> oa.Solution:
         """Round ``rnd``'s search; ``last_states``: the poses of the last path found (or
-        None)."""
+        None). The answer is an OMPL solution (states and controls), or any object with its
+        fields plus ``links`` and ``wps``: a path of certified twists as found (waypoint
+        poses and ``((twist, duration), ...)`` links), and ``t_start`` when the search ran
+        before the round (its first-solution time counts from then)."""
         return oa.solve(problem)
 
 
