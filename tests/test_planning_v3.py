@@ -294,6 +294,16 @@ def test_graph_size_progress_samples_and_units(tmp_path):
     assert set(numbers) <= set(j["units"]), set(numbers) - set(j["units"])
     assert j["units"]["length"] == "cm"
     assert "length: " in plan_mod.summary(r, "cm") and " cm\n" in plan_mod.summary(r, "cm")
+    # where the timed part went: every stage once, in order, adding up to the timed part
+    assert list(j["stage_times"]) == ["bound", "no_plan", "prepare", "rounds", "polish",
+                                      "certificate", "check"]
+    assert j["units"]["stage_times"] == "s"
+    assert all(v >= 0 for v in j["stage_times"].values())
+    assert sum(j["stage_times"].values()) <= r.total_time + 1e-9
+    out = plan_mod.plan(sc, seed=3, steps=3000, time_limit=60, out_dir=tmp_path / "o")
+    stages = dict(out.stage_times)
+    assert list(stages)[-1] == "files"
+    assert sum(stages.values()) == pytest.approx(out.total_time, abs=1e-6)
 
 
 def test_a_failed_plan_reports_its_timed_part(room, capsys):
