@@ -303,16 +303,20 @@ def _control_map(cs):
     return control
 
 
+def primitives(cs, turns, pushes) -> np.ndarray:
+    """The search's motion primitives (k, 3): the full-speed turning generators and the
+    translations of the arc, and their reverses when the control set allows them."""
+    fam = np.vstack([turns, pushes]) if len(turns) else np.asarray(pushes)
+    return np.vstack([fam, -fam]) if cs.reverse else fam
+
+
 def _primitive_map(cs, turns, pushes):
     """Box control -> one of the steering's certified motion primitives (issue 22): the
     full-speed turning generators and the translations of the arc (and their reverses when
     allowed), ``u0`` picking one. The search and the shortening then share these few
     directions, so the path's certificate (once per direction, :class:`Certifier`) costs a
     bounded, small amount whatever the search found."""
-    fam = np.vstack([turns, pushes]) if len(turns) else np.asarray(pushes)
-    if cs.reverse:
-        fam = np.vstack([fam, -fam])
-    fam = [tuple(map(float, t)) for t in fam]
+    fam = [tuple(map(float, t)) for t in primitives(cs, turns, pushes)]
     k = len(fam)
 
     def control(u0, u1, u2):
@@ -593,9 +597,7 @@ class _Run:
                 f"at this machine's load the certificate and files need about {reserve:.2f} s"
                 f" of the {self.limit:g} s limit: the run may end late (give a longer "
                 "--time-limit)",)
-        fam = np.vstack([self.turns, self.pushes]) if len(self.turns) else \
-            np.asarray(self.pushes)
-        fam = np.vstack([fam, -fam]) if cs.reverse else fam
+        fam = primitives(cs, self.turns, self.pushes)
         self.common["notes"] += strategy.prepare(Context(
             bodies=self.stage.bodies, size=self.size, obstacles=world.grown,
             inner=world.inner, start=self.start, goal=self.goal, tol_position=self.tol_p,
@@ -687,6 +689,7 @@ class _Run:
         than ``ROUNDS_SHARE`` of the limit (or the budget) is used. The best path and the
         statistics; PlanningFailed when no round found one."""
         from .optimize import Path as WPath  # noqa: PLC0415
+        from .optimize import end_pose  # noqa: PLC0415
 
         steps, limit, work = self.steps, self.limit, self.work
         search_budget = None if steps is None else int(ROUNDS_SHARE * steps)
@@ -753,7 +756,7 @@ class _Run:
                 wps = [np.array(p) for p in sol.states]
             if sol.link:
                 links.append(tuple(sol.link))
-                wps.append(_end(wps[-1], sol.link))
+                wps.append(end_pose(wps[-1], sol.link))
             if not links:
                 continue
             last_states = wps
@@ -1003,13 +1006,6 @@ def _clock_stop(end):
 
     stop.fired = False
     return stop
-
-
-def _end(pose, link):
-    p = np.asarray(pose, float)
-    for tw, t in link:
-        p = se2_exp(p, tw, t)[0]
-    return p
 
 
 def _finish(result: PlanResult, t_begin: float, cpu0: float) -> PlanResult:
