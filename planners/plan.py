@@ -64,7 +64,7 @@ from .bounds import LowerBound, bound_geometry, gate_bound, lower_bound
 from .collision import World, assembly_bodies
 from .kinematics import se2_exp, wrap_angle
 from .reachability import no_plan
-from .strategies import STRATEGIES, Context, planner_of
+from .strategies import STRATEGIES, Context, Strategy, planner_of
 from .strategies import make as make_strategy
 
 CLEARANCE_FRACTION = 0.02
@@ -403,10 +403,13 @@ class WorldStage:
     startup_time: float
 
 
-def _world_stage(scenario, cs, limit: float, *, files: bool) -> WorldStage:
+def _world_stage(scenario, cs, limit: float, *, files: bool, warm_up=None) -> WorldStage:
+    """``warm_up``: the strategy's own start-up (compiled kernels), timed with the rest."""
     spec = scenario.planning
     t_up = time.perf_counter()
     fastgeom.warm_up()
+    if warm_up is not None:
+        warm_up()
     notes = ("first run on this machine: the planning kernels were compiled (numba) and "
              "cached for later runs",) if fastgeom.compiled_now() else ()
     bodies = assembly_bodies(scenario.assembly)
@@ -424,8 +427,8 @@ def _world_stage(scenario, cs, limit: float, *, files: bool) -> WorldStage:
 def _plan(scenario, *, planner, time_limit, seed, steps, out_dir, progress, animate,
           shortening=True, controls=CONTROLS, clock=None) -> PlanResult:
     """The stages in order: settings, control set, world (start-up), then within the limit
-    the bound, the no-plan proof, the search rounds and shortening (or the straight push),
-    the certificate and the files (:class:`_Run`)."""
+    the strategy's first look, the bound, the no-plan proof, the search rounds and shortening
+    (or the straight push), the certificate and the files (:class:`_Run`)."""
     from . import ompl_adapter as oa  # noqa: PLC0415  (OMPL only when planning)
 
     cpu0 = time.process_time()
@@ -433,13 +436,15 @@ def _plan(scenario, *, planner, time_limit, seed, steps, out_dir, progress, anim
     out = prepare_output_dir(out_dir) if out_dir is not None else None  # fail early
     files = {"csv": out / "trajectory.csv", "png": out / "path.png"} if out else {}
     cs, cs_time = _control_set_stage(scenario)
-    stage = _world_stage(scenario, cs, cfg.limit, files=out is not None)
+    strategy = make_strategy(cfg.name) if cs.kind == "cone" else None
+    stage = _world_stage(scenario, cs, cfg.limit, files=out is not None,
+                         warm_up=strategy.warm_up if strategy else None)
     run = _Run(scenario, cfg, cs, stage, progress, files, cs_time)
     if clock is not None:
         clock["t_begin"] = run.t_begin
     run.check_poses()
-    run.bound()
     if run.at_goal():  # nothing to do: a plan with no segments
+        run.bound()
         traj = Trajectory(start=run.start, twists=np.zeros((0, 3)), durations=np.zeros(0),
                           labels=np.zeros(0, dtype="<U1"), margins=np.zeros(0), dt=run.dt)
         result = PlanResult(trajectory=traj, planner="none (start within the goal tolerance)",
@@ -449,12 +454,13 @@ def _plan(scenario, *, planner, time_limit, seed, steps, out_dir, progress, anim
         if out is not None:
             result = write_outputs(result, scenario, out, animate=animate, t_begin=run.t_begin)
         return _finish(result, run.t_begin, cpu0)
-    run.no_plan()
-    if cs.kind == "line":
+    found = strategy is not None and run.early(strategy, controls)
+    run.bound()
+    run.no_plan(skip=found)
+    if strategy is None:
         twists, durations, stats = run.straight_push()
     else:
-        twists, durations, stats = run.search(make_strategy(cfg.name), shortening=shortening,
-                                              controls=controls)
+        twists, durations, stats = run.search(strategy, shortening=shortening)
     result = run.certified(twists, durations, stats)
     _sample(run.best)
     if out is not None:
@@ -514,7 +520,7 @@ class _Run:
             bodies=self.stage.bodies, obstacles=self.spec.obstacles, start=self.start,
             goal=self.goal, tol_position=self.tol_p, tol_angle=self.tol_a,
             speed_linear=self.v, speed_angular=self.om, workspace=self.spec.workspace,
-            gates=False, deadline=self.t_begin + BOUND_SHARE * self.limit,
+            gates=False, deadline=time.perf_counter() + BOUND_SHARE * self.limit,
             geometry=self.stage.geometry)
         self.mark("bound")
 
@@ -537,9 +543,13 @@ class _Run:
         ep0, ea0 = pose_error(self.start, self.goal)
         return ep0 <= self.tol_p and ea0 <= self.tol_a
 
-    def no_plan(self) -> None:
+    def no_plan(self, skip: bool = False) -> None:
         """Refuse a walled-in goal, and a goal the free-space search proves unreachable
-        (:mod:`.reachability`); a resolution-limited no becomes a note."""
+        (:mod:`.reachability`); a resolution-limited no becomes a note. ``skip``: a path is
+        already known (the strategy's first look), so neither can happen."""
+        self.reach = None
+        if skip:
+            return
         if not math.isfinite(self.common["lower_bound"].duration):
             raise PlanningFailed("no path found: no path of the assembly frame's origin around "
                                  "the obstacles reaches the goal (the goal is walled in), so "
@@ -573,9 +583,10 @@ class _Run:
             search_duration=float(np.sum(durations)), search_cpu=0.0)
 
     # -- the search: rounds, then the best path polished ---------------------------------
-    def search(self, strategy, *, shortening: bool, controls: str):
-        """Rounds of ``strategy`` (each shortened, loops cut), the best path polished; the
-        twists and durations of the result and the run's statistics."""
+    def early(self, strategy, controls: str) -> bool:
+        """The search's set-up (primitives, steering, controls, the strategy's context) and
+        the strategy's first look (:meth:`.strategies.Strategy.early`); True when it found a
+        path."""
         from . import ompl_adapter as oa  # noqa: PLC0415
         from .steering import Steering  # noqa: PLC0415
 
@@ -591,20 +602,30 @@ class _Run:
                                  world=world, control_set=cs)
         self.cs_map = _primitive_map(cs, self.turns, self.pushes) \
             if controls == "primitives" else _control_map(cs)
+        fam = primitives(cs, self.turns, self.pushes)
+        self.ctx = Context(
+            bodies=self.stage.bodies, size=self.size, obstacles=world.grown,
+            inner=world.inner, start=self.start, goal=self.goal, tol_position=self.tol_p,
+            tol_angle=self.tol_a, speed_linear=self.v, speed_angular=self.om,
+            directions=np.arctan2(fam[:, 1], fam[:, 0]), limit=self.limit, world=world,
+            control_set=cs, turns=self.turns, pushes=self.pushes, step=self.step, dt=self.dt,
+            steps=self.steps)
+        if type(strategy).early is Strategy.early:
+            return False
+        found = strategy.early(self.ctx)
+        self.mark("early")
+        return found
+
+    def search(self, strategy, *, shortening: bool):
+        """Rounds of ``strategy`` (each shortened, loops cut), the best path polished; the
+        twists and durations of the result and the run's statistics."""
         reserve = self._guess(capped=False)
         if reserve > (1 - MIN_SEARCH_SHARE) * self.limit:  # the search gets a share anyway
             self.common["notes"] += (
                 f"at this machine's load the certificate and files need about {reserve:.2f} s"
                 f" of the {self.limit:g} s limit: the run may end late (give a longer "
                 "--time-limit)",)
-        fam = primitives(cs, self.turns, self.pushes)
-        self.common["notes"] += strategy.prepare(Context(
-            bodies=self.stage.bodies, size=self.size, obstacles=world.grown,
-            inner=world.inner, start=self.start, goal=self.goal, tol_position=self.tol_p,
-            tol_angle=self.tol_a, speed_linear=self.v, speed_angular=self.om,
-            directions=np.arctan2(fam[:, 1], fam[:, 0]), limit=self.limit, world=world,
-            control_set=cs, turns=self.turns, pushes=self.pushes, step=self.step, dt=self.dt,
-            steps=self.steps))
+        self.common["notes"] += strategy.prepare(self.ctx)
         self.mark("prepare")
         best_path, stats = self._rounds(strategy, self._guess(), shortening)
         self.mark("rounds")
@@ -617,7 +638,7 @@ class _Run:
             stopped = "time"
         self.mark("polish")
         segs = best_path.segments()
-        stats.update(planner=name, planning_time=time.perf_counter() - self.t_begin,
+        stats.update(planner=self.cfg.name, planning_time=time.perf_counter() - self.t_begin,
                      stopped=stopped)
         return (np.array([tw for tw, _ in segs], float).reshape(-1, 3),
                 np.array([t for _, t in segs], float), stats)
@@ -784,7 +805,8 @@ class _Run:
                 f"search after the bound and the free-space search, {reserve:.2f} s kept for "
                 f"the certificate and files; {tot_props} propagation steps; closest approach "
                 f"{closest:.4g} against a tolerance of {self.tol_p:g}; "
-                f"{self.reach.describe(self.unit)}); try a longer --time-limit, another "
+                f"{self.reach.describe(self.unit) if self.reach else 'no free-space search'});"
+                " try a longer --time-limit, another "
                 "--planner or --seed", status=sol.status if sol is not None else "timeout")
         return best_path, dict(binding=sol.binding, first=first, props=tot_props,
                                search_time=search_time, moves=moves_total, stopped=stopped,

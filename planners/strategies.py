@@ -12,7 +12,11 @@ same for every strategy (:mod:`.plan`).
 - ``lead``: one SST tree whose samples follow a lead through free space (:func:`.lead.biased`);
   once a path exists, every other round is plain SST (other homotopy classes);
 - ``legs``: SST leg by leg between waypoints of the lead (:func:`.lead.solve`); later rounds go
-  leg by leg between the states of the round before.
+  leg by leg between the states of the round before;
+- ``lattice``: hybrid A* over the certified primitives (:mod:`.lattice`) finds the first path,
+  which round 0 returns as it is; later rounds are SST. It looks first, before the no-plan
+  proof (:meth:`Strategy.early`, a short share of the limit): a path found then makes the
+  proof moot, and a goal with no plan is still refused within about a second.
 """
 
 from __future__ import annotations
@@ -28,6 +32,11 @@ LEAD_SHARE, LEAD_MAX = 0.1, 1.5
 """The lead's grid search stops after this share of the limit, at most this many seconds."""
 LEAD_MARGIN = 0.5
 """The lead keeps this many lead cells of extra clearance (it is retried without)."""
+LATTICE_EARLY, LATTICE_EARLY_MAX = 0.05, 0.5
+"""The lattice's first look stops after this share of the limit, at most this many seconds."""
+LATTICE_SHARE = 0.3
+"""The lattice search (when the first look found nothing) stops after this share of the
+limit; SST rounds follow."""
 
 
 @dataclass(frozen=True)
@@ -66,6 +75,14 @@ class Strategy:
 
     name: str = ""
     planner: str = ""
+
+    def warm_up(self) -> None:
+        """At start-up (before the limit): compile or load what the strategy runs."""
+
+    def early(self, ctx: Context) -> bool:
+        """A first look before the no-plan proof (inside the limit); True when it found a path
+        (the proof is then skipped)."""
+        return False
 
     def prepare(self, ctx: Context) -> tuple[str, ...]:
         """Once, before the first round; returns notes for the summary."""
@@ -141,7 +158,46 @@ class Legs(_Led):
         return oa.solve(problem)
 
 
-STRATEGIES = {"lead": Lead, "legs": Legs}
+class Lattice(Strategy):
+    name, planner = "lattice", "sst"
+
+    def __init__(self):
+        self.found = None
+
+    def warm_up(self) -> None:
+        from . import lattice  # noqa: PLC0415
+
+        lattice.warm_up()
+
+    def _search(self, ctx: Context, seconds: float) -> None:
+        from . import lattice  # noqa: PLC0415
+
+        sol = lattice.solve_round(ctx.control_set, ctx.world, ctx.turns, ctx.pushes,
+                                  step=ctx.step, dt=ctx.dt, start=ctx.start, goal=ctx.goal,
+                                  tol_position=ctx.tol_position, tol_angle=ctx.tol_angle,
+                                  size=ctx.size, max_steps=ctx.steps,
+                                  deadline=time.perf_counter() + seconds)
+        self.found = sol if sol.found else None
+        self.last = sol
+
+    def early(self, ctx: Context) -> bool:
+        self._search(ctx, min(LATTICE_EARLY_MAX, LATTICE_EARLY * ctx.limit))
+        return self.found is not None
+
+    def prepare(self, ctx: Context) -> tuple[str, ...]:
+        if self.found is None:  # the same search again, longer (it is deterministic)
+            self._search(ctx, LATTICE_SHARE * ctx.limit)
+        if self.found is None:
+            return (f"lattice: no path ({self.last.status}): SST rounds",)
+        return ()
+
+    def solve(self, problem, rnd, last_states):
+        if rnd == 0 and self.found is not None:
+            return self.found
+        return oa.solve(problem)
+
+
+STRATEGIES = {"lead": Lead, "legs": Legs, "lattice": Lattice}
 """Strategies beside OMPL's planners (each runs ``.planner``)."""
 
 
