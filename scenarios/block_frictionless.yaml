@@ -31,7 +31,7 @@ planning:
   goal: [500, 3000, 0]
   goal_tolerance: {position: 50, angle: 5}
   speed: {linear: 200, angular: 20}
-  planner: sst
+  planner: lattice
   time_limit: 10
   seed: 1
 map:

@@ -32,6 +32,6 @@ planning:
   goal: [150, 93, 90]
   goal_tolerance: {position: 2, angle: 5}
   speed: {linear: 7, angular: 20}
-  planner: sst
+  planner: lattice
   time_limit: 5
   seed: 1

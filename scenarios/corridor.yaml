@@ -31,6 +31,6 @@ planning:
   goal: [227, 117, 0]
   goal_tolerance: {position: 3, angle: 10}
   speed: {linear: 7, angular: 20}
-  planner: sst
+  planner: lattice
   time_limit: 30
   seed: 1

@@ -31,6 +31,6 @@ planning:
   goal: [8.6, 5.6, 0]
   goal_tolerance: {position: 0.15, angle: 10}
   speed: {linear: 0.35, angular: 20}
-  planner: sst
+  planner: lattice
   time_limit: 20
   seed: 1

@@ -26,7 +26,7 @@ planning:
   goal: [150, 100, 90]
   goal_tolerance: {position: 2, angle: 5}
   speed: {linear: 7, angular: 20}
-  planner: sst
+  planner: lattice
   time_limit: 10
   seed: 1
 sweep:

@@ -39,6 +39,6 @@ planning:
   goal: [283, 243, -90]
   goal_tolerance: {position: 3, angle: 10}
   speed: {linear: 7, angular: 20}
-  planner: sst
+  planner: lattice
   time_limit: 30
   seed: 1

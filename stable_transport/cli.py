@@ -159,7 +159,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="output directory for trajectory.csv and path.png (and with --animate "
                         "path.gif, path.html; default: no files)")
     p.add_argument("--planner", type=str.lower, choices=PLANNERS,
-                   help="OMPL planner (default: the scenario's planning.planner, else sst)")
+                   help="search strategy or OMPL planner (default: the scenario's "
+                        "planning.planner, else lattice)")
     p.add_argument("--time-limit", type=_time_limit, metavar="S",
                    help="wall-clock limit, seconds, on the search and everything after it "
                         f"({limits.TIME_LIMIT_RANGE[0]:g} to {limits.TIME_LIMIT_RANGE[1]:g}; "

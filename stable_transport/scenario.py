@@ -36,7 +36,7 @@ Rules the paper leaves open, decided here:
   contacts (a loose group could never be pushed): both are errors, for auto and listed contacts.
 * Parts may touch each other and the pusher, never overlap (common area above
   ``contact_tolerance`` x assembly size).
-* Planning: ``obstacles`` default to none, ``planner`` to ``sst``, ``time_limit`` to 10 s and
+* Planning: ``obstacles`` default to none, ``planner`` to ``lattice``, ``time_limit`` to 10 s and
   ``seed`` to 0, ``min_margin`` (the robustness margin every control twist keeps) to 0.25,
   ``require_unique`` (control twists must be unique P pushes, uniqueness.py) to false,
   ``steps`` (a deterministic work budget in propagation steps) to none;
@@ -870,7 +870,8 @@ def _planning(rd: _Reader, value, assembly: Assembly) -> PlanningSpec:
                        required=("linear", "angular"))
     v = rd.number(speed["linear"], f"{key}.speed.linear", positive=True)
     w = rd.number(speed["angular"], f"{key}.speed.angular", positive=True)
-    planner = rd.string(pl["planner"], f"{key}.planner").lower() if "planner" in pl else "sst"
+    planner = rd.string(pl["planner"], f"{key}.planner").lower() if "planner" in pl else \
+        "lattice"
     if planner not in PLANNERS:
         close = difflib.get_close_matches(planner, PLANNERS, n=1)
         hint = f"did you mean {close[0]!r}? " if close else ""

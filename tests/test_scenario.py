@@ -304,7 +304,7 @@ def test_planning_section_parses_in_radians():
     for k in ("planner", "time_limit", "seed", "obstacles"):
         del q[k]
     p = scenario_from_dict(block_dict(planning=q)).planning
-    assert (p.planner, p.time_limit, p.seed, p.obstacles) == ("sst", 10.0, 0, ())
+    assert (p.planner, p.time_limit, p.seed, p.obstacles) == ("lattice", 10.0, 0, ())
 
 
 def test_map_section_parses():

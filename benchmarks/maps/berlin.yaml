@@ -41,6 +41,6 @@ planning:
   goal: [457, 327.5, 90]
   goal_tolerance: {position: 3, angle: 10}
   speed: {linear: 7, angular: 20}
-  planner: sst
+  planner: lattice
   time_limit: 10
   seed: 1

@@ -36,6 +36,6 @@ planning:
   goal: [75.26, 198.58, 129]
   goal_tolerance: {position: 3, angle: 10}
   speed: {linear: 7, angular: 20}
-  planner: sst
+  planner: lattice
   time_limit: 10
   seed: 1

@@ -530,7 +530,7 @@ def scenario_text(spec: MapScenario, obstacles, ws, start, goal, commit: str) ->
               f"  goal_tolerance: {{position: {_fmt(spec.tolerance[0])}, "
               f"angle: {_fmt(spec.tolerance[1])}}}",
               "  speed: {linear: 7, angular: 20}",
-              "  planner: sst",
+              "  planner: lattice",
               "  time_limit: 10",
               "  seed: 1"]
     return "\n".join(header) + "\n" + body + "\n".join(lines) + "\n"

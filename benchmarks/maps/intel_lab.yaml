@@ -90,6 +90,6 @@ planning:
   goal: [264.45, 222.95, 0]
   goal_tolerance: {position: 3, angle: 10}
   speed: {linear: 7, angular: 20}
-  planner: sst
+  planner: lattice
   time_limit: 10
   seed: 1

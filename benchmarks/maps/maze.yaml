@@ -50,6 +50,6 @@ planning:
   goal: [545.89, 288.84, 46]
   goal_tolerance: {position: 3, angle: 10}
   speed: {linear: 7, angular: 20}
-  planner: sst
+  planner: lattice
   time_limit: 10
   seed: 1

@@ -35,6 +35,6 @@ planning:
   goal: [558.96, 563, 0]
   goal_tolerance: {position: 3, angle: 10}
   speed: {linear: 7, angular: 20}
-  planner: sst
+  planner: lattice
   time_limit: 10
   seed: 1
