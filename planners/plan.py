@@ -1251,9 +1251,11 @@ class _Progress:
 def run_plan_cli(args) -> int:
     """``stable-transport plan SCENARIO [--out DIR] [--planner] [--time-limit] [--seed]
     [--steps] [--json]``."""
+    from stable_transport.cli import perturb_count, perturb_size  # noqa: PLC0415
     from stable_transport.scenario import load_scenario  # noqa: PLC0415
 
     want_json = bool(getattr(args, "json", False))
+    n_perturb = perturb_count(args)  # a bad --perturb is one line, exit 2, before any work
     bar = _Progress()
     try:
         scenario = load_scenario(args.scenario)
@@ -1278,5 +1280,21 @@ def run_plan_cli(args) -> int:
     bar.close()
     units = getattr(scenario, "units", None)
     unit = (units.get("length", "") if isinstance(units, dict) else "") or ""
-    print(dumps(as_json(result, unit)) if want_json else summary(result, unit))
+    report = None
+    if n_perturb is not None:  # after the timed part, like --animate (issue 18 item 4)
+        from stable_transport.simulation import perturb  # noqa: PLC0415
+
+        length, angle = perturb_size(args, scenario.assembly)
+        report = perturb.certificate_robustness(scenario.assembly, units, result.trajectory,
+                                                n_perturb, length=length, angle=angle)
+    if want_json:
+        out = as_json(result, unit)
+        if report is not None:
+            out["perturbation"] = report
+            out["units"]["perturbation"] = perturb.certificate_units(unit or "length unit")
+        print(dumps(out))
+    else:
+        print(summary(result, unit)
+              + ("" if report is None else "\n" + "\n".join(perturb.certificate_lines(report,
+                                                                                       unit))))
     return 0

@@ -37,7 +37,7 @@ if TYPE_CHECKING:
     import numpy as np
 
 SENSES = {"cw": -1, "ccw": 1}
-MAP_FILES = ("map.csv", "cor_map.png", "sphere.png")
+MAP_FILES = ("map.csv", "cor_map.png", "sphere.png", "perturb_map.csv")
 METHODS = ("facets", "lp")
 
 
@@ -80,6 +80,15 @@ def _workers(text: str):
         return int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected a whole number or auto, got {text!r}") \
+            from None
+
+
+def _int(text: str) -> int:
+    """A whole number (its range is checked with the scenario: one line, exit 2)."""
+    try:
+        return int(text.strip().replace("_", ""), 10) if len(text) < 40 else int("x")
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text[:40]!r}") \
             from None
 
 
@@ -145,6 +154,27 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--length-scale", type=_positive, metavar="L",
                    help="l of the velocity sphere (default: closest P COR at 40 deg latitude)")
     p.add_argument("--margin", action="store_true", help="shade P cells by their margin")
+    p.add_argument("--perturb", type=_int, metavar="N",
+                   help="perturbation layer (MuJoCo): push N times from random displaced and "
+                        "rotated starts about each of --perturb-cors evenly spread P CORs, "
+                        "draw the fraction returned to nominal on cor_map.png and write "
+                        "perturb_map.csv. Costs K x N MuJoCo runs of about 1 s CPU each (0.9 s for "
+                        "one part, 1.2 s for Fig. 9's three, on an idle core; docs/physics.md): "
+                        "N 8 with the default K is about 70 s CPU, minutes on a busy machine")
+    p.add_argument("--perturb-size", type=_finite, nargs=2, metavar=("LENGTH", "DEG"),
+                   help="largest start displacement (scenario length unit) and rotation "
+                        "(degrees) of each part (default: 2 %% of the assembly size and 2 deg)")
+    p.add_argument("--perturb-cors", type=_int, metavar="K",
+                   help="P CORs of the perturbation layer, both senses together, evenly "
+                        "spread over the P regions (default 8)")
+    p.add_argument("--seed", type=_seed, default=0, metavar="S",
+                   help="seed of the perturbations (default 0; same seed, same perturb_map.csv)")
+    p.add_argument("--workers", type=_int, metavar="W",
+                   help="worker processes for --perturb (default: Dask processes when the "
+                        "estimated work pays for them, else in process; 0: in process)")
+    p.add_argument("--json", action="store_true",
+                   help="print one JSON object (counts, files, and the perturbation layer "
+                        "with units) instead of the summary")
     p.set_defaults(run=cmd_map)
 
     p = sub.add_parser("plan", help="plan a stable-push path (OMPL)",
@@ -175,6 +205,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--animate", action="store_true",
                    help="also write path.gif and a self-contained path.html of the push "
                         "(needs --out)")
+    p.add_argument("--perturb", type=_int, metavar="N",
+                   help="certificate figure (MuJoCo): for each distinct planned twist, N pushes "
+                        "from random displaced and rotated starts (seed 0, 2 %% of the "
+                        "assembly size and 2 deg unless --perturb-size); reports the fractions "
+                        "returned / displaced but assembled / broken. Runs after the timed "
+                        "part: the time limit is not affected (about 1 s CPU per run)")
+    p.add_argument("--perturb-size", type=_finite, nargs=2, metavar=("LENGTH", "DEG"),
+                   help="largest start displacement (scenario length unit) and rotation "
+                        "(degrees) of each part for --perturb")
     p.set_defaults(run=cmd_plan)
 
     p = sub.add_parser("simulate", help="simulate a push with MuJoCo",
@@ -538,6 +577,70 @@ def write_map_csv(cor_map, path: Path) -> Path:
     return path
 
 
+MAX_MAP_PERTURB = 10_000
+"""Most perturbations per COR of ``map --perturb`` (as ``simulate --perturb``)."""
+MAX_PERTURB_CORS = 1_000
+"""Most CORs of ``map --perturb-cors``."""
+
+
+def perturb_size(args: argparse.Namespace, assembly) -> tuple[float, float]:
+    """``--perturb-size LENGTH DEG`` (default 2 % of the assembly size and 2 deg) as (length,
+    angle in radians); a UsageError (exit 2) for a negative or empty size."""
+    if getattr(args, "perturb_size", None) is None:  # twist_robustness's default
+        from .simulation.config import DEFAULT_CONFIG, assembly_size
+
+        length, deg = DEFAULT_CONFIG.drift_ratio * assembly_size(assembly), 2.0
+    else:
+        length, deg = args.perturb_size
+        _check_perturb_size(length, deg)
+    return float(length), math.radians(deg)
+
+
+def _check_perturb_size(length: float, deg: float) -> None:
+    if not (length >= 0 and 0 <= deg <= 90 and (length > 0 or deg > 0)):
+        raise UsageError(f"needs a length >= 0 and an angle from 0 to 90 degrees, not both "
+                         f"zero; got {length:g} {deg:g}", argument="--perturb-size")
+
+
+def perturb_count(args: argparse.Namespace) -> int | None:
+    """``--perturb N`` checked (1 to MAX_MAP_PERTURB), None when not given; ``--perturb-size``
+    without it is an error. Also checks that the simulation is installed."""
+    n = getattr(args, "perturb", None)
+    if n is None:
+        if getattr(args, "perturb_size", None) is not None:
+            raise UsageError("goes with --perturb N", argument="--perturb-size")
+        return None
+    if not 1 <= n <= MAX_MAP_PERTURB:
+        raise UsageError(f"must be a whole number from 1 to {MAX_MAP_PERTURB}, got {n}",
+                         argument="--perturb")
+    if getattr(args, "perturb_size", None) is not None:
+        _check_perturb_size(*args.perturb_size)
+    _lazy("stable_transport.simulation.perturb", "twist_rows", "--perturb")
+    return int(n)
+
+
+def _map_perturbation(args: argparse.Namespace, scenario):
+    """``(n, k, length, angle in radians)`` of ``map --perturb N [--perturb-size L DEG]
+    [--perturb-cors K] [--workers W]``, or None without ``--perturb``; bad values are a
+    UsageError (one line, exit 2) before any work."""
+    n = perturb_count(args)
+    if n is None:
+        for name in ("perturb_cors", "workers"):
+            if getattr(args, name, None) is not None:
+                raise UsageError("goes with --perturb N", argument=f"--{name.replace('_', '-')}")
+        return None
+    from .simulation.perturb import DEFAULT_MAP_CORS
+
+    k = DEFAULT_MAP_CORS if args.perturb_cors is None else args.perturb_cors
+    if not 1 <= k <= MAX_PERTURB_CORS:
+        raise UsageError(f"must be a whole number from 1 to {MAX_PERTURB_CORS}, got {k}",
+                         argument="--perturb-cors")
+    if args.workers is not None and args.workers < 0:
+        raise UsageError(f"must be 0 or more, got {args.workers}", argument="--workers")
+    length, angle = perturb_size(args, scenario.assembly)
+    return n, int(k), length, angle
+
+
 def cmd_map(args: argparse.Namespace) -> int:
     from .figure_process import FigureProcess
 
@@ -552,6 +655,7 @@ def _map_run(args: argparse.Namespace, figures) -> int:
     from .twist_map import cor_map, sphere_points
 
     scenario = _load_with_cone(args.scenario, args)
+    perturbation = _map_perturbation(args, scenario)
     settings = map_settings(scenario)
     region = np.array(args.region).reshape(2, 2) if args.region else settings.get("region")
     resolution = args.resolution or settings.get("resolution")
@@ -587,6 +691,13 @@ def _map_run(args: argparse.Namespace, figures) -> int:
               file=sys.stderr)
     sphere = sphere_points(m, length_scale)
     elapsed = time.perf_counter() - t0
+    layer = None
+    if perturbation is not None:  # MuJoCo runs after the labels (docs/physics.md, map layer)
+        from .simulation.perturb import map_robustness
+
+        n, k, length, angle = perturbation
+        layer = map_robustness(scenario.assembly, scenario.units, m, n, k, length=length,
+                               angle=angle, seed=args.seed, workers=args.workers)
 
     unit = scenario.units.get("length")
     name = getattr(scenario, "name", None) or Path(args.scenario).stem
@@ -594,8 +705,15 @@ def _map_run(args: argparse.Namespace, figures) -> int:
 
     with output_set(out, MAP_FILES) as stage:
         write_map_csv(m, stage / "map.csv")
+        extra = {}
+        if layer is not None:
+            from .simulation.perturb import write_perturb_map_csv
+
+            write_perturb_map_csv(layer, stage / "perturb_map.csv")
+            extra = {"perturb": layer.layer()}
         jobs = [("plot_cor_map", (m, scenario.assembly),
-                 {"margin": args.margin, "units": unit, "title": name}, str(stage / "cor_map.png")),
+                 {"margin": args.margin, "units": unit, "title": name, **extra},
+                 str(stage / "cor_map.png")),
                 ("plot_sphere", (sphere,), {"title": name}, str(stage / "sphere.png"))]
         # draw() leaves no figure process running, however it ends (the stage is safe)
         if not figures.draw(jobs):  # no drawing process here, or it failed: draw in process
@@ -606,6 +724,10 @@ def _map_run(args: argparse.Namespace, figures) -> int:
     c = m.counts()
     reg = m.settings.region
     u = f" {unit}" if unit else ""
+    files = [out / f for f in MAP_FILES if f != "perturb_map.csv" or layer is not None]
+    if args.json:
+        print(_map_json(name, args, m, c, sphere, elapsed, files, layer, unit))
+        return 0
     per = "; ".join(f"{label} CORs: P {c[s]['P']}, U {c[s]['U']}, I {c[s]['I']}"
                     for s, label in ((-1, "Clockwise"), (1, "counter-clockwise")))
     print(f"{name}: {len(m.label)} CORs tested over x {reg[0, 0]:g}..{reg[1, 0]:g}, "
@@ -615,7 +737,44 @@ def _map_run(args: argparse.Namespace, figures) -> int:
           f"Velocity sphere length scale l = {sphere.length_scale:.4g}{u}. "
           f"Took {elapsed:.1f} s; wrote {out / 'map.csv'}, {out / 'cor_map.png'} and "
           f"{out / 'sphere.png'}.")
+    if layer is not None:
+        print(_layer_line(layer, u) + f" Wrote {out / 'perturb_map.csv'}.")
     return 0
+
+
+def _layer_line(layer, u: str) -> str:
+    """The summary line of the ``map --perturb`` layer."""
+    s = layer.summary()
+    if not s["cors"]:
+        return "Perturbation layer: no P COR on the map, nothing simulated."
+    where = "in process" if layer.workers == 0 else f"{layer.workers} Dask worker processes"
+    return (f"Perturbation layer: {s['cors']} P CORs x {layer.n} perturbations within "
+            f"{layer.length:.4g}{u} and {math.degrees(layer.angle):g} deg (seed {layer.seed}): "
+            f"returned {100 * s['returned_fraction']:.0f} %, displaced but assembled "
+            f"{100 * s['displaced_fraction']:.0f} %, broken {100 * s['broken_fraction']:.0f} % "
+            f"of {s['runs']} runs; {s['cors_with_broken_runs']} CORs with a broken run; "
+            f"{layer.wall_time:.1f} s, {where}.")
+
+
+def _map_json(name, args, m, c, sphere, elapsed, files, layer, unit) -> str:
+    """The ``map --json`` object (every number's unit in ``units``)."""
+    from .jsonout import dumps
+
+    lu = unit or "length unit of the scenario"
+    reg = m.settings.region
+    out = {"scenario": name, "file": str(args.scenario), "cors_tested": len(m.label),
+           "counts": {"cw": c[-1], "ccw": c[1]}, "method": m.settings.method,
+           "region": [[float(v) for v in row] for row in reg],
+           "finest_cell": [float(v) for v in m.settings.cell], "levels": m.settings.levels,
+           "length_scale": float(sphere.length_scale),
+           "stable_translations": _describe_translations(m.translations),
+           "label_time_s": elapsed, "files": [str(f) for f in files],
+           "perturbation": None if layer is None else layer.summary(),
+           "units": {"cors_tested": "CORs", "counts": "CORs", "region": lu, "finest_cell": lu,
+                     "levels": "refinement levels", "length_scale": lu, "label_time_s": "s"}}
+    if layer is not None:
+        out["units"]["perturbation"] = layer.field_units(lu)
+    return dumps(out)
 
 
 def _lazy(module: str, func: str, what: str):

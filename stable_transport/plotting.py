@@ -105,19 +105,52 @@ def label_rasters(cor_map: CorMap, values=None, fill=-1):
     return out
 
 
+PERTURB_CMAP = mcolors.ListedColormap(
+    matplotlib.colormaps["Purples"](np.linspace(0.15, 1.0, 256)), name="returned")
+"""Perturbation layer markers by the fraction returned to nominal (light: none, dark: all)."""
+BROKEN_COLOR = "#d62728"
+
+
+def draw_perturbation(ax, layer: dict, sense: int, norm) -> object:
+    """The ``map --perturb`` layer on one panel: a circle per perturbed P COR of ``sense``,
+    coloured by the fraction of its runs that returned to nominal, labelled
+    "returned / assembled" in percent, and a red cross over it when any run broke. Returns the
+    scatter (for the colorbar), or None when the panel has none."""
+    sel = np.flatnonzero(np.asarray(layer["sense"]) == sense)
+    if not len(sel):
+        return None
+    cor = np.asarray(layer["cor"], float)[sel]
+    ret = np.asarray(layer["returned"], float)[sel]
+    asm = np.asarray(layer["assembled"], float)[sel]
+    broken = np.asarray(layer["broken"])[sel] > 0
+    sc = ax.scatter(cor[:, 0], cor[:, 1], c=ret, cmap=PERTURB_CMAP, norm=norm, s=70,
+                    edgecolors="black", linewidths=0.9, zorder=7)
+    if broken.any():
+        ax.scatter(cor[broken, 0], cor[broken, 1], marker="x", s=110, color=BROKEN_COLOR,
+                   linewidths=2.0, zorder=8)
+    for (x, y), r, a in zip(cor, ret, asm, strict=True):
+        ax.annotate(f"{100 * r:.0f}/{100 * a:.0f}", (x, y), xytext=(6, 5),
+                    textcoords="offset points", fontsize=7, zorder=9,
+                    bbox=dict(boxstyle="round,pad=0.15", fc="white", ec="none", alpha=0.75))
+    return sc
+
+
 def plot_cor_map(cor_map: CorMap, assembly: Assembly, ax: Sequence | None = None, *,
                  margin: bool = False, units: str | None = None,
-                 title: str | None = None) -> Figure:
+                 title: str | None = None, perturb: dict | None = None) -> Figure:
     """Fig. 9/11 style: P/U/I COR regions, clockwise and counter-clockwise side by side.
 
     ``ax`` is an optional pair of Axes (cw, ccw). With ``margin=True`` the P cells are shaded by
     the classifier's margin (a colorbar is added; infinite margins take the top colour).
     The stable translation directions are drawn as arrows from the assembly's centre.
+    ``perturb`` (:meth:`stable_transport.simulation.perturb.MapRobustness.layer`) adds the
+    perturbation layer (:func:`draw_perturbation`, with its own colorbar).
     """
     if ax is None:
         fig = Figure(figsize=(13, 6))
         fig.subplots_adjust(left=0.06 if not margin else 0.05,
-                            right=0.98 if not margin else 0.95, bottom=0.125,
+                            right=0.98 if not margin else 0.95,
+                            bottom=0.125 if perturb is None else 0.16,
                             top=0.905 if title else 0.95, wspace=0.16 if not margin else 0.12)
         axes = fig.subplots(1, 2, sharex=True, sharey=True)
     else:
@@ -132,7 +165,8 @@ def plot_cor_map(cor_map: CorMap, assembly: Assembly, ax: Sequence | None = None
     label_cmap = mcolors.ListedColormap([LABEL_COLORS[x] for x in LABELS]).with_extremes(
         under=(1, 1, 1, 0))
     rasters = label_rasters(cor_map)
-    norm = mappable = None
+    norm = mappable = perturb_mappable = None
+    perturb_norm = mcolors.Normalize(vmin=0.0, vmax=1.0)
     if margin:
         p = cor_map.cell_label == "P"
         m = cor_map.cell_margin[p]
@@ -153,6 +187,9 @@ def plot_cor_map(cor_map: CorMap, assembly: Assembly, ax: Sequence | None = None
                                 aspect="auto")
         draw_assembly(a, assembly)
         draw_translations(a, cor_map.translations, center, 0.6 * size)
+        if perturb is not None:
+            sc = draw_perturbation(a, perturb, sense, perturb_norm)
+            perturb_mappable = sc if sc is not None else perturb_mappable
         a.set_xlim(region[0, 0], region[1, 0])
         a.set_ylim(region[0, 1], region[1, 1])
         a.set_aspect("equal")
@@ -164,8 +201,18 @@ def plot_cor_map(cor_map: CorMap, assembly: Assembly, ax: Sequence | None = None
     handles += [Patch(facecolor=PUSHER_COLOR, edgecolor="black", label="pusher"),
                 Patch(facecolor=PART_COLOR, edgecolor="black", label="part"),
                 Patch(color=TRANSLATION_COLOR, alpha=0.6, label="stable translations")]
-    fig.legend(handles=handles, loc="lower center", ncols=len(handles), fontsize="small",
-               bbox_to_anchor=(0.5, 0.005))
+    if perturb is not None:
+        n = int(perturb.get("n", 0))
+        handles += [Line2D([], [], marker="o", color="none", markerfacecolor=PERTURB_CMAP(0.6),
+                           markeredgecolor="black",
+                           label=f"perturbed P COR ({n} runs): % returned / % assembled"),
+                    Line2D([], [], marker="x", color="none", markeredgecolor=BROKEN_COLOR,
+                           markeredgewidth=2.0, label="some run broke")]
+    fig.legend(handles=handles, loc="lower center", ncols=min(len(handles), 6),
+               fontsize="small", bbox_to_anchor=(0.5, 0.005))
+    if perturb_mappable is not None:
+        fig.colorbar(perturb_mappable, ax=list(axes), shrink=0.7, fraction=0.04, pad=0.02,
+                     label="fraction of perturbed runs back at nominal")
     if mappable is not None:
         fig.colorbar(mappable, ax=list(axes), shrink=0.7, fraction=0.04, pad=0.03,
                      label="margin of P CORs")

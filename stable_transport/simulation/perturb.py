@@ -281,6 +281,39 @@ def _run_twists(assembly, units, config, twists, starts, engine, return_ratio):
              for q in starts] for tw in twists]
 
 
+def twist_rows(assembly: Assembly, units: dict | None, twists, n: int = 8, *,
+               length: float | None = None, angle: float = math.radians(2.0), seed: int = 0,
+               config: SimConfig = DEFAULT_CONFIG, engine: str = "mujoco",
+               workers: int | None = None, scheduler: str | None = None
+               ) -> tuple[list[list[dict]], int]:
+    """The runs behind :func:`twist_robustness`: per twist (k, 3), the :func:`judge` rows of
+    its ``n`` perturbed pushes (same seeded starts for every twist), and the worker processes
+    used (0: in this process). Rows do not depend on the engine choice."""
+    tw = np.atleast_2d(np.asarray(twists, dtype=float))
+    config = replace(config, stop_factor=0.0)
+    if length is None:
+        length = config.drift_ratio * assembly_size(assembly)
+    starts = sample_perturbations(assembly, n, length, angle, seed)
+    est = estimate_seconds(assembly, units, config, MotionSpec(twist=tuple(tw[0])), n,
+                           engine) * len(tw)
+    w = choose_workers(est, workers) if scheduler is None else max(1, workers or 1)
+    if w <= 1 and scheduler is None:
+        return _run_twists(assembly, units, config, tw, starts, engine, RETURN_RATIO), 0
+    from ..sweep.engine import dask_client
+
+    groups = [g for g in np.array_split(np.arange(len(tw)), min(len(tw), 4 * w)) if len(g)]
+    with dask_client(scheduler, None if scheduler else w, metrics=()) as client:
+        futures = [client.submit(_run_twists, assembly, units, config, tw[g], starts,
+                                 engine, RETURN_RATIO, pure=False) for g in groups]
+        rows = [r for f in futures for r in f.result()]
+    return rows, int(w)
+
+
+def _fractions(rows: list[list[dict]]) -> np.ndarray:
+    return np.array([[sum(r["outcome"] == k for r in per) / len(per) for k in OUTCOMES]
+                     for per in rows], dtype=float).reshape(-1, len(OUTCOMES))
+
+
 def twist_robustness(assembly: Assembly, units: dict | None, twists, n: int = 8, *,
                      length: float | None = None, angle: float = math.radians(2.0),
                      seed: int = 0, config: SimConfig = DEFAULT_CONFIG, engine: str = "mujoco",
@@ -291,26 +324,9 @@ def twist_robustness(assembly: Assembly, units: dict | None, twists, n: int = 8,
     ``angle`` radians). Returns (k, 3) fractions returned / displaced / broken
     (:data:`OUTCOMES`). One Dask run (tasks of a few twists each) when the estimated work
     pays for it (:func:`choose_workers`), else in this process."""
-    tw = np.atleast_2d(np.asarray(twists, dtype=float))
-    config = replace(config, stop_factor=0.0)
-    if length is None:
-        length = config.drift_ratio * assembly_size(assembly)
-    starts = sample_perturbations(assembly, n, length, angle, seed)
-    est = estimate_seconds(assembly, units, config, MotionSpec(twist=tuple(tw[0])), n,
-                           engine) * len(tw)
-    w = choose_workers(est, workers) if scheduler is None else max(1, workers or 1)
-    if w <= 1 and scheduler is None:
-        rows = _run_twists(assembly, units, config, tw, starts, engine, RETURN_RATIO)
-    else:
-        from ..sweep.engine import dask_client
-
-        groups = [g for g in np.array_split(np.arange(len(tw)), min(len(tw), 4 * w)) if len(g)]
-        with dask_client(scheduler, None if scheduler else w, metrics=()) as client:
-            futures = [client.submit(_run_twists, assembly, units, config, tw[g], starts,
-                                     engine, RETURN_RATIO, pure=False) for g in groups]
-            rows = [r for f in futures for r in f.result()]
-    return np.array([[sum(r["outcome"] == k for r in per) / n for k in OUTCOMES]
-                     for per in rows])
+    rows, _ = twist_rows(assembly, units, twists, n, length=length, angle=angle, seed=seed,
+                         config=config, engine=engine, workers=workers, scheduler=scheduler)
+    return _fractions(rows)
 
 
 def trajectory_robustness(assembly: Assembly, units: dict | None, trajectory, n: int = 8,
@@ -323,6 +339,317 @@ def trajectory_robustness(assembly: Assembly, units: dict | None, trajectory, n:
     fr = twist_robustness(assembly, units, tw, n, **kw)
     return {"twists": tw, "fractions": fr, "worst_assembled": float((1 - fr[:, 2]).min()),
             "n": int(n)}
+
+
+def distinct_twists(twists) -> tuple[np.ndarray, np.ndarray]:
+    """The distinct push directions of (S, 3) segment twists (a twist and a faster copy of it
+    are one push: the protocol sets the speed), first-seen order: ``(directions (k, 3),
+    segment -> direction index (S,))``; each direction is the first segment's twist."""
+    tw = np.atleast_2d(np.asarray(twists, dtype=float)).reshape(-1, 3)
+    keys: dict[tuple, int] = {}
+    first, owner = [], []
+    for t in tw:
+        scale = float(np.abs(t).max())
+        key = tuple(np.round(t / scale, 12).tolist()) if scale > 0 else (0.0, 0.0, 0.0)
+        if key not in keys:
+            keys[key] = len(first)
+            first.append(t)
+        owner.append(keys[key])
+    return np.array(first, dtype=float).reshape(-1, 3), np.array(owner, dtype=int)
+
+
+def certificate_robustness(assembly: Assembly, units: dict | None, trajectory, n: int, *,
+                           length: float | None = None, angle: float = math.radians(2.0),
+                           seed: int = 0, config: SimConfig = DEFAULT_CONFIG,
+                           workers: int | None = None) -> dict:
+    """The perturbation figure of a planned path's certificate (``plan --perturb N``): per
+    distinct twist of ``trajectory`` (:func:`distinct_twists`), ``n`` perturbed pushes of the
+    default protocol (:func:`twist_rows`, the same seeded starts for every twist), and the
+    totals. A JSON-ready dict (lengths in scenario units, see :func:`certificate_units`);
+    pure of the planner (it takes any object with ``twists`` and ``durations``)."""
+    t0 = time.perf_counter()
+    if length is None:
+        length = config.drift_ratio * assembly_size(assembly)
+    tw, owner = distinct_twists(getattr(trajectory, "twists", np.zeros((0, 3))))
+    durations = np.asarray(getattr(trajectory, "durations", np.zeros(0)), dtype=float)
+    rows, w = ([], 0) if not len(tw) else twist_rows(
+        assembly, units, tw, n, length=length, angle=angle, seed=seed, config=config,
+        workers=workers)
+    per = []
+    total = np.zeros(len(OUTCOMES), dtype=int)
+    for i, r in enumerate(rows):
+        c = np.array([sum(x["outcome"] == k for x in r) for k in OUTCOMES], dtype=int)
+        total += c
+        per.append({"twist": [float(v) for v in tw[i]],
+                    "segments": int((owner == i).sum()),
+                    "planned_time": float(durations[owner == i].sum()) if len(durations) else 0.0,
+                    **{f"{k}_fraction": float(c[j]) / n for j, k in enumerate(OUTCOMES)},
+                    "assembled_fraction": float(c[0] + c[1]) / n})
+    runs = int(total.sum())
+
+    def frac(j):
+        return float(total[j]) / runs if runs else None
+
+    return {"perturbations_per_twist": int(n), "twists": len(tw), "runs": runs,
+            "perturb_length": float(length), "perturb_angle_deg": math.degrees(angle),
+            "seed": int(seed), **{f"{k}_fraction": frac(j) for j, k in enumerate(OUTCOMES)},
+            "assembled_fraction": (float(total[0] + total[1]) / runs if runs else None),
+            "worst_assembled_fraction": (min(p["assembled_fraction"] for p in per)
+                                         if per else None),
+            "workers": int(w), "wall_time_s": time.perf_counter() - t0,
+            "after_timed_part": True, "per_twist": per}
+
+
+def certificate_units(length_unit: str) -> dict:
+    """The units of :func:`certificate_robustness`'s numbers (``plan --json``)."""
+    frac = "fraction of runs"
+    return {"perturbations_per_twist": "runs", "twists": "distinct twists", "runs": "runs",
+            "perturb_length": length_unit, "perturb_angle_deg": "deg",
+            "seed": "seed (no unit)", **{f"{k}_fraction": frac for k in OUTCOMES},
+            "assembled_fraction": frac, "worst_assembled_fraction": frac,
+            "workers": "worker processes (0: in process)", "wall_time_s": "s",
+            "per_twist": {"twist": f"vx, vy in {length_unit}/s, w in rad/s",
+                          "segments": "segments", "planned_time": "s",
+                          **{f"{k}_fraction": frac for k in OUTCOMES},
+                          "assembled_fraction": frac}}
+
+
+def certificate_lines(report: dict, length_unit: str = "") -> list[str]:
+    """The ``plan --perturb`` lines of the summary."""
+    u = f" {length_unit}" if length_unit else ""
+    if not report["twists"]:
+        return ["perturbation: no segment to push (nothing simulated)"]
+    lines = [f"perturbation: {report['twists']} distinct twists x "
+             f"{report['perturbations_per_twist']} perturbed pushes within "
+             f"{report['perturb_length']:.4g}{u} and {report['perturb_angle_deg']:g} deg "
+             f"(seed {report['seed']}): returned {100 * report['returned_fraction']:.0f} %, "
+             f"displaced but assembled {100 * report['displaced_fraction']:.0f} %, broken "
+             f"{100 * report['broken_fraction']:.0f} % of {report['runs']} runs; worst twist "
+             f"assembled {100 * report['worst_assembled_fraction']:.0f} % "
+             f"({report['wall_time_s']:.1f} s after the timed part, not counted against the "
+             "limit)"]
+    for p in report["per_twist"]:
+        t = p["twist"]
+        lines.append(f"  twist ({t[0]:.4g}, {t[1]:.4g}, {t[2]:.4g}) x {p['segments']} "
+                     f"segments, {p['planned_time']:.2f} s: returned "
+                     f"{100 * p['returned_fraction']:.0f} %, displaced "
+                     f"{100 * p['displaced_fraction']:.0f} %, broken "
+                     f"{100 * p['broken_fraction']:.0f} %")
+    return lines
+
+
+DEFAULT_MAP_CORS = 8
+"""``map --perturb``'s default number of P CORs (both senses together). Measured cost per
+run (default protocol, load ~1): 0.9 s CPU for one part, 1.0-1.2 s for the stacked pair and
+Figs. 9 and 11, so 8 CORs x 8 perturbations are about 70 s CPU (docs/physics.md)."""
+
+
+def spread_points(points, k: int) -> np.ndarray:
+    """Indices of ``k`` of ``points`` (m, 2) spread evenly over them, deterministically: the
+    point nearest their centroid, then farthest-point additions, then a few k-medoids
+    (Lloyd) rounds so each chosen point stands for the nearest ones. Sorted; all of them
+    when m <= k. Ties go to the lowest index."""
+    pts = np.asarray(points, dtype=float).reshape(-1, 2)
+    m = len(pts)
+    if k <= 0 or m == 0:
+        return np.zeros(0, dtype=int)
+    if m <= k:
+        return np.arange(m)
+    chosen = [int(np.argmin(np.linalg.norm(pts - pts.mean(axis=0), axis=1)))]
+    d = np.linalg.norm(pts - pts[chosen[0]], axis=1)
+    while len(chosen) < k:
+        j = int(np.argmax(d))
+        chosen.append(j)
+        d = np.minimum(d, np.linalg.norm(pts - pts[j], axis=1))
+    centres = np.array(chosen)
+    for _ in range(20):
+        dist = np.linalg.norm(pts[:, None, :] - pts[centres][None, :, :], axis=-1)
+        owner = np.argmin(dist, axis=1)
+        new = centres.copy()
+        taken: set[int] = set()
+        for c in range(k):
+            members = np.flatnonzero(owner == c)
+            if not len(members):
+                taken.add(int(new[c]))
+                continue
+            order = members[np.argsort(np.linalg.norm(pts[members] - pts[members].mean(axis=0),
+                                                      axis=1), kind="stable")]
+            pick = next((int(i) for i in order if int(i) not in taken), int(new[c]))
+            new[c] = pick
+            taken.add(pick)
+        if np.array_equal(new, centres):
+            break
+        centres = new
+    return np.sort(centres)
+
+
+def spread_p_cors(cor_map, k: int) -> np.ndarray:
+    """Indices into the map's samples (:class:`~stable_transport.twist_map.CorMap`) of up to
+    ``k`` P CORs of both senses, evenly spread (:func:`spread_points`) over the P leaf cells
+    of each sense: half each (the odd one to the sense with more P cells), and what one sense
+    cannot fill goes to the other. Only CORs the classifier labelled P are chosen."""
+    leaf = np.unique(np.asarray(cor_map.cell_sample)[np.asarray(cor_map.cell_label) == "P"])
+    sense = np.asarray(cor_map.sense)[leaf]
+    pools = {s: leaf[sense == s] for s in (-1, 1)}
+    big, small = sorted((-1, 1), key=lambda s: (-len(pools[s]), s))
+    want = {big: k - k // 2, small: k // 2}
+    for a, b in ((big, small), (small, big)):
+        spare = want[a] - len(pools[a])
+        if spare > 0:
+            want[a] -= spare
+            want[b] += spare
+    out = []
+    for s in (-1, 1):
+        pool = pools[s]
+        pts = np.column_stack([np.asarray(cor_map.cor_x)[pool], np.asarray(cor_map.cor_y)[pool]])
+        out.append(pool[spread_points(pts, min(want[s], len(pool)))])
+    return np.concatenate(out).astype(int)
+
+
+@dataclass(frozen=True)
+class MapRobustness:
+    """The ``map --perturb`` layer: per chosen P COR, its perturbed pushes' outcome counts
+    (``counts`` (k, 3) in :data:`OUTCOMES` order, of ``n`` runs each), median / max settling
+    distance of the runs not broken and the largest slip rate (per length pushed); lengths
+    in scenario units."""
+
+    cor: np.ndarray
+    sense: np.ndarray
+    margin: np.ndarray
+    counts: np.ndarray
+    settling_median: np.ndarray
+    settling_max: np.ndarray
+    slip_rate_max: np.ndarray
+    n: int
+    length: float
+    angle: float
+    seed: int
+    workers: int
+    wall_time: float
+
+    @property
+    def fractions(self) -> np.ndarray:
+        """(k, 3) fractions returned / displaced / broken."""
+        return self.counts / max(self.n, 1)
+
+    def layer(self) -> dict:
+        """What :func:`stable_transport.plotting.plot_cor_map` draws (plain arrays)."""
+        return {"cor": np.asarray(self.cor, float), "sense": np.asarray(self.sense, int),
+                "returned": self.fractions[:, 0], "assembled": 1.0 - self.fractions[:, 2],
+                "broken": self.counts[:, 2].astype(int), "n": self.n}
+
+    def summary(self) -> dict:
+        """Per-COR rows and totals for ``map --json``."""
+        names = {-1: "cw", 1: "ccw"}
+        total = self.counts.sum(axis=0)
+        runs = int(total.sum())
+        per = []
+        for i in range(len(self.sense)):
+            per.append({"cor_x": float(self.cor[i, 0]), "cor_y": float(self.cor[i, 1]),
+                        "sense": names[int(self.sense[i])], "margin": float(self.margin[i]),
+                        **{f"{k}_count": int(self.counts[i, j]) for j, k in enumerate(OUTCOMES)},
+                        **{f"{k}_fraction": float(self.fractions[i, j])
+                           for j, k in enumerate(OUTCOMES)},
+                        "settling_distance_median": _opt(self.settling_median[i]),
+                        "settling_distance_max": _opt(self.settling_max[i]),
+                        "slip_rate_max_mm_per_m": _opt(1e3 * self.slip_rate_max[i])})
+        return {"cors": len(self.sense), "perturbations_per_cor": self.n, "runs": runs,
+                "perturb_length": self.length, "perturb_angle_deg": math.degrees(self.angle),
+                "seed": self.seed,
+                **{f"{k}_fraction": (float(total[j]) / runs if runs else None)
+                   for j, k in enumerate(OUTCOMES)},
+                "cors_with_broken_runs": int((self.counts[:, 2] > 0).sum()),
+                "workers": self.workers, "wall_time_s": self.wall_time, "per_cor": per}
+
+    @staticmethod
+    def field_units(length_unit: str) -> dict:
+        lu = length_unit
+        frac = "fraction of runs"
+        return {"cors": "CORs", "perturbations_per_cor": "runs", "runs": "runs",
+                "perturb_length": lu, "perturb_angle_deg": "deg", "seed": "seed (no unit)",
+                **{f"{k}_fraction": frac for k in OUTCOMES},
+                "cors_with_broken_runs": "CORs",
+                "workers": "worker processes (0: in process)", "wall_time_s": "s",
+                "per_cor": {"cor_x": lu, "cor_y": lu, "sense": "cw or ccw",
+                            "margin": "1 (classifier margin)",
+                            **{f"{k}_count": "runs" for k in OUTCOMES},
+                            **{f"{k}_fraction": frac for k in OUTCOMES},
+                            "settling_distance_median": lu, "settling_distance_max": lu,
+                            "slip_rate_max_mm_per_m": "mm per m pushed"}}
+
+
+def _opt(v):
+    v = float(v)
+    return v if math.isfinite(v) else None
+
+
+def map_robustness(assembly: Assembly, units: dict | None, cor_map, n: int,
+                   k: int = DEFAULT_MAP_CORS, *, length: float | None = None,
+                   angle: float = math.radians(2.0), seed: int = 0,
+                   config: SimConfig = DEFAULT_CONFIG, engine: str = "mujoco",
+                   workers: int | None = None, scheduler: str | None = None) -> MapRobustness:
+    """The ``map --perturb`` layer: :func:`twist_rows` of ``k`` evenly spread P CORs of the
+    map (:func:`spread_p_cors`; unit rotations about them), ``n`` perturbations each, all in
+    one engine run (Dask when it pays). No P COR: an empty layer."""
+    from ..twist import cor_twist
+
+    t0 = time.perf_counter()
+    if length is None:
+        length = config.drift_ratio * assembly_size(assembly)
+    idx = spread_p_cors(cor_map, k)
+    cor = np.column_stack([np.asarray(cor_map.cor_x)[idx], np.asarray(cor_map.cor_y)[idx]])
+    sense = np.asarray(cor_map.sense)[idx].astype(int)
+    rows, w = [], 0
+    if len(idx):
+        twists = np.vstack([cor_twist(c[None], s) for c, s in zip(cor, sense, strict=True)])
+        rows, w = twist_rows(assembly, units, twists, n, length=length, angle=angle, seed=seed,
+                             config=config, engine=engine, workers=workers, scheduler=scheduler)
+    counts = np.array([[sum(r["outcome"] == o for r in per) for o in OUTCOMES] for per in rows],
+                      dtype=int).reshape(-1, len(OUTCOMES))
+
+    def stat(per, key, f):
+        v = [r[key] for r in per if r[key] is not None and (key != "settling_distance"
+                                                            or r["outcome"] != "broken")]
+        return float(f(v)) if v else math.nan
+
+    med = np.array([stat(p, "settling_distance", np.median) for p in rows], dtype=float)
+    mx = np.array([stat(p, "settling_distance", np.max) for p in rows], dtype=float)
+    slip = np.array([stat(p, "slip_rate", np.max) for p in rows], dtype=float)
+    return MapRobustness(cor=cor, sense=sense, margin=np.asarray(cor_map.margin)[idx].astype(float),
+                         counts=counts, settling_median=med, settling_max=mx,
+                         slip_rate_max=slip, n=int(n), length=float(length), angle=float(angle),
+                         seed=int(seed), workers=int(w), wall_time=time.perf_counter() - t0)
+
+
+MAP_CSV_COLUMNS = ("cor_x", "cor_y", "sense", "margin", "runs", "returned", "displaced",
+                   "broken", "returned_fraction", "assembled_fraction", "broken_fraction",
+                   "settling_distance_median", "settling_distance_max",
+                   "slip_rate_max_mm_per_m", "perturb_length", "perturb_angle_deg", "seed")
+
+
+def write_perturb_map_csv(layer: MapRobustness, path) -> None:
+    """``perturb_map.csv``: one row per chosen P COR (:data:`MAP_CSV_COLUMNS`; lengths in
+    scenario units, slip rate in mm per m pushed, angle in degrees; empty = no value, e.g.
+    no settling distance when every run broke). Nothing timed: the same seed gives the same
+    bytes."""
+    import csv
+
+    def fmt(v):
+        return "" if v is None or not math.isfinite(float(v)) else repr(float(v))
+
+    names = {-1: "cw", 1: "ccw"}
+    fr = layer.fractions
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f, lineterminator="\n")
+        w.writerow(MAP_CSV_COLUMNS)
+        for i in range(len(layer.sense)):
+            c = layer.counts[i]
+            w.writerow([fmt(layer.cor[i, 0]), fmt(layer.cor[i, 1]), names[int(layer.sense[i])],
+                        fmt(layer.margin[i]), str(layer.n), *(str(int(x)) for x in c),
+                        fmt(fr[i, 0]), fmt(1.0 - fr[i, 2]), fmt(fr[i, 2]),
+                        fmt(layer.settling_median[i]), fmt(layer.settling_max[i]),
+                        fmt(1e3 * layer.slip_rate_max[i]), fmt(layer.length),
+                        fmt(math.degrees(layer.angle)), str(layer.seed)])
 
 
 def write_perturb_csv(study: PerturbationStudy, assembly: Assembly, path) -> None:
@@ -352,7 +679,9 @@ def write_perturb_csv(study: PerturbationStudy, assembly: Assembly, path) -> Non
             w.writerow(row)
 
 
-__all__ = ["OUTCOMES", "RETURN_RATIO", "MotionSpec", "PerturbationStudy", "choose_workers",
-           "deviation", "estimate_seconds", "judge", "perturbation_study", "run_chunk",
-           "sample_perturbations", "trajectory_robustness", "twist_robustness",
-           "write_perturb_csv"]
+__all__ = ["DEFAULT_MAP_CORS", "MAP_CSV_COLUMNS", "OUTCOMES", "RETURN_RATIO", "MapRobustness",
+           "MotionSpec", "PerturbationStudy", "certificate_lines", "certificate_robustness",
+           "certificate_units", "choose_workers", "deviation", "distinct_twists",
+           "estimate_seconds", "judge", "map_robustness", "perturbation_study", "run_chunk",
+           "sample_perturbations", "spread_p_cors", "spread_points", "trajectory_robustness",
+           "twist_robustness", "twist_rows", "write_perturb_csv", "write_perturb_map_csv"]
