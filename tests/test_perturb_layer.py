@@ -186,3 +186,22 @@ def test_plan_perturb_reports_fractions_with_units_after_the_timed_part(capsys):
     assert main(["plan", scen, "--perturb", "1", "--perturb-size", "-2", "1"]) == 2
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1 and "--perturb-size" in err
+
+
+def test_map_layer_rows_are_the_same_in_process_and_on_dask(tmp_path):
+    """The layer's numbers do not depend on the engine choice (one Dask run of the twists or
+    this process): the same seed, the same perturb_map.csv bytes."""
+    from stable_transport.scenario import load_scenario
+    from stable_transport.simulation.perturb import map_robustness, write_perturb_map_csv
+    from stable_transport.twist_map import cor_map
+
+    path = tmp_path / "corner.yaml"
+    path.write_text(CORNER)
+    sc = load_scenario(path)
+    m = cor_map(sc.assembly, region=sc.map.region, resolution=sc.map.resolution)
+    here = map_robustness(sc.assembly, sc.units, m, 1, 2, seed=4, workers=0)
+    there = map_robustness(sc.assembly, sc.units, m, 1, 2, seed=4, workers=2)
+    assert here.workers == 0 and there.workers == 2
+    write_perturb_map_csv(here, tmp_path / "here.csv")
+    write_perturb_map_csv(there, tmp_path / "there.csv")
+    assert (tmp_path / "here.csv").read_bytes() == (tmp_path / "there.csv").read_bytes()
