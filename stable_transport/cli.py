@@ -752,7 +752,9 @@ def _layer_line(layer, u: str) -> str:
             f"{layer.length:.4g}{u} and {math.degrees(layer.angle):g} deg (seed {layer.seed}): "
             f"returned {100 * s['returned_fraction']:.0f} %, displaced but assembled "
             f"{100 * s['displaced_fraction']:.0f} %, broken {100 * s['broken_fraction']:.0f} % "
-            f"of {s['runs']} runs; {s['cors_with_broken_runs']} CORs with a broken run; "
+            f"of {s['runs']} runs; {s['cors_with_broken_runs']} CORs with a broken run, "
+            f"{s['cors_nominal_broken']} where the unperturbed push broke too, "
+            f"{s['cors_not_unique']} whose P push is not unique; "
             f"{layer.wall_time:.1f} s, {where}.")
 
 

@@ -114,7 +114,8 @@ BROKEN_COLOR = "#d62728"
 def draw_perturbation(ax, layer: dict, sense: int, norm) -> object:
     """The ``map --perturb`` layer on one panel: a circle per perturbed P COR of ``sense``,
     coloured by the fraction of its runs that returned to nominal, labelled
-    "returned / assembled" in percent, and a red cross over it when any run broke. Returns the
+    "returned / assembled" in percent, a red cross over it when any run broke and a red ring
+    when the unperturbed push broke too. Returns the
     scatter (for the colorbar), or None when the panel has none."""
     sel = np.flatnonzero(np.asarray(layer["sense"]) == sense)
     if not len(sel):
@@ -128,6 +129,10 @@ def draw_perturbation(ax, layer: dict, sense: int, norm) -> object:
     if broken.any():
         ax.scatter(cor[broken, 0], cor[broken, 1], marker="x", s=110, color=BROKEN_COLOR,
                    linewidths=2.0, zorder=8)
+    nominal = np.asarray(layer.get("nominal_broken", np.zeros(len(layer["sense"]), bool)))[sel]
+    if nominal.any():
+        ax.scatter(cor[nominal, 0], cor[nominal, 1], marker="o", s=260, facecolors="none",
+                   edgecolors=BROKEN_COLOR, linewidths=1.6, zorder=8)
     for (x, y), r, a in zip(cor, ret, asm, strict=True):
         ax.annotate(f"{100 * r:.0f}/{100 * a:.0f}", (x, y), xytext=(6, 5),
                     textcoords="offset points", fontsize=7, zorder=9,
@@ -208,6 +213,10 @@ def plot_cor_map(cor_map: CorMap, assembly: Assembly, ax: Sequence | None = None
                            label=f"perturbed P COR ({n} runs): % returned / % assembled"),
                     Line2D([], [], marker="x", color="none", markeredgecolor=BROKEN_COLOR,
                            markeredgewidth=2.0, label="some run broke")]
+        if np.asarray(perturb.get("nominal_broken", ())).any():
+            handles.append(Line2D([], [], marker="o", color="none", markersize=11,
+                                  markerfacecolor="none", markeredgecolor=BROKEN_COLOR,
+                                  label="unperturbed push broke too"))
     fig.legend(handles=handles, loc="lower center", ncols=min(len(handles), 6),
                fontsize="small", bbox_to_anchor=(0.5, 0.005))
     if perturb_mappable is not None:

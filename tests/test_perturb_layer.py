@@ -116,6 +116,11 @@ def test_map_perturb_end_to_end_is_deterministic(tmp_path, capsys):
         labels = {(r["cor_x"], r["cor_y"], r["sense"]): r["label"] for r in csv.DictReader(fh)}
     for r in rows:
         assert labels[(r["cor_x"], r["cor_y"], r["sense"])] == "P"
+        assert r["nominal"] == "returned"  # unperturbed: it stays where it is
+        assert main(["classify", str(tmp_path / "corner.yaml"), "--cor", r["cor_x"], r["cor_y"],
+                     "--sense", r["sense"], "--json"]) == 0
+        unique = json.loads(capsys.readouterr().out)["unique"]
+        assert r["unique"] == {True: "true", False: "false", None: ""}[unique]
         assert r["runs"] == "2" and r["returned"] == "2" and r["broken"] == "0"
         assert float(r["returned_fraction"]) == 1.0 and float(r["assembled_fraction"]) == 1.0
         assert r["seed"] == "3" and float(r["perturb_angle_deg"]) == 2.0

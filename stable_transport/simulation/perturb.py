@@ -284,18 +284,22 @@ def _run_twists(assembly, units, config, twists, starts, engine, return_ratio):
 def twist_rows(assembly: Assembly, units: dict | None, twists, n: int = 8, *,
                length: float | None = None, angle: float = math.radians(2.0), seed: int = 0,
                config: SimConfig = DEFAULT_CONFIG, engine: str = "mujoco",
-               workers: int | None = None, scheduler: str | None = None
-               ) -> tuple[list[list[dict]], int]:
+               workers: int | None = None, scheduler: str | None = None,
+               nominal: bool = False) -> tuple[list[list[dict]], int]:
     """The runs behind :func:`twist_robustness`: per twist (k, 3), the :func:`judge` rows of
     its ``n`` perturbed pushes (same seeded starts for every twist), and the worker processes
-    used (0: in this process). Rows do not depend on the engine choice."""
+    used (0: in this process). With ``nominal`` each twist's rows start with one more: the
+    push from the nominal placement (no perturbation). Rows do not depend on the engine
+    choice."""
     tw = np.atleast_2d(np.asarray(twists, dtype=float))
     config = replace(config, stop_factor=0.0)
     if length is None:
         length = config.drift_ratio * assembly_size(assembly)
     starts = sample_perturbations(assembly, n, length, angle, seed)
-    est = estimate_seconds(assembly, units, config, MotionSpec(twist=tuple(tw[0])), n,
-                           engine) * len(tw)
+    if nominal:
+        starts = np.concatenate([np.zeros((1, *starts.shape[1:])), starts])
+    est = estimate_seconds(assembly, units, config, MotionSpec(twist=tuple(tw[0])),
+                           len(starts), engine) * len(tw)
     w = choose_workers(est, workers) if scheduler is None else max(1, workers or 1)
     if w <= 1 and scheduler is None:
         return _run_twists(assembly, units, config, tw, starts, engine, RETURN_RATIO), 0
@@ -508,14 +512,18 @@ def spread_p_cors(cor_map, k: int) -> np.ndarray:
 
 @dataclass(frozen=True)
 class MapRobustness:
-    """The ``map --perturb`` layer: per chosen P COR, its perturbed pushes' outcome counts
-    (``counts`` (k, 3) in :data:`OUTCOMES` order, of ``n`` runs each), median / max settling
-    distance of the runs not broken and the largest slip rate (per length pushed); lengths
-    in scenario units."""
+    """The ``map --perturb`` layer: per chosen P COR, its classifier margin, whether the P push
+    is unique (:func:`stable_transport.uniqueness.uniqueness`: True, False or None), the
+    outcome of the unperturbed push (``nominal``, one of :data:`OUTCOMES`), its perturbed
+    pushes' outcome counts (``counts`` (k, 3) in :data:`OUTCOMES` order, of ``n`` runs each),
+    median / max settling distance of the runs not broken and the largest slip rate (per
+    length pushed); lengths in scenario units."""
 
     cor: np.ndarray
     sense: np.ndarray
     margin: np.ndarray
+    unique: tuple
+    nominal: tuple
     counts: np.ndarray
     settling_median: np.ndarray
     settling_max: np.ndarray
@@ -536,7 +544,8 @@ class MapRobustness:
         """What :func:`stable_transport.plotting.plot_cor_map` draws (plain arrays)."""
         return {"cor": np.asarray(self.cor, float), "sense": np.asarray(self.sense, int),
                 "returned": self.fractions[:, 0], "assembled": 1.0 - self.fractions[:, 2],
-                "broken": self.counts[:, 2].astype(int), "n": self.n}
+                "broken": self.counts[:, 2].astype(int), "n": self.n,
+                "nominal_broken": np.array([v == "broken" for v in self.nominal], dtype=bool)}
 
     def summary(self) -> dict:
         """Per-COR rows and totals for ``map --json``."""
@@ -547,6 +556,7 @@ class MapRobustness:
         for i in range(len(self.sense)):
             per.append({"cor_x": float(self.cor[i, 0]), "cor_y": float(self.cor[i, 1]),
                         "sense": names[int(self.sense[i])], "margin": float(self.margin[i]),
+                        "unique": self.unique[i], "nominal": self.nominal[i],
                         **{f"{k}_count": int(self.counts[i, j]) for j, k in enumerate(OUTCOMES)},
                         **{f"{k}_fraction": float(self.fractions[i, j])
                            for j, k in enumerate(OUTCOMES)},
@@ -559,6 +569,8 @@ class MapRobustness:
                 **{f"{k}_fraction": (float(total[j]) / runs if runs else None)
                    for j, k in enumerate(OUTCOMES)},
                 "cors_with_broken_runs": int((self.counts[:, 2] > 0).sum()),
+                "cors_nominal_broken": sum(v == "broken" for v in self.nominal),
+                "cors_not_unique": sum(v is False for v in self.unique),
                 "workers": self.workers, "wall_time_s": self.wall_time, "per_cor": per}
 
     @staticmethod
@@ -568,10 +580,13 @@ class MapRobustness:
         return {"cors": "CORs", "perturbations_per_cor": "runs", "runs": "runs",
                 "perturb_length": lu, "perturb_angle_deg": "deg", "seed": "seed (no unit)",
                 **{f"{k}_fraction": frac for k in OUTCOMES},
-                "cors_with_broken_runs": "CORs",
+                "cors_with_broken_runs": "CORs", "cors_nominal_broken": "CORs",
+                "cors_not_unique": "CORs",
                 "workers": "worker processes (0: in process)", "wall_time_s": "s",
                 "per_cor": {"cor_x": lu, "cor_y": lu, "sense": "cw or ccw",
                             "margin": "1 (classifier margin)",
+                            "unique": "true / false / null (not decided)",
+                            "nominal": "outcome of the unperturbed push",
                             **{f"{k}_count": "runs" for k in OUTCOMES},
                             **{f"{k}_fraction": frac for k in OUTCOMES},
                             "settling_distance_median": lu, "settling_distance_max": lu,
@@ -589,8 +604,9 @@ def map_robustness(assembly: Assembly, units: dict | None, cor_map, n: int,
                    config: SimConfig = DEFAULT_CONFIG, engine: str = "mujoco",
                    workers: int | None = None, scheduler: str | None = None) -> MapRobustness:
     """The ``map --perturb`` layer: :func:`twist_rows` of ``k`` evenly spread P CORs of the
-    map (:func:`spread_p_cors`; unit rotations about them), ``n`` perturbations each, all in
-    one engine run (Dask when it pays). No P COR: an empty layer."""
+    map (:func:`spread_p_cors`; unit rotations about them), the unperturbed push and ``n``
+    perturbations each, all in one engine run (Dask when it pays), and the uniqueness of
+    each P push. No P COR: an empty layer."""
     from ..twist import cor_twist
 
     t0 = time.perf_counter()
@@ -599,11 +615,17 @@ def map_robustness(assembly: Assembly, units: dict | None, cor_map, n: int,
     idx = spread_p_cors(cor_map, k)
     cor = np.column_stack([np.asarray(cor_map.cor_x)[idx], np.asarray(cor_map.cor_y)[idx]])
     sense = np.asarray(cor_map.sense)[idx].astype(int)
-    rows, w = [], 0
+    rows, w, unique = [], 0, ()
     if len(idx):
+        from ..uniqueness import uniqueness
+
         twists = np.vstack([cor_twist(c[None], s) for c, s in zip(cor, sense, strict=True)])
+        unique = tuple(uniqueness(assembly, twists, labels=["P"] * len(twists)).unique.tolist())
         rows, w = twist_rows(assembly, units, twists, n, length=length, angle=angle, seed=seed,
-                             config=config, engine=engine, workers=workers, scheduler=scheduler)
+                             config=config, engine=engine, workers=workers, scheduler=scheduler,
+                             nominal=True)
+    nominal = tuple(per[0]["outcome"] for per in rows)
+    rows = [per[1:] for per in rows]
     counts = np.array([[sum(r["outcome"] == o for r in per) for o in OUTCOMES] for per in rows],
                       dtype=int).reshape(-1, len(OUTCOMES))
 
@@ -616,20 +638,23 @@ def map_robustness(assembly: Assembly, units: dict | None, cor_map, n: int,
     mx = np.array([stat(p, "settling_distance", np.max) for p in rows], dtype=float)
     slip = np.array([stat(p, "slip_rate", np.max) for p in rows], dtype=float)
     return MapRobustness(cor=cor, sense=sense, margin=np.asarray(cor_map.margin)[idx].astype(float),
-                         counts=counts, settling_median=med, settling_max=mx,
+                         unique=unique, nominal=nominal, counts=counts, settling_median=med,
+                         settling_max=mx,
                          slip_rate_max=slip, n=int(n), length=float(length), angle=float(angle),
                          seed=int(seed), workers=int(w), wall_time=time.perf_counter() - t0)
 
 
-MAP_CSV_COLUMNS = ("cor_x", "cor_y", "sense", "margin", "runs", "returned", "displaced",
-                   "broken", "returned_fraction", "assembled_fraction", "broken_fraction",
+MAP_CSV_COLUMNS = ("cor_x", "cor_y", "sense", "margin", "unique", "nominal", "runs",
+                   "returned", "displaced", "broken", "returned_fraction", "assembled_fraction",
+                   "broken_fraction",
                    "settling_distance_median", "settling_distance_max",
                    "slip_rate_max_mm_per_m", "perturb_length", "perturb_angle_deg", "seed")
 
 
 def write_perturb_map_csv(layer: MapRobustness, path) -> None:
     """``perturb_map.csv``: one row per chosen P COR (:data:`MAP_CSV_COLUMNS`; lengths in
-    scenario units, slip rate in mm per m pushed, angle in degrees; empty = no value, e.g.
+    scenario units, slip rate in mm per m pushed, angle in degrees; ``unique`` true / false /
+    empty (not decided); ``nominal`` the unperturbed push's outcome; empty = no value, e.g.
     no settling distance when every run broke). Nothing timed: the same seed gives the same
     bytes."""
     import csv
@@ -638,6 +663,7 @@ def write_perturb_map_csv(layer: MapRobustness, path) -> None:
         return "" if v is None or not math.isfinite(float(v)) else repr(float(v))
 
     names = {-1: "cw", 1: "ccw"}
+    uq = {True: "true", False: "false"}
     fr = layer.fractions
     with open(path, "w", newline="") as f:
         w = csv.writer(f, lineterminator="\n")
@@ -645,7 +671,8 @@ def write_perturb_map_csv(layer: MapRobustness, path) -> None:
         for i in range(len(layer.sense)):
             c = layer.counts[i]
             w.writerow([fmt(layer.cor[i, 0]), fmt(layer.cor[i, 1]), names[int(layer.sense[i])],
-                        fmt(layer.margin[i]), str(layer.n), *(str(int(x)) for x in c),
+                        fmt(layer.margin[i]), uq.get(layer.unique[i], ""), layer.nominal[i],
+                        str(layer.n), *(str(int(x)) for x in c),
                         fmt(fr[i, 0]), fmt(1.0 - fr[i, 2]), fmt(fr[i, 2]),
                         fmt(layer.settling_median[i]), fmt(layer.settling_max[i]),
                         fmt(1e3 * layer.slip_rate_max[i]), fmt(layer.length),
