@@ -217,7 +217,8 @@ def plot_cor_map(cor_map: CorMap, assembly: Assembly, ax: Sequence | None = None
             handles.append(Line2D([], [], marker="o", color="none", markersize=11,
                                   markerfacecolor="none", markeredgecolor=BROKEN_COLOR,
                                   label="unperturbed push broke too"))
-    fig.legend(handles=handles, loc="lower center", ncols=min(len(handles), 6),
+    fig.legend(handles=handles, loc="lower center",
+               ncols=len(handles) if perturb is None else (len(handles) + 1) // 2,
                fontsize="small", bbox_to_anchor=(0.5, 0.005))
     if perturb_mappable is not None:
         fig.colorbar(perturb_mappable, ax=list(axes), shrink=0.7, fraction=0.04, pad=0.02,

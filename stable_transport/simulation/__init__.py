@@ -12,7 +12,9 @@ imports it. One job per module:
 * :mod:`.run` -- stepping and recording; :mod:`.assess` -- drift and failure modes;
 * :mod:`.report` -- poses CSV and figure; :mod:`.cli` -- ``stable-transport simulate``;
 * :mod:`.perturb` -- perturbation robustness (Section VIII): seeded displaced starts, returned /
-  displaced / broken, settling distance; one Dask run when it pays;
+  displaced / broken, settling distance; one Dask run when it pays; the ``map --perturb``
+  layer (:func:`~.perturb.map_robustness`) and the ``plan --perturb`` certificate figure
+  (:func:`~.perturb.certificate_robustness`);
 * :mod:`.dart` -- the optional hard-contact cross-check (DART, boxed LCP; ``pip install
   stable-transport[dart]``).
 
