@@ -142,8 +142,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(run=cmd_classify)
 
     p = sub.add_parser("map", help="label CORs on an adaptive grid and draw the twist-space map",
-                       description="Write map.csv, cor_map.png and sphere.png to DIR and print a "
-                                   "summary (Section VI of the paper).")
+                       description="Write map.csv, cor_map.png and sphere.png (with --perturb "
+                                   "also perturb_map.csv) to DIR and print a summary (Section "
+                                   "VI of the paper).")
     p.add_argument("scenario", help="scenario YAML file")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
     p.add_argument("--region", nargs=4, type=_finite, metavar=("XMIN", "YMIN", "XMAX", "YMAX"),
@@ -159,8 +160,9 @@ def build_parser() -> argparse.ArgumentParser:
                         "rotated starts about each of --perturb-cors evenly spread P CORs, "
                         "draw the fraction returned to nominal on cor_map.png and write "
                         "perturb_map.csv. Costs K x N MuJoCo runs of about 1 s CPU each (0.9 s for "
-                        "one part, 1.2 s for Fig. 9's three, on an idle core; docs/physics.md): "
-                        "N 8 with the default K is about 70 s CPU, minutes on a busy machine")
+                        "one part, 1.2 s for Fig. 9's three, on an idle core; docs/physics.md), "
+                        "plus one unperturbed run per COR: N 8 with the default K is about "
+                        "75 s CPU, minutes on a busy machine")
     p.add_argument("--perturb-size", type=_finite, nargs=2, metavar=("LENGTH", "DEG"),
                    help="largest start displacement (scenario length unit) and rotation "
                         "(degrees) of each part (default: 2 %% of the assembly size and 2 deg)")

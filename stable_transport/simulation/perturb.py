@@ -445,7 +445,8 @@ def certificate_lines(report: dict, length_unit: str = "") -> list[str]:
 DEFAULT_MAP_CORS = 8
 """``map --perturb``'s default number of P CORs (both senses together). Measured cost per
 run (default protocol, load ~1): 0.9 s CPU for one part, 1.0-1.2 s for the stacked pair and
-Figs. 9 and 11, so 8 CORs x 8 perturbations are about 70 s CPU (docs/physics.md)."""
+Figs. 9 and 11, so 8 CORs x (8 perturbations + the unperturbed push) are about 75 s CPU
+(docs/physics.md 7b)."""
 
 
 def spread_points(points, k: int) -> np.ndarray:
