@@ -210,3 +210,21 @@ def test_map_layer_rows_are_the_same_in_process_and_on_dask(tmp_path):
     write_perturb_map_csv(here, tmp_path / "here.csv")
     write_perturb_map_csv(there, tmp_path / "there.csv")
     assert (tmp_path / "here.csv").read_bytes() == (tmp_path / "there.csv").read_bytes()
+
+
+def test_map_json_without_perturb_names_every_unit(tmp_path, capsys):
+    """``map --json``: one object whose counts add up to map.csv's rows, no layer, and a unit
+    for every number."""
+    assert _map(tmp_path, "j", "--json") == 0
+    got = json.loads(capsys.readouterr().out)
+    assert got["perturbation"] is None
+    with open(tmp_path / "j" / "map.csv", newline="") as fh:
+        n = len(list(csv.DictReader(fh)))
+    assert got["cors_tested"] == n == sum(sum(c.values()) for c in got["counts"].values())
+    assert got["files"] == [str(tmp_path / "j" / f) for f in ("map.csv", "cor_map.png",
+                                                               "sphere.png")]
+    for key, value in got.items():
+        if isinstance(value, (int, float, list, dict)) and key not in ("files", "units",
+                                                                          "perturbation"):
+            assert key in got["units"], key
+    assert got["units"]["region"] == "mm"
