@@ -228,3 +228,17 @@ def test_map_json_without_perturb_names_every_unit(tmp_path, capsys):
                                                                           "perturbation"):
             assert key in got["units"], key
     assert got["units"]["region"] == "mm"
+
+
+def test_broken_runs_back_at_nominal_are_counted_apart():
+    """A run counted broken (slip rate over the window) that ends within the return tolerance
+    of nominal settled late (docs/physics.md 7c): counted in broken_back_at_nominal."""
+    from stable_transport.simulation.perturb import RETURN_RATIO, _late
+
+    size = 100.0
+    tol = RETURN_RATIO * size
+    rows = [{"outcome": "broken", "final_deviation": 0.5 * tol},
+            {"outcome": "broken", "final_deviation": 3 * tol},
+            {"outcome": "returned", "final_deviation": 0.1 * tol},
+            {"outcome": "broken", "final_deviation": tol}]
+    assert _late(rows, size) == 2

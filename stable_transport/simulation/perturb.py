@@ -362,6 +362,14 @@ def distinct_twists(twists) -> tuple[np.ndarray, np.ndarray]:
     return np.array(first, dtype=float).reshape(-1, 3), np.array(owner, dtype=int)
 
 
+def _late(per: list[dict], size: float) -> int:
+    """Broken runs that nevertheless end back at the nominal placement (final deviation within
+    ``RETURN_RATIO`` x size): parts that settled late, inside the slip-rate window (the last
+    half of the push), not parts left behind (docs/physics.md 7c)."""
+    return sum(r["outcome"] == "broken" and r["final_deviation"] <= RETURN_RATIO * size
+               for r in per)
+
+
 def certificate_robustness(assembly: Assembly, units: dict | None, trajectory, n: int, *,
                            length: float | None = None, angle: float = math.radians(2.0),
                            seed: int = 0, config: SimConfig = DEFAULT_CONFIG,
@@ -381,14 +389,18 @@ def certificate_robustness(assembly: Assembly, units: dict | None, trajectory, n
         workers=workers)
     per = []
     total = np.zeros(len(OUTCOMES), dtype=int)
+    size = assembly_size(assembly)
+    late = 0
     for i, r in enumerate(rows):
         c = np.array([sum(x["outcome"] == k for x in r) for k in OUTCOMES], dtype=int)
         total += c
+        late += _late(r, size)
         per.append({"twist": [float(v) for v in tw[i]],
                     "segments": int((owner == i).sum()),
                     "planned_time": float(durations[owner == i].sum()) if len(durations) else 0.0,
                     **{f"{k}_fraction": float(c[j]) / n for j, k in enumerate(OUTCOMES)},
-                    "assembled_fraction": float(c[0] + c[1]) / n})
+                    "assembled_fraction": float(c[0] + c[1]) / n,
+                    "broken_back_at_nominal_fraction": _late(r, size) / n})
     runs = int(total.sum())
 
     def frac(j):
@@ -400,6 +412,7 @@ def certificate_robustness(assembly: Assembly, units: dict | None, trajectory, n
             "assembled_fraction": (float(total[0] + total[1]) / runs if runs else None),
             "worst_assembled_fraction": (min(p["assembled_fraction"] for p in per)
                                          if per else None),
+            "broken_back_at_nominal_fraction": late / runs if runs else None,
             "workers": int(w), "wall_time_s": time.perf_counter() - t0,
             "after_timed_part": True, "per_twist": per}
 
@@ -411,11 +424,12 @@ def certificate_units(length_unit: str) -> dict:
             "perturb_length": length_unit, "perturb_angle_deg": "deg",
             "seed": "seed (no unit)", **{f"{k}_fraction": frac for k in OUTCOMES},
             "assembled_fraction": frac, "worst_assembled_fraction": frac,
+            "broken_back_at_nominal_fraction": frac,
             "workers": "worker processes (0: in process)", "wall_time_s": "s",
             "per_twist": {"twist": f"vx, vy in {length_unit}/s, w in rad/s",
                           "segments": "segments", "planned_time": "s",
                           **{f"{k}_fraction": frac for k in OUTCOMES},
-                          "assembled_fraction": frac}}
+                          "assembled_fraction": frac, "broken_back_at_nominal_fraction": frac}}
 
 
 def certificate_lines(report: dict, length_unit: str = "") -> list[str]:
@@ -432,6 +446,10 @@ def certificate_lines(report: dict, length_unit: str = "") -> list[str]:
              f"assembled {100 * report['worst_assembled_fraction']:.0f} % "
              f"({report['wall_time_s']:.1f} s after the timed part, not counted against the "
              "limit)"]
+    if report["broken_back_at_nominal_fraction"]:
+        lines.append(f"  note: {100 * report['broken_back_at_nominal_fraction']:.0f} % of the "
+                     "runs count as broken but end back at the nominal placement: they settled "
+                     "late, inside the slip-rate window (docs/physics.md 7c)")
     for p in report["per_twist"]:
         t = p["twist"]
         lines.append(f"  twist ({t[0]:.4g}, {t[1]:.4g}, {t[2]:.4g}) x {p['segments']} "
@@ -517,6 +535,7 @@ class MapRobustness:
     is unique (:func:`stable_transport.uniqueness.uniqueness`: True, False or None), the
     outcome of the unperturbed push (``nominal``, one of :data:`OUTCOMES`), its perturbed
     pushes' outcome counts (``counts`` (k, 3) in :data:`OUTCOMES` order, of ``n`` runs each),
+    ``late`` (k,) the broken ones that end back at nominal (settled late, see :func:`_late`),
     median / max settling distance of the runs not broken and the largest slip rate (per
     length pushed); lengths in scenario units."""
 
@@ -526,6 +545,7 @@ class MapRobustness:
     unique: tuple
     nominal: tuple
     counts: np.ndarray
+    late: np.ndarray
     settling_median: np.ndarray
     settling_max: np.ndarray
     slip_rate_max: np.ndarray
@@ -559,6 +579,7 @@ class MapRobustness:
                         "sense": names[int(self.sense[i])], "margin": float(self.margin[i]),
                         "unique": self.unique[i], "nominal": self.nominal[i],
                         **{f"{k}_count": int(self.counts[i, j]) for j, k in enumerate(OUTCOMES)},
+                        "broken_back_at_nominal_count": int(self.late[i]),
                         **{f"{k}_fraction": float(self.fractions[i, j])
                            for j, k in enumerate(OUTCOMES)},
                         "settling_distance_median": _opt(self.settling_median[i]),
@@ -570,6 +591,7 @@ class MapRobustness:
                 **{f"{k}_fraction": (float(total[j]) / runs if runs else None)
                    for j, k in enumerate(OUTCOMES)},
                 "cors_with_broken_runs": int((self.counts[:, 2] > 0).sum()),
+                "broken_back_at_nominal_runs": int(np.sum(self.late)),
                 "cors_nominal_broken": sum(v == "broken" for v in self.nominal),
                 "cors_not_unique": sum(v is False for v in self.unique),
                 "workers": self.workers, "wall_time_s": self.wall_time, "per_cor": per}
@@ -582,6 +604,7 @@ class MapRobustness:
                 "perturb_length": lu, "perturb_angle_deg": "deg", "seed": "seed (no unit)",
                 **{f"{k}_fraction": frac for k in OUTCOMES},
                 "cors_with_broken_runs": "CORs", "cors_nominal_broken": "CORs",
+                "broken_back_at_nominal_runs": "runs",
                 "cors_not_unique": "CORs",
                 "workers": "worker processes (0: in process)", "wall_time_s": "s",
                 "per_cor": {"cor_x": lu, "cor_y": lu, "sense": "cw or ccw",
@@ -589,6 +612,7 @@ class MapRobustness:
                             "unique": "true / false / null (not decided)",
                             "nominal": "outcome of the unperturbed push",
                             **{f"{k}_count": "runs" for k in OUTCOMES},
+                            "broken_back_at_nominal_count": "runs",
                             **{f"{k}_fraction": frac for k in OUTCOMES},
                             "settling_distance_median": lu, "settling_distance_max": lu,
                             "slip_rate_max_mm_per_m": "mm per m pushed"}}
@@ -627,6 +651,7 @@ def map_robustness(assembly: Assembly, units: dict | None, cor_map, n: int,
                              nominal=True)
     nominal = tuple(per[0]["outcome"] for per in rows)
     rows = [per[1:] for per in rows]
+    late = np.array([_late(per, assembly_size(assembly)) for per in rows], dtype=int)
     counts = np.array([[sum(r["outcome"] == o for r in per) for o in OUTCOMES] for per in rows],
                       dtype=int).reshape(-1, len(OUTCOMES))
 
@@ -639,15 +664,16 @@ def map_robustness(assembly: Assembly, units: dict | None, cor_map, n: int,
     mx = np.array([stat(p, "settling_distance", np.max) for p in rows], dtype=float)
     slip = np.array([stat(p, "slip_rate", np.max) for p in rows], dtype=float)
     return MapRobustness(cor=cor, sense=sense, margin=np.asarray(cor_map.margin)[idx].astype(float),
-                         unique=unique, nominal=nominal, counts=counts, settling_median=med,
+                         unique=unique, nominal=nominal, counts=counts, late=late,
+                         settling_median=med,
                          settling_max=mx,
                          slip_rate_max=slip, n=int(n), length=float(length), angle=float(angle),
                          seed=int(seed), workers=int(w), wall_time=time.perf_counter() - t0)
 
 
 MAP_CSV_COLUMNS = ("cor_x", "cor_y", "sense", "margin", "unique", "nominal", "runs",
-                   "returned", "displaced", "broken", "returned_fraction", "assembled_fraction",
-                   "broken_fraction",
+                   "returned", "displaced", "broken", "broken_back_at_nominal",
+                   "returned_fraction", "assembled_fraction", "broken_fraction",
                    "settling_distance_median", "settling_distance_max",
                    "slip_rate_max_mm_per_m", "perturb_length", "perturb_angle_deg", "seed")
 
@@ -673,7 +699,7 @@ def write_perturb_map_csv(layer: MapRobustness, path) -> None:
             c = layer.counts[i]
             w.writerow([fmt(layer.cor[i, 0]), fmt(layer.cor[i, 1]), names[int(layer.sense[i])],
                         fmt(layer.margin[i]), uq.get(layer.unique[i], ""), layer.nominal[i],
-                        str(layer.n), *(str(int(x)) for x in c),
+                        str(layer.n), *(str(int(x)) for x in c), str(int(layer.late[i])),
                         fmt(fr[i, 0]), fmt(1.0 - fr[i, 2]), fmt(fr[i, 2]),
                         fmt(layer.settling_median[i]), fmt(layer.settling_max[i]),
                         fmt(1e3 * layer.slip_rate_max[i]), fmt(layer.length),
