@@ -242,3 +242,16 @@ def test_broken_runs_back_at_nominal_are_counted_apart():
             {"outcome": "returned", "final_deviation": 0.1 * tol},
             {"outcome": "broken", "final_deviation": tol}]
     assert _late(rows, size) == 2
+
+
+def test_map_perturb_without_p_cors_simulates_nothing(tmp_path, capsys):
+    """A flat frictionless fence has no P rotation: the layer is empty (header-only CSV, zero
+    runs, fractions null), and the command still succeeds."""
+    scen = str(ROOT / "scenarios" / "block_frictionless.yaml")
+    assert main(["map", scen, "--out", str(tmp_path / "o"), "--perturb", "3", "--json"]) == 0
+    p = json.loads(capsys.readouterr().out)["perturbation"]
+    assert p["cors"] == 0 and p["runs"] == 0 and p["returned_fraction"] is None
+    from stable_transport.simulation.perturb import MAP_CSV_COLUMNS
+
+    text = (tmp_path / "o" / "perturb_map.csv").read_text()
+    assert text == ",".join(MAP_CSV_COLUMNS) + "\n"
