@@ -174,6 +174,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=_int, metavar="W",
                    help="worker processes for --perturb (default: Dask processes when the "
                         "estimated work pays for them, else in process; 0: in process)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="run --perturb on an existing Dask scheduler (as simulate)")
     p.add_argument("--json", action="store_true",
                    help="print one JSON object (counts, files, and the perturbation layer "
                         "with units) instead of the summary")
@@ -627,7 +629,7 @@ def _map_perturbation(args: argparse.Namespace, scenario):
     UsageError (one line, exit 2) before any work."""
     n = perturb_count(args)
     if n is None:
-        for name in ("perturb_cors", "workers"):
+        for name in ("perturb_cors", "workers", "scheduler"):
             if getattr(args, name, None) is not None:
                 raise UsageError("goes with --perturb N", argument=f"--{name.replace('_', '-')}")
         return None
@@ -699,7 +701,8 @@ def _map_run(args: argparse.Namespace, figures) -> int:
 
         n, k, length, angle = perturbation
         layer = map_robustness(scenario.assembly, scenario.units, m, n, k, length=length,
-                               angle=angle, seed=args.seed, workers=args.workers)
+                               angle=angle, seed=args.seed, workers=args.workers,
+                               scheduler=args.scheduler)
 
     unit = scenario.units.get("length")
     name = getattr(scenario, "name", None) or Path(args.scenario).stem

@@ -151,6 +151,7 @@ def test_map_perturb_end_to_end_is_deterministic(tmp_path, capsys):
     (["--perturb", "2", "--perturb-cors", "0"], "--perturb-cors"),
     (["--perturb", "2", "--workers", "-1"], "--workers"),
     (["--perturb-size", "1", "2"], "--perturb-size"),
+    (["--scheduler", "tcp://127.0.0.1:1"], "--scheduler"),
     (["--perturb", "two"], "--perturb"),
 ])
 def test_map_perturb_bad_input_is_one_line_exit_2(tmp_path, capsys, extra, word):
@@ -194,8 +195,9 @@ def test_plan_perturb_reports_fractions_with_units_after_the_timed_part(capsys):
 
 
 def test_map_layer_rows_are_the_same_in_process_and_on_dask(tmp_path):
-    """The layer's numbers do not depend on the engine choice (one Dask run of the twists or
-    this process): the same seed, the same perturb_map.csv bytes."""
+    """The layer's numbers do not depend on the engine choice (this process, an embedded Dask
+    cluster, or ``map --scheduler`` on an existing one): the same seed, the same
+    perturb_map.csv bytes."""
     from stable_transport.scenario import load_scenario
     from stable_transport.simulation.perturb import map_robustness, write_perturb_map_csv
     from stable_transport.twist_map import cor_map
@@ -210,6 +212,17 @@ def test_map_layer_rows_are_the_same_in_process_and_on_dask(tmp_path):
     write_perturb_map_csv(here, tmp_path / "here.csv")
     write_perturb_map_csv(there, tmp_path / "there.csv")
     assert (tmp_path / "here.csv").read_bytes() == (tmp_path / "there.csv").read_bytes()
+    # and through the command line on an existing scheduler (map --scheduler)
+    import logging
+
+    import distributed
+
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                                  dashboard_address=":0", silence_logs=logging.CRITICAL) as c:
+        assert _map(tmp_path, "s", "--perturb", "1", "--perturb-cors", "2", "--seed", "4",
+                    "--scheduler", c.scheduler_address) == 0
+    assert (tmp_path / "s" / "perturb_map.csv").read_bytes() == \
+        (tmp_path / "here.csv").read_bytes()
 
 
 def test_map_json_without_perturb_names_every_unit(tmp_path, capsys):
