@@ -1399,11 +1399,10 @@ class _Progress:
 def run_plan_cli(args) -> int:
     """``stable-transport plan SCENARIO [--out DIR] [--planner] [--time-limit] [--seed]
     [--steps] [--json]``."""
-    from stable_transport.cli import perturb_count, perturb_size  # noqa: PLC0415
     from stable_transport.scenario import load_scenario  # noqa: PLC0415
 
     want_json = bool(getattr(args, "json", False))
-    n_perturb = perturb_count(args)  # a bad --perturb is one line, exit 2, before any work
+    n_perturb = getattr(args, "perturb_n", None)  # checked by the command line (cli.cmd_plan)
     bar = _Progress()
     try:
         scenario = load_scenario(args.scenario)
@@ -1432,7 +1431,7 @@ def run_plan_cli(args) -> int:
     if n_perturb is not None:  # after the timed part, like --animate (issue 18 item 4)
         from stable_transport.simulation import perturb  # noqa: PLC0415
 
-        length, angle = perturb_size(args, scenario.assembly)
+        length, angle = args.perturb_size_of(scenario.assembly)
         report = perturb.certificate_robustness(scenario.assembly, units, result.trajectory,
                                                 n_perturb, length=length, angle=angle)
     if want_json:
