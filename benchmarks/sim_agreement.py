@@ -16,16 +16,29 @@ Then the single block on a mu = 0.5 fence: the largest translation angle whose v
 "held" (bisected to 0.05 deg) and the verdict's slip rates beyond, against Coulomb's
 ``sin(a) - mu cos(a)``.
 
+``--support random`` (or ``dipod``/``tripod``) pushes every twist over its own seeded pressure
+distribution (seed ``--support-seed + 1000 x seed + k`` for the k-th push of a label) lying on
+the area the labelling support model certifies (``SimConfig.support_on = "model"``: the disk of
+radius r about the CM for ``paper``, the part polygon or its ``support_area`` for
+``footprint``). ``--label-models paper footprint`` labels the same candidates with each support
+model (``footprint``: the scenario with ``support_model: footprint`` at the top) and reports
+held/broken per model: issue 17's "agreement under random support at least as good as paper".
+``--new-p N`` adds rows ``P*``: N twists footprint labels P and paper does not (where the
+footprint claims more than the paper, the place a false P would be).
+
 Targets: P held >= 99 % (frictionless) and >= 95 % (frictional); I broken >= 95 %; the block
 holds to within 0.5 deg of atan(mu) and slides at the Coulomb rate +-5 %. (Planned frictional
 trajectories: ``benchmarks/sim_planned.py``.)
 
     PYTHONPATH=. python benchmarks/sim_agreement.py --per-label 8 --seeds 0 1
+    PYTHONPATH=. python benchmarks/sim_agreement.py --support random --label-models paper \
+        footprint --models coulomb --no-block --no-dart --scenarios "scenarios/open_floor.yaml"
 """
 
 from __future__ import annotations
 
 import argparse
+import copy
 import glob
 import math
 import time
@@ -38,7 +51,7 @@ from tqdm import tqdm
 from stable_transport import simulation as sim
 from stable_transport.labels import classify
 from stable_transport.model import PUSHER, Assembly, Contact, Part, Pusher
-from stable_transport.scenario import load_scenario
+from stable_transport.scenario import load_scenario, scenario_from_dict
 from stable_transport.twist import cor_twist, translation_twist
 from stable_transport.uniqueness import uniqueness
 
@@ -54,6 +67,28 @@ def candidates(assembly, rng: np.random.Generator, n: int, spread: float) -> np.
     cors = centre + (rng.random((n - n_tr, 2)) - 0.5) * 2 * spread * size
     sense = rng.choice([-1.0, 1.0], size=n - n_tr)
     return np.vstack([cor_twist(cors, sense), translation_twist(rng.random(n_tr) * 2 * np.pi)])
+
+
+def label_variant(sc, model: str):
+    """The scenario labelled with support model ``model`` (``paper``: as written;
+    ``footprint``: ``support_model: footprint`` at the top, parts' own keys kept)."""
+    if model == "paper":
+        return sc
+    data = copy.deepcopy(sc.raw)
+    data["support_model"] = model
+    return scenario_from_dict(data, file=str(sc.path))
+
+
+def push_models(asm, units, names, support: str, seed: int):
+    """MuJoCo models per floor model; the coulomb floor with pressure ``support`` on the
+    labelling model's area (``support_on="model"``) unless ``support`` is uniform."""
+    out = {}
+    for m in names:
+        cfg = MODELS[m]
+        if m == "coulomb" and support != "uniform":
+            cfg = replace(cfg, support=support, support_seed=seed, support_on="model")
+        out[m] = sim.build_model(asm, units, cfg)
+    return out
 
 
 def fence_block(mu: float = 0.5) -> Assembly:
@@ -125,6 +160,14 @@ def main(argv=None) -> int:
     ap.add_argument("--models", nargs="+", default=list(MODELS), choices=list(MODELS))
     ap.add_argument("--no-dart", action="store_true", help="skip the DART re-runs")
     ap.add_argument("--no-block", action="store_true", help="skip the single-block table")
+    ap.add_argument("--support", default="uniform", choices=list(sim.SUPPORTS),
+                    help="pressure distribution of the coulomb floor (non-uniform: seeded per "
+                         "push, on the labelling model's support area)")
+    ap.add_argument("--support-seed", type=int, default=0, help="base seed of --support")
+    ap.add_argument("--label-models", nargs="+", default=["paper"],
+                    choices=["paper", "footprint"], help="support models that label the twists")
+    ap.add_argument("--new-p", type=int, default=0, metavar="N",
+                    help="also push N twists (row 'P*') that footprint labels P and paper not")
     a = ap.parse_args(argv)
     try:
         import dartpy  # noqa: F401
@@ -138,64 +181,85 @@ def main(argv=None) -> int:
     files = sorted(glob.glob(a.scenarios))
     disputed = []
     for path in tqdm(files, desc="scenarios", leave=False):
-        sc = load_scenario(path)
-        asm = sc.assembly
-        mu = max((c.mu for c in asm.contacts), default=0.0)
-        sms = {m: sim.build_model(asm, sc.units, MODELS[m]) for m in a.models}
-        for seed in a.seeds:
-            tw = candidates(asm, np.random.default_rng(seed), a.candidates, a.spread)
-            labels = classify(asm, tw)
-            for lab in ("P", "I"):
-                chosen = tw[labels == lab][: a.per_label]
-                row = dict(name=sc.name, mu=mu, seed=seed, label=lab, n=len(chosen))
-                if lab == "P" and len(chosen):
-                    u = uniqueness(asm, chosen, labels=np.full(len(chosen), "P"))
-                    row["nonunique"] = sum(x is False for x in u.unique)
-                    row["undecided"] = sum(x is None for x in u.unique)
-                for m in a.models:
-                    outs = [sim.push(sms[m], t)[0] for t in chosen]
-                    row[m] = sum(o.assembled for o in outs)
-                    row[m + "_fail"] = Counter(o.failure for o in outs if not o.assembled)
-                    if lab == "P" and m == "coulomb":
-                        broke = [k for k, o in enumerate(outs) if not o.assembled]
-                        row["broke_nonunique"] = sum(u.unique[k] is False for k in broke)
-                        for k in broke:
-                            disputed.append((sc, sms[m], chosen[k], u.unique[k]))
-                rows.append(row)
+        base = load_scenario(path)
+        for lm in a.label_models:
+            sc = label_variant(base, lm)
+            asm = sc.assembly
+            mu = max((c.mu for c in asm.contacts), default=0.0)
+            fixed = (push_models(asm, sc.units, a.models, "uniform", 0)
+                     if a.support == "uniform" else None)
+            for seed in a.seeds:
+                tw = candidates(asm, np.random.default_rng(seed), a.candidates, a.spread)
+                labels = classify(asm, tw)
+                groups = [("P", labels == "P", a.per_label), ("I", labels == "I", a.per_label)]
+                if lm != "paper" and a.new_p:
+                    groups.append(("P*", (labels == "P") & (classify(base.assembly, tw) != "P"),
+                                   a.new_p))
+                for lab, sel, count in groups:
+                    chosen = tw[sel][:count]
+                    row = dict(name=sc.name, lm=lm, mu=mu, seed=seed, label=lab, n=len(chosen))
+                    if lab != "I" and len(chosen):
+                        u = uniqueness(asm, chosen, labels=np.full(len(chosen), "P"))
+                        row["nonunique"] = sum(x is False for x in u.unique)
+                        row["undecided"] = sum(x is None for x in u.unique)
+                    outs = {m: [] for m in a.models}
+                    sms_k = []
+                    for k, t in enumerate(chosen):
+                        sms = fixed or push_models(asm, sc.units, a.models, a.support,
+                                                   a.support_seed + 1000 * seed + k)
+                        sms_k.append(sms)
+                        for m in a.models:
+                            outs[m].append(sim.push(sms[m], t)[0])
+                    for m in a.models:
+                        row[m] = sum(o.assembled for o in outs[m])
+                        row[m + "_fail"] = Counter(o.failure for o in outs[m] if not o.assembled)
+                        if lab != "I" and m == "coulomb":
+                            broke = [k for k, o in enumerate(outs[m]) if not o.assembled]
+                            row["broke_nonunique"] = sum(u.unique[k] is False for k in broke)
+                            for k in broke:
+                                disputed.append((sc, sms_k[k][m], chosen[k], u.unique[k]))
+                                print(f"BROKEN P: {sc.name} ({lm}) seed {seed} twist "
+                                      f"{np.round(chosen[k], 6).tolist()} support seed "
+                                      f"{a.support_seed + 1000 * seed + k}: "
+                                      f"{outs[m][k].failure}", flush=True)
+                    rows.append(row)
     dt, dc = time.time() - t0, time.process_time() - c0
 
-    head = (f"{'scenario':<40} {'mu':>4} {'seed':>4} {'pred':>4} {'n':>3} "
+    head = (f"{'scenario':<40} {'model':>9} {'mu':>4} {'seed':>4} {'pred':>4} {'n':>3} "
             + " ".join(f"{m + ' held':>12}" for m in a.models)
             + f" {'P non-unique':>12} {'broken P non-unique':>19}")
     print(head)
     print("-" * len(head))
     for r in rows:
         extra = (f" {r.get('nonunique', 0):>12} {r.get('broke_nonunique', 0):>19}"
-                 if r["label"] == "P" else "")
-        print(f"{r['name'][:40]:<40} {r['mu']:>4.2g} {r['seed']:>4} {r['label']:>4} {r['n']:>3} "
-              + " ".join(f"{r[m]:>12}" for m in a.models) + extra)
+                 if r["label"] != "I" else "")
+        print(f"{r['name'][:40]:<40} {r['lm']:>9} {r['mu']:>4.2g} {r['seed']:>4} "
+              f"{r['label']:>4} {r['n']:>3} " + " ".join(f"{r[m]:>12}" for m in a.models) + extra)
 
     print("\nsummary (held / pushed), targets: P held >= 99 % frictionless, >= 95 % frictional;"
           " I broken >= 95 %")
-    for fr in ("frictionless", "frictional"):
-        for lab in ("P", "I"):
+    print(f"  pressure: {a.support}" + (f" (seeded per push from {a.support_seed}, on each "
+                                        "labelling model's support area)"
+                                        if a.support != "uniform" else ""))
+    for lm in a.label_models:
+        for fr, lab in [(f, x) for f in ("frictionless", "frictional") for x in ("P", "I", "P*")]:
             sel = [r for r in rows if (r["mu"] == 0) == (fr == "frictionless") and
-                   r["label"] == lab]
+                   r["label"] == lab and r["lm"] == lm]
             n = sum(r["n"] for r in sel)
             if not n:
                 continue
             parts = []
             for m in a.models:
                 held = sum(r[m] for r in sel)
-                share = held / n if lab == "P" else (n - held) / n
-                need = (0.99 if fr == "frictionless" else 0.95) if lab == "P" else 0.95
-                what = "held" if lab == "P" else "broken"
-                parts.append(f"{m}: {what} {held if lab == 'P' else n - held}/{n} = "
+                share = held / n if lab != "I" else (n - held) / n
+                need = (0.99 if fr == "frictionless" else 0.95) if lab != "I" else 0.95
+                what = "held" if lab != "I" else "broken"
+                parts.append(f"{m}: {what} {held if lab != 'I' else n - held}/{n} = "
                              f"{100 * share:.1f} % ({'met' if share >= need else 'MISSED'})")
-            print(f"  {fr:>12}, predicted {lab}: " + "; ".join(parts))
+            print(f"  {lm:>9} {fr:>12}, predicted {lab}: " + "; ".join(parts))
     nu = sum(r.get("nonunique", 0) for r in rows)
     bnu = sum(r.get("broke_nonunique", 0) for r in rows)
-    nbroke = sum(r["n"] - r["coulomb"] for r in rows if r["label"] == "P") \
+    nbroke = sum(r["n"] - r["coulomb"] for r in rows if r["label"] != "I") \
         if "coulomb" in a.models else 0
     print(f"  uniqueness: {nu} P pushes non-unique; of the {nbroke} P pushes that broke "
           f"(coulomb), {bnu} are non-unique")

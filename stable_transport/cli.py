@@ -194,6 +194,10 @@ def build_parser() -> argparse.ArgumentParser:
                                            "at each CM (default uniform)")
     p.add_argument("--support-seed", type=_seed, default=0, metavar="N",
                    help="seed of the dipod/tripod angle and the random weights (default 0)")
+    p.add_argument("--support-on", choices=("part", "model"), default="part",
+                   help="where the pressure lies: under each part or its support_area "
+                        "(default), or on the area its support model certifies (paper: the "
+                        "disk of radius r about the CM)")
     p.add_argument("--engine", choices=("mujoco", "dart"), default="mujoco",
                    help="mujoco (default) or dart: hard contacts, boxed LCP (optional extra)")
     p.add_argument("--perturb", type=int, metavar="N",

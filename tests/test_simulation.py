@@ -287,6 +287,55 @@ def test_pressure_distributions_are_centred_at_the_cm(kind):
     assert all(np.array_equal(a, b) for a, b in zip(pd.weights, again.weights, strict=True))
 
 
+@pytest.mark.parametrize("kind", sim.SUPPORTS)
+def test_pressure_on_the_support_models_area(kind):
+    """``on="model"`` (issue 17): every support point lies on the area the part's support
+    model certifies -- the disk of radius r about the CM for paper and footprint+disk, the
+    polygon for footprint, the support_area polygon when given -- with weights >= 0 summing to
+    1 and first moment at the CM; seeded (same seed, same points and weights)."""
+    from shapely.geometry import Point, Polygon
+
+    ell = [(0, 0), (6, 0), (6, 2), (2, 2), (2, 5), (0, 5)]
+    feet = [(0, 0), (6, 0), (6, 1), (1, 1), (1, 5), (0, 5)]  # an L of feet under the ell
+    bar = [(10, 0), (24, 0), (24, 2), (10, 2)]
+    parts = (Part("paper", ell, 1.0, 0.4),
+             Part("fp", bar, 1.0, 0.4, cm=(15.0, 1.2), support_model="footprint"),
+             Part("feet", [(x + 30, y) for x, y in ell], 1.0, 0.4, cm=(30.6, 1.5),
+                  support_model="footprint", support_area=[(x + 30, y) for x, y in feet]),
+             Part("disk", [(x + 40, y) for x, y in bar], 1.0, 0.4, support_model="footprint",
+                  support_area="disk"))
+    asm = Assembly(parts, Pusher([(-1, -1), (60, -1), (60, 0), (-1, 0)]),
+                   [Contact(i, PUSHER, (x0, 0), (0, 1)) for i, x0 in enumerate((0, 10, 30, 40))])
+    pd = sim.pressure_distribution(asm, kind, seed=7, on="model")
+    np.testing.assert_allclose(pd.centres(), asm.cms, atol=1e-9)
+    outside = []
+    for pts, w, part in zip(pd.points, pd.weights, asm.parts, strict=True):
+        assert w.sum() == pytest.approx(1.0) and np.all(w >= 0)
+        if part.name in ("paper", "disk"):
+            d = np.linalg.norm(pts - part.cm, axis=1)
+            assert np.all(d <= part.support_radius * (1 + 1e-9))
+        else:
+            area = Polygon(part.support_area if part.name == "feet" else part.polygon)
+            assert all(area.buffer(1e-9).covers(Point(*p)) for p in pts)
+        poly = Polygon(part.polygon).buffer(1e-9)
+        outside.append(sum(wk for p, wk in zip(pts, w, strict=True)
+                           if not poly.covers(Point(*p))))
+    if kind in ("uniform", "random"):  # the disk's grid puts weight beyond the polygon
+        assert outside[0] > 0.05 and outside[3] > 0.05
+    assert outside[1] == 0 and outside[2] == 0
+    again = sim.pressure_distribution(asm, kind, seed=7, on="model")
+    assert all(np.array_equal(a, b) for a, b in zip(pd.points, again.points, strict=True))
+    assert all(np.array_equal(a, b) for a, b in zip(pd.weights, again.weights, strict=True))
+    on_part = sim.pressure_distribution(asm, kind, seed=7)  # default: under the part
+    for pts, part in zip(on_part.points, asm.parts, strict=True):
+        area = Polygon(part.support_area if part.name == "feet" else part.polygon)
+        assert all(area.buffer(1e-9).covers(Point(*p)) for p in pts)
+    with pytest.raises(ValueError, match="support area"):
+        sim.pressure_distribution(asm, kind, on="disk")
+    with pytest.raises(ValueError, match="support_on"):
+        sim.SimConfig(support_on="floor")
+
+
 def test_support_wrench_of_a_translation_and_of_a_spin():
     """Analytic: translation -> f_max against the motion through the CM; spin of a uniform
     square about its centre -> torque f_max x mean distance a (sqrt 2 + ln(1 + sqrt 2)) / 6."""
@@ -322,6 +371,11 @@ def test_cli_floor_support_and_engine_options(tmp_path, capsys, monkeypatch):
                  "--support", "tripod", "--support-seed", "3"]) == 0
     rep = json.loads(capsys.readouterr().out)
     assert rep["support"] == "tripod" and rep["support_seed"] == 3 and rep["assembled"]
+    assert rep["support_on"] == "part"
+    assert main(["simulate", str(scen), "--translate", "0", "--duration", "0.3", "--json",
+                 "--support", "random", "--support-on", "model"]) == 0
+    rep = json.loads(capsys.readouterr().out)
+    assert rep["support"] == "random" and rep["support_on"] == "model" and rep["assembled"]
     monkeypatch.setattr(dart, "available", lambda: False)
     assert main(["simulate", str(scen), "--translate", "0", "--engine", "dart"]) == 2
     err = capsys.readouterr().err

@@ -195,7 +195,8 @@ def build_model(assembly: Assembly, units: dict | None = None,
         return "\n      ".join(out)
 
     pressure = (pressure_distribution(assembly, config.support, seed=config.support_seed,
-                                      cells=config.support_grid) if coulomb else None)
+                                      cells=config.support_grid, on=config.support_on)
+                if coulomb else None)
     bodies, actuators = [], []
     floor_mu: list[float] = []
     total_mass = 0.0

@@ -20,7 +20,15 @@ from ..errors import ScenarioError, UsageError
 from ..jsonout import dumps
 from .assess import assess
 from .build import SimModel, build_model
-from .config import CONTACT_FLOOR, DEFAULT_CONFIG, ENGINES, FLOORS, SUPPORTS, SimConfig
+from .config import (
+    CONTACT_FLOOR,
+    DEFAULT_CONFIG,
+    ENGINES,
+    FLOORS,
+    SUPPORT_ON,
+    SUPPORTS,
+    SimConfig,
+)
 from .motion import Motion, check_duration, trajectory_motion, twist_motion
 from .report import SIM_FILES, plot_perturbation, plot_poses, write_poses_csv
 from .run import simulate
@@ -30,22 +38,28 @@ DART_HINT = ("--engine dart needs the optional DART engine: pip install "
 
 
 def config_from_args(args) -> SimConfig:
-    """The configuration chosen by ``--floor``, ``--support`` and ``--support-seed``."""
+    """The configuration chosen by ``--floor``, ``--support``, ``--support-seed`` and
+    ``--support-on``."""
     floor = getattr(args, "floor", None) or "coulomb"
     support = getattr(args, "support", None) or "uniform"
     seed = getattr(args, "support_seed", None)
+    on = getattr(args, "support_on", None) or "part"
     if floor not in FLOORS:
         raise UsageError(f"must be one of {', '.join(FLOORS)}, got {floor!r}", argument="--floor")
     if support not in SUPPORTS:
         raise UsageError(f"must be one of {', '.join(SUPPORTS)}, got {support!r}",
                          argument="--support")
+    if on not in SUPPORT_ON:
+        raise UsageError(f"must be one of {', '.join(SUPPORT_ON)}, got {on!r}",
+                         argument="--support-on")
     if seed is not None and not (isinstance(seed, int) and seed >= 0):
         raise UsageError(f"must be a whole number >= 0, got {seed!r}", argument="--support-seed")
     if floor == "contact":
-        if support != "uniform":
-            raise UsageError("a pressure distribution needs --floor coulomb", argument="--support")
+        if support != "uniform" or on != "part":
+            raise UsageError("a pressure distribution needs --floor coulomb",
+                             argument="--support" if support != "uniform" else "--support-on")
         return CONTACT_FLOOR
-    return replace(DEFAULT_CONFIG, support=support, support_seed=int(seed or 0))
+    return replace(DEFAULT_CONFIG, support=support, support_seed=int(seed or 0), support_on=on)
 
 
 def _twist_from_args(args, kind: str) -> np.ndarray:
@@ -209,6 +223,7 @@ def simulate_report(scenario, args, result, outcome, engine: str, config: SimCon
               "length_unit": lu, "engine": engine, "floor": config.floor,
               "support": config.support if config.floor == "coulomb" else None,
               "support_seed": config.support_seed if config.floor == "coulomb" else None,
+              "support_on": config.support_on if config.floor == "coulomb" else None,
               "push_time_s": float(result.times[-1]), "steps": result.steps,
               "stopped_early": result.stopped_early, "settle_shift": result.settle_shift,
               "assembly_size": result.size, "push_time": float(result.times[-1])}

@@ -27,6 +27,9 @@ part's velocity field over a pressure distribution (support.py); ``contact``: th
 a foot body resting on a MuJoCo floor (soft contact; creeps near the friction-cone edge)."""
 SUPPORTS = ("uniform", "dipod", "tripod", "random")
 """Pressure distributions of the ``coulomb`` floor (support.py)."""
+SUPPORT_ON = ("part", "model")
+"""Where the pressure distribution lies: under the part (or its ``support_area``), or on the
+area the part's support model certifies (the disk of radius r for ``paper``), support.py."""
 ENGINES = ("mujoco", "dart")
 
 MAX_SIM_TIME = 600.0
@@ -100,6 +103,8 @@ class SimConfig:
     """Support model, one of :data:`FLOORS`."""
     support: str = "uniform"
     """Pressure distribution of the ``coulomb`` floor, one of :data:`SUPPORTS`."""
+    support_on: str = "part"
+    """Area of the pressure distribution, one of :data:`SUPPORT_ON`."""
     support_seed: int = 0
     """Seed of the ``dipod``/``tripod`` orientation and the ``random`` weights."""
     support_grid: int = 6
@@ -119,6 +124,9 @@ class SimConfig:
         if self.support not in SUPPORTS:
             raise ValueError(f"support must be one of {', '.join(SUPPORTS)}, "
                              f"got {self.support!r}")
+        if self.support_on not in SUPPORT_ON:
+            raise ValueError(f"support_on must be one of {', '.join(SUPPORT_ON)}, "
+                             f"got {self.support_on!r}")
         if not (self.slip_rate_limit > 0 and 0 < self.rate_window <= 1):
             raise ValueError("need slip_rate_limit > 0 and 0 < rate_window <= 1")
         if not (self.regularization_ratio > 0 and self.support_grid >= 1):

@@ -33,6 +33,11 @@ Section IV's bounds, which assume only a support within r of the CM):
 * ``tripod``: three feet, mg/3 each, an equilateral triangle about the CM at a seeded angle;
 * ``random``: seeded random weights on the uniform grid, moved to the nearest (L1) weights with
   the centre at the CM (an LP).
+
+``SimConfig.support_on = "model"`` places all of them on the area each part's support model
+certifies instead (the disk of radius r about the CM for ``paper``, the footprint's polygon for
+``footprint``): ``benchmarks/sim_agreement.py --support random`` tests each model's labels on
+its own set of admissible distributions.
 """
 
 from __future__ import annotations
@@ -44,7 +49,7 @@ import shapely
 from shapely.geometry import Point, Polygon
 
 from ..model import Assembly, Part
-from .config import SUPPORTS
+from .config import SUPPORT_ON, SUPPORTS
 
 
 @dataclass(frozen=True)
@@ -95,16 +100,23 @@ def _recentre(points: np.ndarray, weights: np.ndarray, cm: np.ndarray) -> np.nda
     return w / w.sum()
 
 
-def _area(part: Part) -> Polygon:
-    """Where a part's pressure may be: its ``support_area`` polygon (e.g. a crate's feet)
-    when it has one, else the part's polygon (also for ``support_area: disk``, a bound's
-    model: pressure is only under the part)."""
+def _area(part: Part, on: str = "part") -> Polygon:
+    """Where a part's pressure may be. ``on="part"`` (default): its ``support_area`` polygon
+    (e.g. a crate's feet) when it has one, else the part's polygon (also for ``support_area:
+    disk``: pressure is only under the part). ``on="model"``: the area the part's support model
+    certifies its labels for, so a random distribution explores exactly that set: the disk of
+    radius ``support_radius`` about the CM for ``paper`` (Section IV) and for ``footprint``
+    with ``support_area: disk``, else the footprint's polygon (its ``support_area`` or the
+    part). The disk is a 64-gon inscribed in the circle (every point within r)."""
     area = part.support_area
+    if on == "model" and (part.support_model == "paper" or
+                          (isinstance(area, str) and area == "disk")):
+        return Point(*part.cm).buffer(part.support_radius, quad_segs=16)
     return Polygon(area if isinstance(area, np.ndarray) else part.polygon)
 
 
-def _uniform(part: Part, cells: int) -> tuple[np.ndarray, np.ndarray]:
-    poly = _area(part)
+def _uniform(part: Part, cells: int, on: str = "part") -> tuple[np.ndarray, np.ndarray]:
+    poly = _area(part, on)
     pts, area = _grid(poly, cells)
     w = area / area.sum()
     cm = np.asarray(part.cm)
@@ -125,29 +137,34 @@ def _reach(poly: Polygon, cm: np.ndarray, dirs: np.ndarray) -> float:
     return lo * (1 - 1e-9)
 
 
-def _feet(part: Part, k: int, angle: float) -> tuple[np.ndarray, np.ndarray]:
+def _feet(part: Part, k: int, angle: float, on: str = "part") -> tuple[np.ndarray, np.ndarray]:
     """k feet of equal weight at angles angle + 2 pi j / k about the CM, as far out as fits."""
     cm = np.asarray(part.cm)
     a = angle + 2 * np.pi * np.arange(k) / k
     dirs = np.column_stack([np.cos(a), np.sin(a)])
-    s = _reach(_area(part), cm, dirs)
+    s = _reach(_area(part, on), cm, dirs)
     return cm + s * dirs, np.full(k, 1.0 / k)
 
 
 def pressure_distribution(assembly: Assembly, kind: str = "uniform", *, seed: int = 0,
-                          cells: int = 6) -> PressureDistribution:
-    """The support points and weights of every part (module docstring); seeded."""
+                          cells: int = 6, on: str = "part") -> PressureDistribution:
+    """The support points and weights of every part (module docstring); seeded. ``on``:
+    ``"part"`` (pressure under the part or its ``support_area``) or ``"model"`` (the area
+    each part's support model certifies: the disk of radius r for ``paper``), see ``_area``."""
     if kind not in SUPPORTS:
         raise ValueError(f"support must be one of {', '.join(SUPPORTS)}, got {kind!r}")
+    if on not in SUPPORT_ON:
+        raise ValueError(f"support area must be one of {', '.join(SUPPORT_ON)}, got {on!r}")
     rng = np.random.default_rng(seed)
     pts, wts = [], []
     for part in assembly.parts:
         if kind == "uniform":
-            p, w = _uniform(part, cells)
+            p, w = _uniform(part, cells, on)
         elif kind in ("dipod", "tripod"):
-            p, w = _feet(part, 2 if kind == "dipod" else 3, float(rng.uniform(0, 2 * np.pi)))
+            p, w = _feet(part, 2 if kind == "dipod" else 3, float(rng.uniform(0, 2 * np.pi)),
+                         on)
         else:
-            p, w0 = _uniform(part, cells)
+            p, w0 = _uniform(part, cells, on)
             w = _recentre(p, rng.dirichlet(np.ones(len(w0))), np.asarray(part.cm))
             keep = w > 1e-12
             p, w = p[keep], w[keep] / w[keep].sum()
