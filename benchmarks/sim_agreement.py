@@ -213,9 +213,13 @@ def main(argv=None) -> int:
                     for m in a.models:
                         row[m] = sum(o.assembled for o in outs[m])
                         row[m + "_fail"] = Counter(o.failure for o in outs[m] if not o.assembled)
-                        if lab != "I" and m == "coulomb":
+                        if lab != "I" and m == "coulomb" and len(chosen):
                             broke = [k for k, o in enumerate(outs[m]) if not o.assembled]
                             row["broke_nonunique"] = sum(u.unique[k] is False for k in broke)
+                            row["unique_n"] = sum(x is True for x in u.unique)
+                            row["unique_held"] = sum(x is True and o.assembled
+                                                     for x, o in zip(u.unique, outs[m],
+                                                                     strict=True))
                             for k in broke:
                                 disputed.append((sc, sms_k[k][m], chosen[k], u.unique[k]))
                                 print(f"BROKEN P: {sc.name} ({lm}) seed {seed} twist "
@@ -256,6 +260,10 @@ def main(argv=None) -> int:
                 what = "held" if lab != "I" else "broken"
                 parts.append(f"{m}: {what} {held if lab != 'I' else n - held}/{n} = "
                              f"{100 * share:.1f} % ({'met' if share >= need else 'MISSED'})")
+            if lab != "I" and "coulomb" in a.models:
+                un = sum(r.get("unique_n", 0) for r in sel)
+                parts.append(f"unique ones held {sum(r.get('unique_held', 0) for r in sel)}"
+                             f"/{un}")
             print(f"  {lm:>9} {fr:>12}, predicted {lab}: " + "; ".join(parts))
     nu = sum(r.get("nonunique", 0) for r in rows)
     bnu = sum(r.get("broke_nonunique", 0) for r in rows)
