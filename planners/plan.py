@@ -63,7 +63,7 @@ from . import fastgeom
 from .bounds import LowerBound, bound_geometry, gate_bound, lower_bound
 from .collision import World, assembly_bodies
 from .kinematics import se2_exp, wrap_angle
-from .reachability import LEAD_CELLS_PER_SIZE, no_plan
+from .reachability import LEAD_CELLS_PER_SIZE, Reach, no_plan
 from .reachability import lead as reach_lead
 
 CLEARANCE_FRACTION = 0.02
@@ -125,10 +125,13 @@ NOPLAN_SHARE, NOPLAN_MAX = 0.1, 1.0
 the limit, at most this many seconds."""
 N_PUSHES = 7
 """Translations of the stable arc the steering words use."""
-STRATEGIES = {"lead": "sst", "legs": "sst"}
+STRATEGIES = {"lead": "sst", "legs": "sst", "lattice": "sst"}
 """Search strategies beside OMPL's planners, and the OMPL planner each runs (:mod:`.lead`):
 ``lead``: one SST tree whose samples follow a lead through free space; ``legs``: SST leg by leg
-between waypoints of the lead."""
+between waypoints of the lead; ``lattice``: round 0 is a hybrid-A* search over the certified
+primitives (:mod:`.lattice`), later rounds SST."""
+LATTICE_SHARE = 0.3
+"""The lattice round stops after this share of the limit (then SST rounds)."""
 LEAD_SHARE, LEAD_MAX = 0.1, 1.5
 """The lead's grid search stops after this share of the limit, at most this many seconds."""
 LEAD_MARGIN = 0.5
@@ -438,6 +441,11 @@ def _plan(scenario, *, planner, time_limit, seed, steps, out_dir, progress, anim
     bodies, size, world, geometry = ws_.bodies, ws_.size, ws_.world, ws_.geometry
     buffer, step, certifier, reserve_of = ws_.world.buffer, ws_.step, ws_.certifier, ws_.reserve
     notes, startup = list(ws_.notes), ws_.startup_time
+    if name == "lattice":  # its kernel compiled or loaded before the limit starts
+        from . import lattice as lattice_mod  # noqa: PLC0415
+        t_w = time.perf_counter()
+        lattice_mod.warm_up()
+        startup += time.perf_counter() - t_w
     v, om = spec.speed_linear, spec.speed_angular
 
     t_begin = time.perf_counter()  # the time limit counts from here
@@ -453,6 +461,13 @@ def _plan(scenario, *, planner, time_limit, seed, steps, out_dir, progress, anim
             raise ScenarioError(f"the assembly at this pose is closer than the planning "
                                 f"clearance {buffer:.3g} to an obstacle or the workspace edge",
                                 file=file, key=f"planning.{which}")
+    pre = None  # the lattice search runs first: its path makes the free-space search moot
+    ep0, ea0 = pose_error(start, goal)
+    if name == "lattice" and cs.kind == "cone" and not (ep0 <= tol_p and ea0 <= tol_a):
+        pre = lattice_mod.solve_round(cs, world, *_turns_and_pushes(cs), step=step, dt=dt,
+                                      start=start, goal=goal, tol_position=tol_p,
+                                      tol_angle=tol_a, size=size, max_steps=steps,
+                                      deadline=t_begin + LATTICE_SHARE * limit)
     lb = lower_bound(bodies=bodies, obstacles=spec.obstacles, start=start, goal=goal,
                      tol_position=tol_p, tol_angle=tol_a, speed_linear=v, speed_angular=om,
                      workspace=spec.workspace, gates=False,
@@ -469,7 +484,6 @@ def _plan(scenario, *, planner, time_limit, seed, steps, out_dir, progress, anim
     common = dict(control_set=cs, seed=seed, time_limit=limit, files=files, lower_bound=lb,
                   steps=steps, control_set_time=cs_time, startup_time=startup,
                   notes=tuple(notes))
-    ep0, ea0 = pose_error(start, goal)
     if ep0 <= tol_p and ea0 <= tol_a:  # nothing to do: a plan with no segments
         traj = Trajectory(start=start, twists=np.zeros((0, 3)), durations=np.zeros(0),
                           labels=np.zeros(0, dtype="<U1"), margins=np.zeros(0), dt=dt)
@@ -485,8 +499,9 @@ def _plan(scenario, *, planner, time_limit, seed, steps, out_dir, progress, anim
                              "obstacles reaches the goal (the goal is walled in), so no plan "
                              "exists", status="unreachable")
 
-    reach = no_plan(bodies, world.grown, world.inner, start, goal, tol_p, tol_a,
-                    deadline=time.perf_counter() + min(NOPLAN_MAX, NOPLAN_SHARE * limit))
+    reach = Reach(True, False, math.nan, 0, 0.0) if pre is not None and pre.found else \
+        no_plan(bodies, world.grown, world.inner, start, goal, tol_p, tol_a,
+                deadline=time.perf_counter() + min(NOPLAN_MAX, NOPLAN_SHARE * limit))
     units = getattr(scenario, "units", None)
     unit = (units.get("length", "") if isinstance(units, dict) else "") or ""
     if reach.reachable is False and reach.proof:
@@ -623,7 +638,9 @@ def _plan(scenario, *, planner, time_limit, seed, steps, out_dir, progress, anim
                 connect_radius=CONNECT_RADIUS * size, done=done, progress=on_search_progress,
                 progress_interval=PROGRESS_INTERVAL)
             cpu_s = time.process_time()
-            if name == "legs" and wps:
+            if pre is not None and rnd == 0:  # the lattice search, run before the bound
+                sol, t_round = pre, time.perf_counter() - pre.result.seconds
+            elif name == "legs" and wps:
                 sol = lead_mod.solve(problem, wps, size)
             elif name == "lead" and chain is not None and (best_path is None or rnd % 2 == 0):
                 # once a path exists, every other round is plain SST (other homotopy classes)
@@ -639,7 +656,7 @@ def _plan(scenario, *, planner, time_limit, seed, steps, out_dir, progress, anim
                 graph[1] = (graph[1] or 0) + (sol.graph_motions or 0)
             work[0] += sol.propagations
             if first is None and sol.first_solution_time is not None:
-                first = (t_round - t_begin) + sol.first_solution_time
+                first = (getattr(sol, "t_start", t_round) - t_begin) + sol.first_solution_time
             rounds += 1
             if rounds == 1:
                 lb = with_gates(lb)
@@ -651,6 +668,8 @@ def _plan(scenario, *, planner, time_limit, seed, steps, out_dir, progress, anim
                 continue
             links = [((cs_map(*u), d),) for u, d in sol.segments]
             wps = [np.array(p) for p in sol.states]
+            if getattr(sol, "links", None):  # a lattice path: its waypoints and links as found
+                links, wps = list(sol.links), list(sol.wps)
             if sol.link:
                 links.append(tuple(sol.link))
                 wps.append(_end(wps[-1], sol.link))

@@ -75,7 +75,7 @@ from .model import (
     polygon_centroid,
 )
 
-PLANNERS = ("rrt", "kpiece1", "est", "sst", "lead", "legs")
+PLANNERS = ("rrt", "kpiece1", "est", "sst", "lead", "legs", "lattice")
 METRES_PER_UNIT = {"m": 1.0, "cm": 0.01, "mm": 0.001}
 """The length units (``units.length``) whose size in metres is known."""
 GRAVITY_BY_LENGTH = {"m": 9.81, "cm": 981.0, "mm": 9810.0}
