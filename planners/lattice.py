@@ -41,6 +41,7 @@ into one link, the final steering word as the last link.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass
@@ -69,6 +70,13 @@ CONNECT_CHECKS = 8
 """Candidate words collision-checked per steering try (the fastest first)."""
 CHUNK_SECONDS = 0.01
 """The kernel runs in chunks of about this many seconds between looks at the clock."""
+WINDOWS = 0
+"""Heading windows tried when the first path holds a full turn (:func:`windows`; 8 gives
+loop-free paths on the bug trap, but 16 % longer than the looped one, and shortening turns them
+back into a looped path of the looped one's duration: off)."""
+LOOP_SLACK = math.radians(1)
+"""A path whose unwrapped heading spans a full turn less this holds a loop
+(:func:`stable_transport.planners.plan.count_loops`'s allowance)."""
 MAX_NODES = 4_000_000
 """At most this many search nodes (memory: about 60 bytes each)."""
 
@@ -243,19 +251,26 @@ def _wrap(a):
 
 
 @nb.njit(cache=True)
-def _cell(x, y, th, lo_x, lo_y, cell, nx, ny, nk):
+def _cell(x, y, th, lo_x, lo_y, cell, nx, ny, nk, wlo, whi):
+    """Flat cell index, -1 off the floor; headings wrap round when ``wlo >= whi``, else the
+    unwrapped heading must lie in ``[wlo, whi)`` (a window: no full turn fits in it)."""
     i = int((x - lo_x) // cell)
     j = int((y - lo_y) // cell)
     if i < 0 or j < 0 or i >= nx or j >= ny:
         return -1
-    k = int((_wrap(th) + math.pi) / (2.0 * math.pi) * nk) % nk
+    if wlo < whi:
+        if th < wlo or th >= whi:
+            return -1
+        k = min(nk - 1, int((th - wlo) / (whi - wlo) * nk))
+    else:
+        k = int((_wrap(th) + math.pi) / (2.0 * math.pi) * nk) % nk
     return (k * nx + i) * ny + j
 
 
 @nb.njit(cache=True)
-def _heuristic(x, y, th, field, f_lo_x, f_lo_y, f_h, cx, cy, goal, v, om):
+def _heuristic(x, y, th, field, f_lo_x, f_lo_y, f_h, cx, cy, goal, v, om, gw):
     """Cost-to-go estimate (s): max(disc field / v, heading change / om); inf off the field's
-    reach."""
+    reach. ``gw``: the goal heading to turn to (unwrapped, a window's), or nan (any turn)."""
     c, s = math.cos(th), math.sin(th)
     px = x + c * cx - s * cy
     py = y + s * cx + c * cy
@@ -266,7 +281,8 @@ def _heuristic(x, y, th, field, f_lo_x, f_lo_y, f_h, cx, cy, goal, v, om):
     d = field[i, j]
     if d == math.inf:
         return math.inf
-    return max(d / v, abs(_wrap(goal[2] - th)) / om)
+    turn = abs(_wrap(goal[2] - th)) if math.isnan(gw) else abs(gw - th)
+    return max(d / v, turn / om)
 
 
 @nb.njit(cache=True)
@@ -274,13 +290,14 @@ def _search(g, b2, prims, T, lat, field, fgeo, goal, tols, steer_args, turns, pu
             basis, reverse, dt, node_pose, node_g, node_parent, node_prim, cell_best,
             cell_closed, hf, hs, hi, counters, max_expansions, max_checks, word):
     """Run up to ``max_expansions`` expansions. ``lat`` = (lo_x, lo_y, cell, nx, ny, nk,
-    weight, connect_radius), ``fgeo`` = (lo_x, lo_y, h, centre_x, centre_y), ``tols`` =
-    (tol_position, tol_angle), ``steer_args`` = (ell, v, om, checks, tol). ``counters`` =
-    [nodes, heap size, seq, expansions, checks, steer tries, found node, word length]
-    (persistent between calls). Returns a status code."""
+    weight, connect_radius, window lo, window hi, window's goal heading), ``fgeo`` = (lo_x,
+    lo_y, h, centre_x, centre_y), ``tols`` = (tol_position, tol_angle), ``steer_args`` = (ell,
+    v, om, checks, tol). ``counters`` = [nodes, heap size, seq, expansions, checks, steer
+    tries, found node, word length] (persistent between calls). Returns a status code."""
     lo_x, lo_y, cell = lat[0], lat[1], lat[2]
     nx, ny, nk = int(lat[3]), int(lat[4]), int(lat[5])
     weight, rc = lat[6], lat[7]
+    wlo, whi, gw = lat[8], lat[9], lat[10]
     ell, v, om, s_checks, s_tol = steer_args[0], steer_args[1], steer_args[2], \
         int(steer_args[3]), steer_args[4]
     n_nodes, n_heap, seq = counters[0], counters[1], counters[2]
@@ -294,7 +311,7 @@ def _search(g, b2, prims, T, lat, field, fgeo, goal, tols, steer_args, turns, pu
             break
         f, u, n_heap = _heap_pop(hf, hs, hi, n_heap)
         x, y, th = node_pose[u, 0], node_pose[u, 1], node_pose[u, 2]
-        cu = _cell(x, y, th, lo_x, lo_y, cell, nx, ny, nk)
+        cu = _cell(x, y, th, lo_x, lo_y, cell, nx, ny, nk, wlo, whi)
         if cell_closed[cu]:
             continue
         if node_g[u] > cell_best[cu]:
@@ -308,7 +325,14 @@ def _search(g, b2, prims, T, lat, field, fgeo, goal, tols, steer_args, turns, pu
             p0[0], p0[1], p0[2] = x, y, th
             k, segs = fastgeom.steer(g, b2, turns, pushes, poly, basis, ell, reverse, v, om,
                                      dt, p0, goal, math.inf, s_checks, s_tol)
-            if k > 0:
+            inside = k > 0
+            if k > 0 and wlo < whi:  # the word's headings stay in the window
+                a = th
+                for r in range(k):
+                    a += segs[r, 2] * segs[r, 3]
+                    if a < wlo or a >= whi:
+                        inside = False
+            if inside:
                 for r in range(k):
                     for c in range(4):
                         word[r, c] = segs[r, c]
@@ -320,14 +344,14 @@ def _search(g, b2, prims, T, lat, field, fgeo, goal, tols, steer_args, turns, pu
         for m in range(prims.shape[0]):
             vx, vy, w = prims[m, 0], prims[m, 1], prims[m, 2]
             nxp, nyp, nth = se2_step(x, y, th, vx, vy, w, T)
-            cn = _cell(nxp, nyp, nth, lo_x, lo_y, cell, nx, ny, nk)
+            cn = _cell(nxp, nyp, nth, lo_x, lo_y, cell, nx, ny, nk, wlo, whi)
             if cn < 0 or cell_closed[cn]:
                 continue
             gn = gu + T
             if gn >= cell_best[cn] - 1e-12:
                 continue
             hn = _heuristic(nxp, nyp, nth, field, fgeo[0], fgeo[1], fgeo[2], fgeo[3], fgeo[4],
-                            goal, v, om)
+                            goal, v, om, gw)
             if hn == math.inf:
                 continue
             counters[4] += 1
@@ -377,13 +401,15 @@ def search(world, prims, turns, pushes, poly, basis, ell: float, reverse: bool, 
            om: float, *, step: float, dt: float, start, goal, tol_position: float,
            tol_angle: float, size: float, deadline: float | None = None,
            max_steps: int | None = None, weight: float = WEIGHT, cell: float = CELL,
-           headings: int = HEADINGS, steps: int = STEPS, field: DiscField | None = None
-           ) -> LatticeResult:
+           headings: int = HEADINGS, steps: int = STEPS, field: DiscField | None = None,
+           window: tuple | None = None) -> LatticeResult:
     """Hybrid-A* from ``start`` to the goal region (module docstring). ``prims`` (P, 3): the
     moves' twists; ``turns``, ``pushes``, ``poly``, ``basis``, ``ell``, ``reverse``: the
     steering words' twists and the control set's chart (:class:`Steering`'s kernel arguments);
     ``step``: the propagation step (s), ``dt`` the time grid; ``max_steps``: a budget of
-    propagation steps (each move check counts ``steps``); ``deadline``: ``perf_counter`` time.
+    propagation steps (each move check counts ``steps``); ``deadline``: ``perf_counter`` time;
+    ``window``: ``(lo, hi)``, the unwrapped heading is kept in ``[lo, hi)`` (``hi - lo < 2 pi``:
+    no full turn), else headings wrap round.
     """
     t0 = time.perf_counter()
     prims = np.array(prims, float, order="C").reshape(-1, 3)
@@ -405,6 +431,11 @@ def search(world, prims, turns, pushes, poly, basis, ell: float, reverse: bool, 
     h = cell * size
     nx, ny = int(math.ceil((hi[0] - lo[0]) / h)), int(math.ceil((hi[1] - lo[1]) / h))
     nk = int(headings)
+    wlo, whi, gw = 0.0, 0.0, math.nan
+    if window is not None:
+        wlo, whi = float(window[0]), float(window[1])
+        nk = max(1, int(math.ceil(headings * (whi - wlo) / (2 * math.pi) - 1e-9)))
+        gw = min(whi, max(wlo, wlo + (goal[2] - wlo) % (2 * math.pi)))
     ncell = nk * nx * ny
     cap = int(min(MAX_NODES, max(1024, ncell)))
     node_pose = np.empty((cap, 3))
@@ -416,14 +447,15 @@ def search(world, prims, turns, pushes, poly, basis, ell: float, reverse: bool, 
     hf, hs, hi_ = np.empty(cap), np.empty(cap, np.int64), np.empty(cap, np.int64)
     node_pose[0] = start
     node_g[0], node_parent[0], node_prim[0] = 0.0, -1, -1
-    lat = np.array([lo[0], lo[1], h, nx, ny, nk, weight, CONNECT_RADIUS * size], float)
+    lat = np.array([lo[0], lo[1], h, nx, ny, nk, weight, CONNECT_RADIUS * size, wlo, whi, gw],
+                   float)
     fgeo = np.array([field.lo[0], field.lo[1], field.h, field.centre[0], field.centre[1]])
     tols = np.array([tol_position, tol_angle], float)
     scale = 1.0 + 2.0 * float(max(np.max(np.abs(goal[:2])), np.max(np.abs(hi))))
     steer_args = np.array([ell, v, om, CONNECT_CHECKS, 1e-6 * scale], float)
     counters = np.zeros(8, np.int64)
-    hstart = _heuristic(start[0], start[1], start[2], field.dist, *fgeo, goal, v, om)
-    cs0 = _cell(start[0], start[1], start[2], lo[0], lo[1], h, nx, ny, nk)
+    hstart = _heuristic(start[0], start[1], start[2], field.dist, *fgeo, goal, v, om, gw)
+    cs0 = _cell(start[0], start[1], start[2], lo[0], lo[1], h, nx, ny, nk, wlo, whi)
     if cs0 < 0:
         return result("unreachable")
     cell_best[cs0] = 0.0
@@ -443,10 +475,10 @@ def search(world, prims, turns, pushes, poly, basis, ell: float, reverse: bool, 
             return result("time", counters=counters)
         n = chunk
         if max_steps is not None:
-            left = max_steps - int(counters[4]) * steps
-            if left <= 0:
+            # an expansion checks at most every primitive: start none that could overrun
+            n = min(chunk, (max_steps - int(counters[4]) * steps) // (steps * len(prims)))
+            if n <= 0:
                 return result("budget", counters=counters)
-            n = max(1, min(chunk, left // max(1, steps * len(prims))))
         t_c = time.perf_counter()
         status = _search(*args, n, CONNECT_CHECKS, word)
         el = time.perf_counter() - t_c
@@ -532,14 +564,63 @@ def solve_round(cs, world, turns, pushes, *, step: float, dt: float, start, goal
     rev = bool(cs.reverse and cs.kind == "cone")
     if rev:
         fam = np.vstack([fam, -fam])
-    r = search(world, fam, turns, pushes, cs.polygon, cs.basis, float(cs.length_scale), rev,
-               float(cs.speed_linear), float(cs.speed_angular), step=step, dt=dt, start=start,
-               goal=goal, tol_position=tol_position, tol_angle=tol_angle, size=size,
-               deadline=deadline, max_steps=max_steps)
+    args = (world, fam, turns, pushes, cs.polygon, cs.basis, float(cs.length_scale), rev,
+            float(cs.speed_linear), float(cs.speed_angular))
+    kw = dict(step=step, dt=dt, start=start, goal=goal, tol_position=tol_position,
+              tol_angle=tol_angle, size=size, deadline=deadline)
+    field = disc_field(world.bodies, world.grown, world.inner, goal, size)
+    r = search(*args, **kw, max_steps=max_steps, field=field)
+    first = r.first_solution_time
+    work = r.checks
+    if r.found and heading_range(start, r.links) >= 2 * math.pi - LOOP_SLACK:
+        # a full turn: search again with the heading held in windows narrower than a turn
+        best = None
+        for win in windows(float(start[2]), float(goal[2])):
+            left = None if max_steps is None else max_steps - work * STEPS
+            if (left is not None and left <= 0) or time.perf_counter() >= deadline:
+                break
+            rw = search(*args, **kw, max_steps=left, field=field, window=win)
+            work += rw.checks
+            if rw.found and (best is None or _cost(rw.links) < _cost(best.links) - 1e-9):
+                best = rw
+        if best is not None:
+            r = dataclasses.replace(best, checks=work, first_solution_time=first)
+        else:
+            r = dataclasses.replace(r, checks=work)
     stopped = {"found": "done", "time": "lattice time", "budget": "lattice budget"}.get(
         r.status, r.status)
     return RoundSolution(found=r.found, status="found" if r.found else f"lattice {r.status}",
                          stopped_by=stopped, propagations=r.checks * STEPS,
-                         first_solution_time=r.first_solution_time, graph_states=r.nodes,
+                         first_solution_time=first, graph_states=r.nodes,
                          graph_motions=max(0, r.nodes - 1), wps=r.wps, links=r.links, result=r,
                          t_start=t_start)
+
+
+def _cost(links) -> float:
+    return float(sum(t for lk in links for _, t in lk))
+
+
+def heading_range(start, links) -> float:
+    """The range of the unwrapped heading along the links (radians)."""
+    a = lo = hi = float(start[2])
+    for lk in links:
+        for tw, t in lk:
+            a += float(tw[2]) * t
+            lo, hi = min(lo, a), max(hi, a)
+    return hi - lo
+
+
+def windows(theta0: float, theta_goal: float, n: int | None = None) -> list:
+    """``n`` unwrapped heading windows ``[lo, hi)`` of width a full turn less two lattice bins,
+    each holding the start heading at least a bin inside, the one whose goal heading needs the
+    least net turn first (a path inside a window never makes a full turn)."""
+    n = WINDOWS if n is None else n
+    b = 2 * math.pi / HEADINGS
+    width = 2 * math.pi - 2 * b
+    out = []
+    for k in range(n):
+        a = b + k * (width - 2 * b) / max(1, n - 1)
+        lo = theta0 - a
+        gw = lo + (theta_goal - lo) % (2 * math.pi)
+        out.append((abs(gw - theta0) if gw < lo + width else math.inf, k, (lo, lo + width)))
+    return [w for _, _, w in sorted(out)]

@@ -1,0 +1,234 @@
+"""Search strategy ``lattice`` (issue 22, planning v3): hybrid A* over the certified motion
+primitives (planners/lattice.py). A U-turn around a wall and the small bug trap of
+test_planning_lead.py: the path is found, every move is free under the shapely reference check
+and every twist in the certified cone; the search is deterministic, respects its deadline and
+step budget, and gives up at once when the assembly is walled in."""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from stable_transport.planners import lattice
+from stable_transport.planners import plan as plan_mod
+from stable_transport.planners.collision import World, assembly_bodies
+from stable_transport.planners.kinematics import se2_exp
+from stable_transport.scenario import load_scenario
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "benchmarks"))
+import check_trajectory as ct  # noqa: E402
+
+HEAD = """
+name: {name}
+units: {{length: cm, mass: kg}}
+gravity: 981
+pusher:
+  polygon: [[-1, -1], [16, -1], [16, 0], [0, 0], [0, 15], [-1, 15]]
+parts:
+  - {{name: large, polygon: [[0, 0], [12, 0], [12, 8], [0, 8]], mass: 0.2856, mu_support: 0.3}}
+  - {{name: small, polygon: [[0, 8], [8, 8], [8, 12], [0, 12]], mass: 0.0952, mu_support: 0.3}}
+contact_mu: 0.0
+contacts: auto
+planning:
+  workspace: {workspace}
+  obstacles: {obstacles}
+  start: {start}
+  goal: {goal}
+  goal_tolerance: {{position: 3, angle: 10}}
+  speed: {{linear: 7, angular: 20}}
+  time_limit: 600
+  seed: 1
+"""
+UTURN = dict(name="u-turn", workspace=[[0, 0], [220, 170]],
+             obstacles=[[[0, 80], [150, 80], [150, 90], [0, 90]]],
+             start=[20, 20, 0], goal=[30, 125, 180])
+"""A wall from the left edge to x = 150 splits the floor: out along the lower lane, round the
+wall's end, back along the upper lane (the goal faces the other way)."""
+TRAP = dict(name="small bug trap", workspace=[[0, 0], [240, 150]],
+            obstacles=[[[60, 100], [185, 100], [185, 105], [60, 105]],
+                       [[60, 40], [185, 40], [185, 45], [60, 45]],
+                       [[60, 45], [65, 45], [65, 100], [60, 100]]],
+            start=[80, 55, 0], goal=[25, 60, 90])
+WALLED = dict(name="walled in", workspace=[[0, 0], [240, 150]],
+              obstacles=[[[40, 30], [110, 30], [110, 35], [40, 35]],
+                         [[40, 95], [110, 95], [110, 100], [40, 100]],
+                         [[40, 35], [45, 35], [45, 95], [40, 95]],
+                         [[105, 35], [110, 35], [110, 95], [105, 95]]],
+              start=[60, 50, 0], goal=[180, 60, 90])
+"""The start inside a closed box (room for the footprint, no door), the goal outside."""
+
+
+def _scenario(tmp_path_factory, spec):
+    p = tmp_path_factory.mktemp("lat") / "map.yaml"
+    p.write_text(HEAD.format(**spec))
+    return load_scenario(p)
+
+
+@pytest.fixture(scope="module")
+def uturn(tmp_path_factory):
+    return _scenario(tmp_path_factory, UTURN)
+
+
+@pytest.fixture(scope="module")
+def trap(tmp_path_factory):
+    return _scenario(tmp_path_factory, TRAP)
+
+
+@pytest.fixture(scope="module")
+def walled(tmp_path_factory):
+    return _scenario(tmp_path_factory, WALLED)
+
+
+def _setup(sc):
+    spec = sc.planning
+    cs, _ = plan_mod._control_set_stage(sc)
+    turns, pushes = plan_mod._turns_and_pushes(cs)
+    bodies = assembly_bodies(sc.assembly)
+    size = plan_mod._size(bodies)
+    world = World(spec.workspace, tuple(spec.obstacles), bodies,
+                  plan_mod.CLEARANCE_FRACTION * size)
+    step = plan_mod.STEP_FRACTION * size / (spec.speed_linear + spec.speed_angular
+                                            * world.radius)
+    dt = step / max(1, math.ceil(step / plan_mod.MAX_DT - 1e-9))
+    return cs, world, turns, pushes, size, step, dt
+
+
+def _search(sc, **kw):
+    spec = sc.planning
+    cs, world, turns, pushes, size, step, dt = _setup(sc)
+    fam = np.vstack([turns, pushes])
+    r = lattice.search(world, fam, turns, pushes, cs.polygon, cs.basis, cs.length_scale,
+                       False, spec.speed_linear, spec.speed_angular, step=step, dt=dt,
+                       start=spec.start, goal=spec.goal,
+                       tol_position=spec.goal_tolerance_position,
+                       tol_angle=spec.goal_tolerance_angle, size=size, **kw)
+    return r, cs, world
+
+
+def _check_path(sc, r, cs, world):
+    """Waypoints chain up, every move is free (shapely reference check), every twist certified
+    (in the cone), the end within the goal tolerances."""
+    spec = sc.planning
+    assert r.found and r.status == "found"
+    assert np.allclose(r.wps[0], spec.start)
+    assert len(r.wps) == len(r.links) + 1
+    twists = []
+    for p, lk, q in zip(r.wps[:-1], r.links, r.wps[1:], strict=True):
+        pose = np.asarray(p, float)
+        for tw, t in lk:
+            assert t > 0
+            assert world.motion_free_shapely(pose, tw, t)
+            twists.append(tw)
+            pose = se2_exp(pose, tw, t)[0]
+        assert np.allclose(pose[:2], q[:2], atol=1e-6) and abs(pose[2] - q[2]) < 1e-6
+    assert np.all(cs.contains(np.array(twists)))
+    end = r.wps[-1]
+    goal = np.asarray(spec.goal, float)
+    assert math.hypot(*(end[:2] - goal[:2])) <= spec.goal_tolerance_position * (1 + 1e-9)
+    dth = (end[2] - goal[2] + math.pi) % (2 * math.pi) - math.pi
+    assert abs(dth) <= spec.goal_tolerance_angle * (1 + 1e-9)
+
+
+def test_the_u_turn_is_found_free_and_certified(uturn):
+    r, cs, world = _search(uturn)
+    _check_path(uturn, r, cs, world)
+    # the wall is passed at its end: some waypoint lies beyond x = 150
+    assert max(float(p[0]) for p in r.wps) > 150
+    # consecutive moves with the same primitive are merged into one link
+    singles = [lk[0][0] for lk in r.links if len(lk) == 1]
+    assert all(a != b for a, b in zip(singles, singles[1:], strict=False))
+
+
+def test_the_trap_is_left_by_its_mouth(trap):
+    r, cs, world = _search(trap)
+    _check_path(trap, r, cs, world)
+    assert max(float(p[0]) for p in r.wps) > 185  # out of the cup's open end
+
+
+def test_the_same_input_gives_the_same_path(uturn):
+    a, _, _ = _search(uturn)
+    b, _, _ = _search(uturn)
+    assert a.expansions == b.expansions and len(a.links) == len(b.links)
+    for p, q in zip(a.wps, b.wps, strict=True):
+        assert np.array_equal(p, q)
+    assert a.links == b.links
+
+
+def test_a_passed_deadline_stops_the_search_before_it_expands(uturn):
+    import time
+
+    r, _, _ = _search(uturn, deadline=time.perf_counter())
+    assert r.status == "time" and not r.found and r.expansions == 0
+
+
+def test_the_step_budget_is_never_exceeded(uturn):
+    full, _, _ = _search(uturn)
+    budget = full.checks * lattice.STEPS // 3
+    r, _, _ = _search(uturn, max_steps=budget)
+    assert r.status == "budget" and not r.found
+    assert 0 < r.checks * lattice.STEPS <= budget
+
+
+def test_walled_in_gives_up_at_once(walled):
+    """The disc's field does not reach the start from the goal: no search at all."""
+    r, _, _ = _search(walled)
+    assert not r.found and r.wps is None
+    assert r.status == "unreachable" and r.expansions == 0
+
+
+def test_walled_in_without_the_field_exhausts_the_box(walled):
+    """Without the field's pruning the search fills the closed box (a few thousand cells) and
+    stops with the open list empty."""
+    spec = walled.planning
+    _, world, _, _, size, _, _ = _setup(walled)
+    field = lattice.disc_field(world.bodies, world.grown, world.inner, spec.goal, size)
+    flat = lattice.DiscField(dist=np.where(np.isfinite(field.dist), field.dist, 0.0),
+                             lo=field.lo, h=field.h, centre=field.centre, radius=field.radius)
+    r, _, _ = _search(walled, field=flat)
+    assert r.status == "exhausted" and not r.found
+    assert r.expansions < 20_000
+
+
+def test_windows_hold_no_full_turn(trap):
+    """Searched inside a heading window narrower than a turn, the path never turns a full
+    turn (loop-free by construction)."""
+    spec = trap.planning
+    found = 0
+    for win in lattice.windows(math.radians(0), spec.goal[2], n=8):
+        r, cs, world = _search(trap, window=win)
+        if r.found:
+            found += 1
+            _check_path(trap, r, cs, world)
+            assert lattice.heading_range(spec.start, r.links) < 2 * math.pi - math.radians(1)
+            assert plan_mod.count_loops(_trajectory(spec.start, r.links)) == 0
+    assert found >= 1
+
+
+def _trajectory(start, links):
+    from stable_transport.trajectory import Trajectory
+
+    segs = [s for lk in links for s in lk]
+    tw = np.array([t for t, _ in segs], float)
+    d = np.array([t for _, t in segs], float)
+    return Trajectory(start=np.asarray(start, float), twists=tw, durations=d,
+                      labels=np.full(len(d), "P"), margins=np.ones(len(d)), dt=0.05)
+
+
+@pytest.mark.slow
+def test_plan_with_the_lattice_is_certified_checked_and_reproducible(trap, tmp_path):
+    """``plan --planner lattice`` on the trap: the first solution comes from the lattice, the
+    path passes the certificate and the independent checker, and the same seed and steps give
+    the same bytes."""
+    a = plan_mod.plan(trap, planner="lattice", steps=3000, seed=1, out_dir=tmp_path / "a")
+    assert a.planner == "lattice" and a.first_solution_time is not None
+    assert np.all(a.trajectory.labels == "P")
+    chk = ct.check_file(trap.path, tmp_path / "a" / "trajectory.csv")
+    assert chk.ok, chk.summary()
+    plan_mod.plan(trap, planner="lattice", steps=3000, seed=1, out_dir=tmp_path / "b")
+    assert (tmp_path / "a" / "trajectory.csv").read_bytes() == \
+        (tmp_path / "b" / "trajectory.csv").read_bytes()
