@@ -65,7 +65,8 @@ the lattice's cheapest)."""
 FIELD_CELL = 0.125
 """Floor cell of the disc's cost-to-go field, in assembly sizes."""
 CONNECT_RADIUS = 6.0
-"""Expanded poses within this many assembly sizes of the goal try the exact steering word."""
+"""Expanded poses within this many assembly sizes of the goal try the exact steering word (at a
+distance of k eighths of it, every k-th expansion)."""
 CONNECT_CHECKS = 8
 """Candidate words collision-checked per steering try (the fastest first)."""
 CHUNK_SECONDS = 0.01
@@ -320,7 +321,9 @@ def _search(g, b2, prims, T, lat, field, fgeo, goal, tols, steer_args, turns, pu
         done += 1
         counters[3] += 1
         # analytic expansion: the exact steering word to the goal
-        if math.hypot(x - goal[0], y - goal[1]) <= rc:
+        dg = math.hypot(x - goal[0], y - goal[1])
+        # Dolgov's schedule: every expansion near the goal, every k-th at k eighths of the radius
+        if dg <= rc and counters[3] % max(1, int(8.0 * dg / rc)) == 0:
             counters[5] += 1
             p0[0], p0[1], p0[2] = x, y, th
             k, segs = fastgeom.steer(g, b2, turns, pushes, poly, basis, ell, reverse, v, om,
