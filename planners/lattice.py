@@ -289,7 +289,7 @@ def _heuristic(x, y, th, field, f_lo_x, f_lo_y, f_h, cx, cy, goal, v, om, gw):
 @nb.njit(cache=True)
 def _search(g, b2, prims, T, lat, field, fgeo, goal, tols, steer_args, turns, pushes, poly,
             basis, reverse, dt, node_pose, node_g, node_parent, node_prim, cell_best,
-            cell_closed, hf, hs, hi, counters, max_expansions, max_checks, word):
+            cell_closed, hf, hs, hi, counters, max_expansions, word):
     """Run up to ``max_expansions`` expansions. ``lat`` = (lo_x, lo_y, cell, nx, ny, nk,
     weight, connect_radius, window lo, window hi, window's goal heading), ``fgeo`` = (lo_x,
     lo_y, h, centre_x, centre_y), ``tols`` = (tol_position, tol_angle), ``steer_args`` = (ell,
@@ -483,7 +483,7 @@ def search(world, prims, turns, pushes, poly, basis, ell: float, reverse: bool, 
             if n <= 0:
                 return result("budget", counters=counters)
         t_c = time.perf_counter()
-        status = _search(*args, n, CONNECT_CHECKS, word)
+        status = _search(*args, n, word)
         el = time.perf_counter() - t_c
         if deadline is None or el <= 0:
             chunk = min(chunk * 2, 1 << 16)
