@@ -29,7 +29,9 @@ The disc field also prunes: a floor cell whose centre the disc cannot reach from
 never entered. The disc (the footprint's largest inscribed circle) is shrunk by half a field
 cell's diagonal, so every free position of the disc's centre lies in a cell whose centre is
 free for the shrunk disc, and any motion of the footprint keeps it in connected free cells:
-the pruning never removes a pose from which the goal can be reached.
+the pruning never removes a pose from which the goal pose can be reached (the field starts at
+the goal pose's cell only: a goal-region pose cut off from it by a wall thinner than the
+tolerance would be pruned; a search heuristic, not a no-plan proof).
 
 The search loop is one compiled kernel (numba, own binary heap with a stable tie-break on the
 insertion order: no randomness, the same input gives the same path), run in short chunks so
