@@ -29,7 +29,9 @@ The disc field also prunes: a floor cell whose centre the disc cannot reach from
 never entered. The disc (the footprint's largest inscribed circle) is shrunk by half a field
 cell's diagonal, so every free position of the disc's centre lies in a cell whose centre is
 free for the shrunk disc, and any motion of the footprint keeps it in connected free cells:
-the pruning never removes a pose from which the goal can be reached.
+the pruning never removes a pose from which the goal pose can be reached (the field starts at
+the goal pose's cell only: a goal-region pose cut off from it by a wall thinner than the
+tolerance would be pruned; a search heuristic, not a no-plan proof).
 
 The search loop is one compiled kernel (numba, own binary heap with a stable tie-break on the
 insertion order: no randomness, the same input gives the same path), run in short chunks so
@@ -65,7 +67,8 @@ the lattice's cheapest)."""
 FIELD_CELL = 0.125
 """Floor cell of the disc's cost-to-go field, in assembly sizes."""
 CONNECT_RADIUS = 6.0
-"""Expanded poses within this many assembly sizes of the goal try the exact steering word."""
+"""Expanded poses within this many assembly sizes of the goal try the exact steering word (at a
+distance of k eighths of it, every k-th expansion)."""
 CONNECT_CHECKS = 8
 """Candidate words collision-checked per steering try (the fastest first)."""
 CHUNK_SECONDS = 0.01
@@ -288,7 +291,7 @@ def _heuristic(x, y, th, field, f_lo_x, f_lo_y, f_h, cx, cy, goal, v, om, gw):
 @nb.njit(cache=True)
 def _search(g, b2, prims, T, lat, field, fgeo, goal, tols, steer_args, turns, pushes, poly,
             basis, reverse, dt, node_pose, node_g, node_parent, node_prim, cell_best,
-            cell_closed, hf, hs, hi, counters, max_expansions, max_checks, word):
+            cell_closed, hf, hs, hi, counters, max_expansions, word):
     """Run up to ``max_expansions`` expansions. ``lat`` = (lo_x, lo_y, cell, nx, ny, nk,
     weight, connect_radius, window lo, window hi, window's goal heading), ``fgeo`` = (lo_x,
     lo_y, h, centre_x, centre_y), ``tols`` = (tol_position, tol_angle), ``steer_args`` = (ell,
@@ -320,7 +323,9 @@ def _search(g, b2, prims, T, lat, field, fgeo, goal, tols, steer_args, turns, pu
         done += 1
         counters[3] += 1
         # analytic expansion: the exact steering word to the goal
-        if math.hypot(x - goal[0], y - goal[1]) <= rc:
+        dg = math.hypot(x - goal[0], y - goal[1])
+        # Dolgov's schedule: every expansion near the goal, every k-th at k eighths of the radius
+        if dg <= rc and counters[3] % max(1, int(8.0 * dg / rc)) == 0:
             counters[5] += 1
             p0[0], p0[1], p0[2] = x, y, th
             k, segs = fastgeom.steer(g, b2, turns, pushes, poly, basis, ell, reverse, v, om,
@@ -480,7 +485,7 @@ def search(world, prims, turns, pushes, poly, basis, ell: float, reverse: bool, 
             if n <= 0:
                 return result("budget", counters=counters)
         t_c = time.perf_counter()
-        status = _search(*args, n, CONNECT_CHECKS, word)
+        status = _search(*args, n, word)
         el = time.perf_counter() - t_c
         if deadline is None or el <= 0:
             chunk = min(chunk * 2, 1 << 16)
