@@ -126,7 +126,7 @@ turning twists and this many times the lower bound's duration (shortening then c
 BOUND_SHARE = 0.05
 """The lower bound's visibility graph, and later its gates, each stop after this share of the
 limit (keeping the tightest proven bound finished by then, :mod:`.bounds`)."""
-NOPLAN_SHARE, NOPLAN_MAX = 0.1, 1.0
+NOPLAN_SHARE, NOPLAN_MAX = 0.15, 2.0
 """The free-space search for a no-plan proof (:mod:`.reachability`) stops after this share of
 the limit, at most this many seconds."""
 N_PUSHES = 7

@@ -55,7 +55,7 @@ CELLS_PER_SIZE = 8
 """Floor squares per assembly size (coarser on large floors, ``MAX_CELLS``)."""
 MAX_CELLS = 60_000
 """At most this many floor squares per heading bin."""
-DEPTH_LEVELS = 4
+DEPTH_LEVELS = 3
 """Bands of lattice offsets by distance from the frame origin for the obstacle-side test."""
 
 
@@ -156,24 +156,34 @@ def _offsets(footprint, rmax, h, theta, hw, proof: bool) -> np.ndarray:
 
 
 class _Correlator:
-    """``blocked[c] = any(occ[c + o] for o in offsets)`` (out of range: not occupied) for many
-    offset sets, as FFT correlations of integer counts with the transform of ``occ`` computed
-    once (exact after rounding: the counts are whole numbers far below the float's
-    precision)."""
+    """``blocked[c] = any(occ_l[c + o] for l, o in offsets_l)`` (out of range: not occupied)
+    for one or several occupancy maps ``occ_l`` (``(nx, ny)`` or ``(L, nx, ny)``), each with its
+    own offset set per call, as FFT correlations of integer counts: the maps' transforms are
+    computed once, the offset sets' in one batched transform, and the counts summed before one
+    inverse transform (a sum of non-negative whole counts is positive when one is; exact after
+    rounding: the counts are far below the float's precision)."""
 
     def __init__(self, occ, reach: int):
-        self.shape, self.n = occ.shape, reach
-        self.size = tuple(sfft.next_fast_len(m + 2 * reach + 1, real=True) for m in occ.shape)
-        self.f_occ = sfft.rfft2(occ.astype(float), self.size)
+        occ = np.asarray(occ)
+        self.single = occ.ndim == 2
+        occs = occ[None] if self.single else occ
+        self.shape, self.n = occs.shape[1:], reach
+        self.size = tuple(sfft.next_fast_len(m + 2 * reach + 1, real=True) for m in self.shape)
+        self.f_occ = sfft.rfft2(occs.astype(float), self.size)
 
     def __call__(self, offsets) -> np.ndarray:
         nx, ny = self.shape
-        if len(offsets) == 0:
+        sets = [offsets] if self.single else list(offsets)
+        use = [k for k, o in enumerate(sets) if len(o)]
+        if not use:
             return np.zeros(self.shape, bool)
-        kern = np.zeros(self.size)
-        # correlation as a convolution: offset o goes to index -o (mod the padded size)
-        kern[(-offsets[:, 0]) % self.size[0], (-offsets[:, 1]) % self.size[1]] = 1.0
-        count = sfft.irfft2(self.f_occ * sfft.rfft2(kern), self.size)[:nx, :ny]
+        kern = np.zeros((len(use), *self.size))
+        for row, k in enumerate(use):
+            o = np.asarray(sets[k]).reshape(-1, 2)
+            # correlation as a convolution: offset o goes to index -o (mod the padded size)
+            kern[row, (-o[:, 0]) % self.size[0], (-o[:, 1]) % self.size[1]] = 1.0
+        f = np.einsum("lij,lij->ij", self.f_occ[use], sfft.rfft2(kern))
+        count = sfft.irfft2(f, self.size)[:nx, :ny]
         return count > 0.5
 
 
@@ -230,21 +240,22 @@ def _free(fp, rmax, h, thetas, obstacles, ws, xs, ys, proof: bool, deadline=None
     occ = _occupied(obstacles, ws[0], ws[1], xs, ys, h, inner=proof)
     free = np.empty((len(thetas), len(xs), len(ys)), bool)
     reach_cells = int(math.ceil(rmax / h)) + 1
-    corr = _Correlator(occ, reach_cells)
-    if proof:
+    if proof:  # one correlation of both tests: the body-slack map, then the depth bands
         depth = _depth(obstacles, ws[0], ws[1], xs, ys)
         radii = rmax * np.arange(1, DEPTH_LEVELS + 1) / DEPTH_LEVELS
-        deep = [_Correlator(depth > (h * math.sqrt(0.5) + r * hw) * (1 + 1e-9) + 1e-12,
-                            reach_cells) for r in radii]
+        occ = np.stack([occ] + [depth > (h * math.sqrt(0.5) + r * hw) * (1 + 1e-9) + 1e-12
+                                for r in radii])
+    corr = _Correlator(occ, reach_cells)
     for k, th in enumerate(thetas):
         if deadline is not None and time.perf_counter() > deadline:
             return None
-        blocked = corr(_offsets(fp, rmax, h, float(th), hw, proof))
+        body = _offsets(fp, rmax, h, float(th), hw, proof)
         if proof:
             o = _offsets(fp, rmax, h, float(th), 0.0, proof)
             band = np.searchsorted(radii, np.hypot(*o.T) * h * (1 - 1e-12))
-            for j, c in enumerate(deep):
-                blocked |= c(o[band == j])
+            blocked = corr([body] + [o[band == j] for j in range(DEPTH_LEVELS)])
+        else:
+            blocked = corr(body)
         free[k] = ~blocked
     return free
 
@@ -301,22 +312,26 @@ cells in a small window first: a goal in a pocket is proven enclosed cheaply."""
 def no_plan(bodies, obstacles, workspace, start, goal, tol_position, tol_angle, *,
             deadline: float | None = None) -> Reach:
     """The proof search along ``LADDER`` until it closes (a proof), the ladder ends or the
-    clock passes ``deadline``; then the sampled search at the finest resolution reached says
-    whether the goal is reachable there (a resolution-limited no) when time remains."""
+    clock passes ``deadline`` (a search the clock stops answers nothing; a rung the floor's
+    cell cap makes equal to an earlier one is skipped); then the sampled search at the finest
+    resolution reached says whether the goal is reachable there (a resolution-limited no) when
+    time remains."""
     pts = np.vstack([np.asarray(b, float) for b in bodies])
     size = float(max(pts.max(axis=0) - pts.min(axis=0)))
     ws = np.asarray(workspace, float)
     span = ws[1] - ws[0] + 2 * float(np.max(np.hypot(pts[:, 0], pts[:, 1])))
     floor = math.sqrt(span[0] * span[1] / MAX_CELLS)
-    last, spent = None, 0.0
+    last, tried = None, set()
     for per_size, headings, win in LADDER:
         h = size / per_size if win is not None else max(size / per_size, floor)
-        if deadline is not None and time.perf_counter() + 2 * spent > deadline:
-            break  # the next search costs about twice the last one or more: no time left
+        if (h, headings, win) in tried:
+            continue  # the floor's cap made this rung the same as one before
+        tried.add((h, headings, win))
+        if deadline is not None and time.perf_counter() >= deadline:
+            break
         got = search(bodies, obstacles, workspace, start, goal, tol_position, tol_angle,
                      proof=True, headings=headings, cell=h, deadline=deadline,
                      window=None if win is None else win * size)
-        spent = got.seconds
         if got.reachable is False:
             return got
         if got.reachable is True and win is None:
