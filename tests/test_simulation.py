@@ -6,6 +6,7 @@ import argparse
 import json
 import math
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -145,11 +146,23 @@ def test_point_at_cor_stays_fixed():
 
 
 def test_convex_pieces_of_an_l_shape():
+    """Two convex pieces whose union is the L and whose every edge lies on the L's boundary:
+    they overlap in the corner square instead of meeting along an internal cut (a cut ending
+    at the reflex corner gave a part's corner there a contact normal along the cut)."""
+    import shapely
+
     ell = np.array([(0, 0), (4, 0), (4, 1), (1, 1), (1, 3), (0, 3)], dtype=float)
     pieces = sim.convex_pieces(ell)
     assert len(pieces) == 2
     assert all(sim.is_convex(p) for p in pieces)
-    assert sum(polygon_area(p) for p in pieces) == pytest.approx(polygon_area(ell))
+    whole = shapely.Polygon(ell)
+    union = shapely.union_all([shapely.Polygon(p) for p in pieces])
+    assert union.symmetric_difference(whole).area == pytest.approx(0.0, abs=1e-12)
+    for p in pieces:
+        for a, b in zip(p, np.roll(p, -1, axis=0), strict=True):
+            mid = shapely.points([a, b, (a + b) / 2])
+            assert np.all(shapely.distance(whole.boundary, mid) < 1e-12), (a, b)
+    assert sum(polygon_area(p) for p in pieces) == pytest.approx(polygon_area(ell) + 1.0)
     square = np.array([(0, 0), (1, 0), (1, 1), (0, 1)], dtype=float)
     assert len(sim.convex_pieces(square)) == 1
 
@@ -454,3 +467,22 @@ def test_every_number_of_simulate_json_names_its_unit(tmp_path, capsys):
     assert rep["units"]["max_drift"] == "mm" and rep["length_unit"] == "mm"
     assert rep["max_drift_angle_deg"] == rep["max_drift_angle"]
     assert rep["units"]["push_time_s"] == "s"
+
+
+def test_a_part_corner_in_the_fixture_s_inside_corner_gets_no_diagonal_normal():
+    """Fig. 11, twist (-143.2, 1402.3, -1) (COR (1402, 143) cw; U, footprint I): the parts'
+    support friction puts a net force along the pusher's x that the frictionless wall and
+    floor cannot balance, so quasi-statically the assembly slides off the wall (about 23
+    units over the push). With the L fixture cut along an internal diagonal ending at the
+    inside corner, the holder's corner there got contact normals along that diagonal, which
+    pulled it onto the wall, and the push was reported held (drift 0.14). The fixture's
+    pieces now overlap instead (:func:`convex_pieces`): it breaks, drift about 22."""
+    from stable_transport.scenario import load_scenario
+
+    root = Path(__file__).resolve().parents[1]
+    sc = load_scenario(root / "scenarios" / "paper_fig11.yaml")
+    tw = np.array([-143.19897, 1402.27584, -1.0])
+    assert classify(sc.assembly, tw[None]).tolist() == ["U"]  # (footprint model: I)
+    out, _ = sim.check_push(sc.assembly, tw, units=sc.units)
+    assert not out.assembled
+    assert out.max_drift > out.drift_threshold

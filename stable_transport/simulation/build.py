@@ -86,7 +86,42 @@ def convex_pieces(polygon: np.ndarray) -> list[np.ndarray]:
                     break
             if merged:
                 break
-    return [_ring(p) for p in pieces]
+    whole = Polygon(polygon)
+    grown = [_maximal(p, whole) for p in pieces]
+    kept = [g for i, g in enumerate(grown)  # a piece inside another grown piece adds nothing
+            if not any(j != i and h.buffer(1e-9 * math.sqrt(whole.area)).covers(g)
+                       and (h.area > g.area or j < i) for j, h in enumerate(grown))]
+    return [_ring(p) for p in kept]
+
+
+def _maximal(piece, whole):
+    """``piece`` grown into the polygon ``whole`` as far as it stays convex: the polygon cut by
+    the half-planes of the piece's edges that lie on the polygon's boundary (its internal cuts
+    dropped). Pieces then overlap instead of meeting along internal faces, which a contact
+    engine would otherwise see as real faces: a cut ending at a reflex corner gives a part's
+    corner there a contact normal along the cut, which no face of the real polygon has. The
+    piece itself when the grown one is not convex."""
+    ring = np.asarray(piece.exterior.coords)[:-1]
+    if not shapely.is_ccw(piece.exterior):
+        ring = ring[::-1]
+    tol = 1e-9 * math.sqrt(whole.area)
+    edge = whole.boundary
+    lo, hi = np.asarray(whole.bounds[:2]), np.asarray(whole.bounds[2:])
+    span = float(np.max(hi - lo)) * 4 + 1.0
+    cut = shapely.box(*(lo - span), *(hi + span))
+    for a, b in zip(ring, np.roll(ring, -1, axis=0), strict=True):
+        pts = shapely.points([a, b, (a + b) / 2])
+        if np.all(shapely.distance(edge, pts) <= tol):  # an edge on the polygon's boundary
+            d = (b - a) / np.linalg.norm(b - a)
+            n = np.array([-d[1], d[0]])  # inward normal of a counter-clockwise ring
+            far = span * 4
+            cut = cut.intersection(Polygon([a - far * d, b + far * d, b + far * d + far * n,
+                                            a - far * d + far * n]))
+    out = whole.intersection(cut)
+    if (out.geom_type == "Polygon" and out.area >= piece.area
+            and abs(out.convex_hull.area - out.area) <= 1e-9 * out.area):
+        return shapely.simplify(out, 0.0)
+    return piece
 
 
 def _rectangle(piece: np.ndarray, tol: float = 1e-9):
