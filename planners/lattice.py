@@ -564,11 +564,11 @@ def solve_round(cs, world, turns, pushes, *, step: float, dt: float, start, goal
     """One lattice search for the planner's round loop (``plan --planner lattice``): the moves
     are the search's primitives (``turns`` and ``pushes``, with their reverses when the control
     set allows them), the steering words those of :class:`Steering` on the same twists."""
+    from .plan import primitives  # noqa: PLC0415  (the search's family: one definition)
+
     t_start = time.perf_counter()
-    fam = np.vstack([turns, pushes]) if len(turns) else np.asarray(pushes)
-    rev = bool(cs.reverse and cs.kind == "cone")
-    if rev:
-        fam = np.vstack([fam, -fam])
+    rev = bool(cs.reverse)
+    fam = primitives(cs, turns, pushes)
     args = (world, fam, turns, pushes, cs.polygon, cs.basis, float(cs.length_scale), rev,
             float(cs.speed_linear), float(cs.speed_angular))
     kw = dict(step=step, dt=dt, start=start, goal=goal, tol_position=tol_position,
