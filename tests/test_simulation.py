@@ -177,7 +177,8 @@ def test_model_units_and_nonconvex_parts():
     a = Assembly((part,), pusher, contacts)
     sm = sim.build_model(a, {"length": "cm", "mass": "g"}, FAST)
     assert sm.length_scale == 0.01 and sm.size == pytest.approx(math.hypot(6, 5) * 0.01)
-    assert 'type="mesh"' in sm.xml  # the L part is two convex prisms
+    # the L part is two convex prisms: the overlapping rectangles of its arms (boxes)
+    assert sm.xml.count('name="part0_g') == 2 and sm.xml.count('type="box"') >= 4
     assert sm.model.body_mass[sm.model.body("part0").id] == pytest.approx(0.150)
     out, res = sim.check_push(a, translation_twist(math.radians(45))[0],
                               units={"length": "cm", "mass": "g"}, config=FAST)
