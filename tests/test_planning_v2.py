@@ -46,7 +46,8 @@ def test_time_limit_holds_in_the_cli(tmp_path):
     wall = time.perf_counter() - t0
     assert out.returncode == 0, (out.stdout, out.stderr)
     res = json.loads(out.stdout)
-    assert res["planning_time"] <= 3 * 2, res
+    assert res["planning_time"] <= 3 * 2, (res["planning_time"], res["stage_times"],
+                                           res["stopped_by"])
     assert res["deterministic"] is False  # a time limit only: the run may differ
     assert wall <= 3 * 2 + res["startup_time"] + res["control_set_time"] + 60, (wall, res)
     assert res["lower_bound"] <= res["duration"] and res["ratio"] >= 1, res
@@ -56,12 +57,14 @@ def test_time_limit_holds_in_the_cli(tmp_path):
 _NO_RECOMPILE = """
 import numba
 from stable_transport.planners import fastgeom as fg
+from stable_transport.planners import lattice as lt
 from stable_transport.planners.plan import plan
 from stable_transport.scenario import load_scenario
 fg.warm_up()
+lt.warm_up()  # the default strategy's kernels: start-up too (plan's world stage)
 def sigs():
-    return {n: list(getattr(fg, n).signatures) for n in dir(fg)
-            if isinstance(getattr(fg, n), numba.core.registry.CPUDispatcher)}
+    return {m.__name__ + "." + n: list(getattr(m, n).signatures) for m in (fg, lt)
+            for n in dir(m) if isinstance(getattr(m, n), numba.core.registry.CPUDispatcher)}
 before = sigs()
 for name in ("open_floor", "corridor", "friction_open_floor"):
     plan(load_scenario(f"scenarios/{name}.yaml"), seed=1, steps=3000, time_limit=60)

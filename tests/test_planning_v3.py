@@ -295,8 +295,13 @@ def test_graph_size_progress_samples_and_units(tmp_path):
     assert j["units"]["length"] == "cm"
     assert "length: " in plan_mod.summary(r, "cm") and " cm\n" in plan_mod.summary(r, "cm")
     # where the timed part went: every stage once, in order, adding up to the timed part
-    assert list(j["stage_times"]) == ["bound", "no_plan", "prepare", "rounds", "polish",
+    # (the default lattice strategy looks first; its path makes the no-plan search moot)
+    assert r.planner == "lattice"
+    assert list(j["stage_times"]) == ["early", "bound", "prepare", "rounds", "polish",
                                       "certificate", "check"]
+    sst = plan_mod.plan(sc, planner="sst", seed=3, steps=3000, time_limit=60)
+    assert [k for k, _ in sst.stage_times] == ["bound", "no_plan", "prepare", "rounds",
+                                               "polish", "certificate", "check"]
     assert j["units"]["stage_times"] == "s"
     assert all(v >= 0 for v in j["stage_times"].values())
     assert sum(j["stage_times"].values()) <= r.total_time + 1e-9
