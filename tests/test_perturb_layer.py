@@ -215,12 +215,25 @@ def test_map_layer_rows_are_the_same_in_process_and_on_dask(tmp_path):
     # and through the command line on an existing scheduler (map --scheduler)
     import logging
 
+    # a LocalCluster with Dask's defaults leaves MALLOC_TRIM_THRESHOLD_=65536 in this process's
+    # environment (its nannies' pre-spawn setting), which later embedded clusters' workers
+    # would inherit (tests/test_sweep_cluster.py checks they have none): put back after
+    import os
+
     import distributed
 
-    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
-                                  dashboard_address=":0", silence_logs=logging.CRITICAL) as c:
-        assert _map(tmp_path, "s", "--perturb", "1", "--perturb-cors", "2", "--seed", "4",
-                    "--scheduler", c.scheduler_address) == 0
+    before = os.environ.get("MALLOC_TRIM_THRESHOLD_")
+    try:
+        with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                                      dashboard_address=":0",
+                                      silence_logs=logging.CRITICAL) as c:
+            assert _map(tmp_path, "s", "--perturb", "1", "--perturb-cors", "2", "--seed", "4",
+                        "--scheduler", c.scheduler_address) == 0
+    finally:
+        if before is None:
+            os.environ.pop("MALLOC_TRIM_THRESHOLD_", None)
+        else:
+            os.environ["MALLOC_TRIM_THRESHOLD_"] = before
     assert (tmp_path / "s" / "perturb_map.csv").read_bytes() == \
         (tmp_path / "here.csv").read_bytes()
 
