@@ -128,7 +128,7 @@ def run_one(scenario: Path, planner: str, seed: int, limit: float) -> dict:
         if js:  # a failure's JSON may carry timing too (then it is used)
             for k in ("duration", "lower_bound", "ratio", "planning_time", "search_time",
                       "first_solution_time", "propagations", "moves", "loops", "stopped_by",
-                      "startup_time", "control_set_time", "segments"):
+                      "startup_time", "control_set_time", "segments", "stage_times"):
                 if k in js:
                     rec[k] = js[k]
         if js and js.get("found"):
