@@ -205,19 +205,6 @@ def test_a_wider_door_is_reachable(room, tmp_path):
         assert got.reachable is True
 
 
-@pytest.mark.parametrize("name", ["corridor", "warehouse", "s_bend"])
-def test_shipped_goals_are_reachable_in_free_space(name):
-    """Soundness on maps where plans exist: neither search says no."""
-    sc = load_scenario(ROOT / "scenarios" / f"{name}.yaml")
-    spec = sc.planning
-    bodies = assembly_bodies(sc.assembly)
-    world = World(spec.workspace, tuple(spec.obstacles), bodies,
-                  plan_mod.CLEARANCE_FRACTION * plan_mod._size(bodies))
-    got = reachability.no_plan(bodies, world.grown, world.inner, spec.start, spec.goal,
-                               spec.goal_tolerance_position, spec.goal_tolerance_angle)
-    assert got.reachable is True
-
-
 def test_plan_in_the_room_says_no_plan_with_a_proof(room):
     """``plan`` refuses the room's query as unreachable (when the proof finishes within its
     share of the limit; on a very busy machine it may not, and the search then fails)."""

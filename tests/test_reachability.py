@@ -8,6 +8,7 @@ import math
 from pathlib import Path
 
 import numpy as np
+import pytest
 import shapely
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -58,15 +59,27 @@ def test_every_blocked_cell_is_wholly_in_collision(boxes, h, headings, seed):
         assert _hits(fp, union, ws, x, y, thetas[k[n]] + et * hw), (x, y, k[n])
 
 
-def test_the_public_no_plan_query_is_proven_unreachable():
-    """benchmarks/maps/bugtrap_no_plan.yaml: the trap's 13.2 cm channel, the fixture at least
-    15.33 cm wide. Its walls are 1 cm thin, so only the obstacle-side test closes the proof."""
-    sc = load_scenario(ROOT / "benchmarks" / "maps" / "bugtrap_no_plan.yaml")
+def _no_plan(path) -> rc.Reach:
+    """The free-space search's answer for a scenario's query, as ``plan`` asks it."""
+    sc = load_scenario(path)
     spec = sc.planning
     bodies = assembly_bodies(sc.assembly)
     world = World(spec.workspace, tuple(spec.obstacles), bodies,
                   plan_mod.CLEARANCE_FRACTION * plan_mod._size(bodies))
-    got = rc.no_plan(bodies, world.grown, world.inner, spec.start, spec.goal,
-                     spec.goal_tolerance_position, spec.goal_tolerance_angle)
+    return rc.no_plan(bodies, world.grown, world.inner, spec.start, spec.goal,
+                      spec.goal_tolerance_position, spec.goal_tolerance_angle)
+
+
+def test_the_public_no_plan_query_is_proven_unreachable():
+    """benchmarks/maps/bugtrap_no_plan.yaml: the trap's 13.2 cm channel, the fixture at least
+    15.33 cm wide. Its walls are 1 cm thin, so only the obstacle-side test closes the proof."""
+    got = _no_plan(ROOT / "benchmarks" / "maps" / "bugtrap_no_plan.yaml")
     assert got.reachable is False and got.proof
+
+
+@pytest.mark.parametrize("name", ["corridor", "warehouse", "s_bend"])
+def test_shipped_goals_are_reachable_in_free_space(name):
+    """Soundness on maps where plans exist: neither search says no."""
+    got = _no_plan(ROOT / "scenarios" / f"{name}.yaml")
+    assert got.reachable is True
 
