@@ -63,7 +63,9 @@ from . import fastgeom
 from .bounds import LowerBound, bound_geometry, gate_bound, lower_bound
 from .collision import World, assembly_bodies
 from .kinematics import se2_exp, wrap_angle
+from .pace import Pace
 from .reachability import no_plan
+from .reachability import warm_up as reach_warm_up
 from .strategies import STRATEGIES, Context, Strategy, planner_of
 from .strategies import make as make_strategy
 
@@ -114,7 +116,8 @@ FIGURE_PROBE = (2000, 40)
 """The start-up measure of ``path.png`` draws a path of this many poses with this many
 footprints (a long plan's figure, not an empty one)."""
 RECALIBRATE = 0.5
-"""Seconds between re-timings of the reserve's probe (:meth:`Reserve.slowdown`)."""
+"""Seconds of the windows over which the reserve's pace is measured (:meth:`Reserve.slowdown`)
+and between the shortening's looks at it."""
 PAYOFF_MOVES = 150
 """Past the reserve's deadline with several unchecked directions, at most this many more
 shortening moves (until one stalls) before paying them off (:func:`_stop_rule`)."""
@@ -408,6 +411,7 @@ def _world_stage(scenario, cs, limit: float, *, files: bool, warm_up=None) -> Wo
     spec = scenario.planning
     t_up = time.perf_counter()
     fastgeom.warm_up()
+    reach_warm_up()
     if warm_up is not None:
         warm_up()
     notes = ("first run on this machine: the planning kernels were compiled (numba) and "
@@ -821,7 +825,7 @@ class _Run:
         traj, cert = certify(self.scenario.assembly, self.start, twists, durations, self.dt,
                              self.stage.certifier,
                              self.deadline - r([], traj_duration(durations), safety=1.0)
-                             + r.fixed if self.cs.kind == "cone" else None)
+                             + r.slowdown() * r.fixed if self.cs.kind == "cone" else None)
         self.mark("certificate")
         _check_result(traj, self.world, self.goal, self.tol_p, self.tol_a)
         self.mark("check")
@@ -922,43 +926,35 @@ def _stop_rule(path, stall_moves, steps, work, t_end, best, progress, report,
 @dataclass(frozen=True)
 class Reserve:
     """The time the end of a run needs (certificate, collision re-check, figure, files),
-    measured on this map at start-up (issue 22). The certificate's part is what the run's
+    measured on this map at start-up (issue 22) in CPU seconds and stretched by the machine's
+    load at the moment (:class:`.pace.Pace`). The certificate's part is what the run's
     :class:`Certifier` has not checked yet, at its measured cost per direction with the
     decision-rule LP (the check the end falls back to when the paper's LPs would not fit)."""
 
     certifier: Certifier
     check: float
-    """Seconds of the final re-check per propagation step of path duration."""
+    """CPU seconds of the final re-check per propagation step of path duration."""
     figure: float
-    """Seconds to draw ``path.png`` with this map's obstacles (0 without files)."""
+    """CPU seconds to draw ``path.png`` with this map's obstacles (0 without files)."""
     fixed: float
     step: float
-    probe: tuple = ()
-    """``(world, pose, twist, duration, seconds)``: a small re-check timed at start-up, timed
-    again during the run (:meth:`slowdown`)."""
-    _slow: list = field(default_factory=lambda: [1.0, -math.inf], compare=False, repr=False)
+    pace: Pace = field(default_factory=Pace, compare=False, repr=False)
+    """Wall seconds per CPU second of the process lately (``RECALIBRATE`` s windows)."""
 
     def slowdown(self) -> float:
-        """How much slower the machine is now than at start-up (at least 1): the probe's
-        median of three over its start-up time, re-timed at most every ``RECALIBRATE`` s, so
-        a load that rises during the run moves the reserve with it."""
-        now = time.perf_counter()
-        if self.probe and now - self._slow[1] >= RECALIBRATE:
-            world, pose, tw, d, t0 = self.probe
-            self._slow[:] = [max(1.0, _median_time(lambda: world.motion_clear(pose, tw, d))
-                                 / t0), time.perf_counter()]
-        return self._slow[0]
+        """How much the load stretches CPU-bound work now (at least 1, :class:`.pace.Pace`)."""
+        return self.pace()
 
     def __call__(self, twists, duration: float, extra_turns: int = 0,
                  safety: float = RESERVE_SAFETY) -> float:
         """Seconds for a path of ``twists`` lasting ``duration`` (plus ``extra_turns``
-        unchecked turning directions: a path not found yet), ``safety`` times the measure
-        (times the :meth:`slowdown` since start-up)."""
+        unchecked turning directions: a path not found yet): ``safety`` times the measured
+        CPU seconds, plus the fixed part, times the :meth:`slowdown`."""
         d = duration if math.isfinite(duration) else 0.0
         c = self.certifier
         cert = c.seconds(twists) + extra_turns * (c.fast_cost or c.turn_cost)
-        return safety * self.slowdown() * (cert + d / self.step * self.check + self.figure) \
-            + self.fixed
+        return self.slowdown() * (safety * (cert + d / self.step * self.check + self.figure)
+                                  + self.fixed)
 
     def of(self, path, safety: float = RESERVE_SAFETY) -> float:
         """The reserve of a :class:`stable_transport.planners.optimize.Path`."""
@@ -969,7 +965,7 @@ class Reserve:
                 certifier: Certifier) -> Reserve:
         """Time one certificate (a full-speed turning generator and a translation: the words
         of the steering use them), one step's re-check and (with ``files``) the map's
-        figure."""
+        figure, in CPU seconds."""
         spec = scenario.planning
         start = np.asarray(spec.start, float)
         gens = cs.turning_generators() if cs.kind == "cone" else np.zeros((0, 3))
@@ -983,11 +979,9 @@ class Reserve:
         if len(gens) > 1 and cs.kind == "cone":  # the decision-rule LP's cost, on another
             certifier.add(csm.scale_to_speed(np.atleast_2d(gens)[1:2], cs.speed_linear,
                                              cs.speed_angular), fast=True)
-        t0 = time.perf_counter()
+        c0 = time.process_time()
         world.motion_clear(start, tw[-1], 4 * step)
-        t_check = (time.perf_counter() - t0) / 4
-        probe = (world, start, tw[-1], step,
-                 max(1e-6, _median_time(lambda: world.motion_clear(start, tw[-1], step))))
+        t_check = (time.process_time() - c0) / 4
         t_fig = 0.0
         if files:
             import io  # noqa: PLC0415
@@ -996,26 +990,17 @@ class Reserve:
             from .plotting import warm_up as warm_plots  # noqa: PLC0415
 
             warm_plots()  # matplotlib's import and font set-up are start-up, not the figure
-            t0 = time.perf_counter()
+            c0 = time.process_time()
             line = start + np.linspace(0.0, 1.0, FIGURE_PROBE[0])[:, None] * (
                 np.asarray(spec.goal, float) - start)  # a path's worth of drawing
             plot_path(io.BytesIO(), workspace=spec.workspace, obstacles=spec.obstacles,
                       bodies=world.bodies, start=spec.start, goal=spec.goal, poses=line,
                       footprints=line[::FIGURE_PROBE[0] // FIGURE_PROBE[1]], title="x",
                       goal_tolerance=spec.goal_tolerance_position)
-            t_fig = time.perf_counter() - t0
+            t_fig = time.process_time() - c0
         return cls(certifier=certifier, check=t_check, figure=t_fig,
-                   fixed=RESERVE_FIXED[0] + RESERVE_FIXED[1] * limit, step=step, probe=probe)
-
-
-def _median_time(f) -> float:
-    """The median wall time of three calls of ``f``."""
-    ts = []
-    for _ in range(3):
-        t0 = time.perf_counter()
-        f()
-        ts.append(time.perf_counter() - t0)
-    return sorted(ts)[1]
+                   fixed=RESERVE_FIXED[0] + RESERVE_FIXED[1] * limit, step=step,
+                   pace=certifier.pace)
 
 
 def _clock_stop(end):
@@ -1055,18 +1040,20 @@ class Certifier:
     once per direction and remembered for the run, so that the reserve kept for the final
     certificate is what is still unchecked (issue 22) and can be paid off before the end."""
 
-    def __init__(self, assembly):
+    def __init__(self, assembly, pace: Pace | None = None):
         self.assembly = assembly
+        self.pace = pace if pace is not None else Pace(RECALIBRATE)
+        """The load's stretch of CPU seconds into wall seconds (:class:`.pace.Pace`)."""
         self.known: dict = {}
         self.checks: list = []
         self.notes: list = []
         self.lp_solves = 0
         self.turn_cost = 0.0
-        """Seconds per turning direction, the largest measured so far."""
+        """CPU seconds per turning direction, the largest measured so far."""
         self.move_cost = 0.0
-        """Seconds per translation direction, the largest measured so far."""
+        """CPU seconds per translation direction, the largest measured so far."""
         self.fast_cost = 0.0
-        """Seconds per turning direction with the decision-rule LP (``add(fast=True)``)."""
+        """CPU seconds per turning direction with the decision-rule LP (``add(fast=True)``)."""
 
     def pending(self, twists) -> tuple[int, int]:
         """Unchecked ``(turning, translation)`` directions among ``twists``."""
@@ -1082,8 +1069,8 @@ class Certifier:
         return turn, move
 
     def seconds(self, twists, fast: bool = True) -> float:
-        """Time to check what is unchecked in ``twists`` (``fast``: with the decision-rule LP,
-        the check the end of a run falls back to)."""
+        """CPU seconds to check what is unchecked in ``twists`` (``fast``: with the
+        decision-rule LP, the check the end of a run falls back to)."""
         turn, move = self.pending(twists)
         return turn * (self.fast_cost if fast and self.fast_cost else self.turn_cost) \
             + move * self.move_cost
@@ -1106,9 +1093,9 @@ class Certifier:
             if not batch:
                 continue
             quick = fast and kind
-            t0 = time.perf_counter()
+            c0 = time.process_time()
             cert = recheck(self.assembly, np.array(batch), max_lps=0 if quick else None)
-            cost = (time.perf_counter() - t0) / len(batch)
+            cost = (time.process_time() - c0) / len(batch)
             if quick:
                 self.fast_cost = max(self.fast_cost, cost)
             elif kind:
@@ -1141,8 +1128,9 @@ class Certifier:
         from stable_transport.labels import Certificate  # noqa: PLC0415
 
         t = np.atleast_2d(np.asarray(twists, float)).reshape(-1, 3)
-        fast = deadline is not None and (time.perf_counter() + RESERVE_SAFETY
-                                         * self.seconds(t, fast=False) > deadline)
+        fast = deadline is not None and (
+            time.perf_counter() + RESERVE_SAFETY * self.pace() * self.seconds(t, fast=False)
+            > deadline)
         self.add(t, fast=fast)
         got = [self.known[k] for k in _direction_keys(t)]
         return Certificate(twists=t, labels=np.array([g[0] for g in got], dtype="<U1"),

@@ -14,9 +14,11 @@ same for every strategy (:mod:`.plan`).
 - ``legs``: SST leg by leg between waypoints of the lead (:func:`.lead.solve`); later rounds go
   leg by leg between the states of the round before;
 - ``lattice``: hybrid A* over the certified primitives (:mod:`.lattice`) finds the first path,
-  which round 0 returns as it is; later rounds are SST. It looks first, before the no-plan
+  which round 0 returns as it is; the next rounds search lattices of other resolutions and
+  weights (``LATTICE_ROUNDS``), later rounds are SST. It looks first, before the no-plan
   proof (:meth:`Strategy.early`, a short share of the limit): a path found then makes the
-  proof moot, and a goal with no plan is still refused within about a second.
+  proof moot, and a goal with no plan is still refused within about a second; a first look
+  that found nothing goes on from where it paused.
 """
 
 from __future__ import annotations
@@ -32,11 +34,18 @@ LEAD_SHARE, LEAD_MAX = 0.1, 1.5
 """The lead's grid search stops after this share of the limit, at most this many seconds."""
 LEAD_MARGIN = 0.5
 """The lead keeps this many lead cells of extra clearance (it is retried without)."""
-LATTICE_EARLY, LATTICE_EARLY_MAX = 0.05, 0.5
-"""The lattice's first look stops after this share of the limit, at most this many seconds."""
+LATTICE_EARLY, LATTICE_EARLY_MAX = 0.04, 0.4
+"""The lattice's first look pauses after this share of the limit, at most this many seconds
+(the no-plan proof runs in the pause)."""
 LATTICE_SHARE = 0.3
-"""The lattice search (when the first look found nothing) stops after this share of the
-limit; SST rounds follow."""
+"""The lattice search (when the first look found nothing) goes on for this share of the
+limit; SST rounds follow. Each of the later lattice rounds stops after this share too."""
+LATTICE_ROUNDS = ((1.0, 48, 0.25), (1.2, 72, 0.125), (1.0, 72, 0.125), (1.0, 64, 0.2),
+                  (1.0, 96, 1 / 6))
+"""Rounds 1, 2, ... after the first path: lattice searches of other weights, heading bins and
+cells (``(weight, headings, cell in assembly sizes)``): each lattice's best path is another
+start for the shortening (seeds 1-2 on the nine public maps: the median ratio improved by up
+to 3 %, never worsened). SST rounds follow them."""
 
 
 @dataclass(frozen=True)
@@ -162,21 +171,25 @@ class Lattice(Strategy):
     name, planner = "lattice", "sst"
 
     def __init__(self):
-        self.found = None
+        self.found = self.last = None
 
     def warm_up(self) -> None:
         from . import lattice  # noqa: PLC0415
 
         lattice.warm_up()
 
-    def _search(self, ctx: Context, seconds: float) -> None:
+    @staticmethod
+    def _lattice(ctx: Context, seconds: float, max_steps, **kw):
         from . import lattice  # noqa: PLC0415
 
-        sol = lattice.solve_round(ctx.control_set, ctx.world, ctx.turns, ctx.pushes,
-                                  step=ctx.step, dt=ctx.dt, start=ctx.start, goal=ctx.goal,
-                                  tol_position=ctx.tol_position, tol_angle=ctx.tol_angle,
-                                  size=ctx.size, max_steps=ctx.steps,
-                                  deadline=time.perf_counter() + seconds)
+        return lattice.solve_round(ctx.control_set, ctx.world, ctx.turns, ctx.pushes,
+                                   step=ctx.step, dt=ctx.dt, start=ctx.start, goal=ctx.goal,
+                                   tol_position=ctx.tol_position, tol_angle=ctx.tol_angle,
+                                   size=ctx.size, max_steps=max_steps,
+                                   deadline=time.perf_counter() + seconds, **kw)
+
+    def _search(self, ctx: Context, seconds: float) -> None:
+        sol = self._lattice(ctx, seconds, ctx.steps, resume=self.last)
         self.found = sol if sol.found else None
         self.last = sol
 
@@ -185,7 +198,8 @@ class Lattice(Strategy):
         return self.found is not None
 
     def prepare(self, ctx: Context) -> tuple[str, ...]:
-        if self.found is None:  # the same search again, longer (it is deterministic)
+        self.ctx = ctx
+        if self.found is None:  # the first look's search goes on, longer
             self._search(ctx, LATTICE_SHARE * ctx.limit)
         if self.found is None:
             return (f"lattice: no path ({self.last.status}): SST rounds",)
@@ -194,6 +208,12 @@ class Lattice(Strategy):
     def solve(self, problem, rnd, last_states):
         if rnd == 0 and self.found is not None:
             return self.found
+        if self.found is not None and rnd <= len(LATTICE_ROUNDS):
+            weight, headings, cell = LATTICE_ROUNDS[rnd - 1]
+            return self._lattice(self.ctx, min(problem.time_limit,
+                                               LATTICE_SHARE * self.ctx.limit),
+                                 problem.max_propagations, weight=weight, headings=headings,
+                                 cell=cell)
         return oa.solve(problem)
 
 

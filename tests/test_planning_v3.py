@@ -5,6 +5,7 @@ animation outside the timed part."""
 from __future__ import annotations
 
 import math
+import time
 from pathlib import Path
 
 import numpy as np
@@ -19,6 +20,7 @@ from stable_transport.labels import certify as recheck
 from stable_transport.planners import bounds, reachability
 from stable_transport.planners import plan as plan_mod
 from stable_transport.planners.collision import World, assembly_bodies
+from stable_transport.planners.pace import MAX_PACE, Pace
 from stable_transport.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -134,31 +136,62 @@ def test_certificate_once_per_direction_agrees_with_the_full_check():
 
 
 def test_the_reserve_follows_the_machine_s_load(monkeypatch):
-    """The probe re-timed during the run scales the measured part of the reserve by the
-    slowdown since start-up (never below 1), at most every ``RECALIBRATE`` s. A fake clock
-    that the probe's re-check advances stands for the machine."""
-    clock = [100.0]
-    cost = [1e-3]
+    """The end's costs are CPU seconds, stretched by the wall seconds per CPU second of the
+    process lately (the larger of the last two ``RECALIBRATE`` s windows, never below 1): a
+    fake wall clock and CPU clock stand for a machine whose load comes and goes."""
+    wall, cpu = [100.0], [5.0]
 
-    class Probe:
-        def motion_clear(self, pose, twist, duration):
-            clock[0] += cost[0]
-            return True
+    def run(seconds, share):  # the process works for `seconds` of wall time at this share
+        wall[0] += seconds
+        cpu[0] += seconds * share
 
-    monkeypatch.setattr(plan_mod.time, "perf_counter", lambda: clock[0])
-    r = plan_mod.Reserve(certifier=plan_mod.Certifier.__new__(plan_mod.Certifier), check=0.0,
-                         figure=0.2, fixed=0.05, step=1.0,
-                         probe=(Probe(), (0, 0, 0), (1, 0, 0), 1.0, 1e-3))
-    r.certifier.turn_cost = r.certifier.fast_cost = 0.0
-    monkeypatch.setattr(type(r.certifier), "seconds", lambda self, tw, fast=True: 0.0)
+    pace = Pace(plan_mod.RECALIBRATE, clock=lambda: wall[0], cpu=lambda: cpu[0])
+    c = plan_mod.Certifier.__new__(plan_mod.Certifier)
+    c.turn_cost = c.fast_cost = 0.0
+    monkeypatch.setattr(type(c), "seconds", lambda self, tw, fast=True: 0.0)
+    r = plan_mod.Reserve(certifier=c, check=0.0, figure=0.2, fixed=0.05, step=1.0, pace=pace)
     assert r([], 0.0, safety=1.0) == pytest.approx(0.25)
-    cost[0] = 3e-3  # three times slower now
-    assert r([], 0.0, safety=1.0) == pytest.approx(0.25)  # not re-timed yet
-    clock[0] += plan_mod.RECALIBRATE
-    assert r([], 0.0, safety=1.0) == pytest.approx(3 * 0.2 + 0.05)
-    cost[0] = 0.5e-3  # faster than at start-up: the measure stands
-    clock[0] += plan_mod.RECALIBRATE
+    run(0.2, 1 / 3)  # a third of a core now, for less than a window: not measured yet
     assert r([], 0.0, safety=1.0) == pytest.approx(0.25)
+    run(0.4, 1 / 3)
+    assert r([], 0.0, safety=1.0) == pytest.approx(3 * 0.25)
+    run(0.6, 1.0)  # quiet again: the burst is remembered for one more window
+    assert r([], 0.0, safety=1.0) == pytest.approx(3 * 0.25)
+    run(0.6, 1.0)
+    assert r([], 0.0, safety=1.0) == pytest.approx(0.25)
+    run(0.6, 1.5)  # two threads busy: the measure stands (never below 1)
+    run(0.6, 1.5)
+    assert r([], 0.0, safety=1.0) == pytest.approx(0.25)
+    run(0.6, 0.0)  # no CPU at all in a window: the cap
+    assert r.slowdown() == MAX_PACE
+
+
+def test_the_pace_sees_a_process_that_shares_the_cpu():
+    """A busy child process on the same CPU as this one takes half of this process's share (or
+    more, on a busy machine): the pace measures it."""
+    import os
+    import subprocess
+    import sys
+
+    if not hasattr(os, "sched_setaffinity"):
+        pytest.skip("needs CPU affinity (Linux)")
+    cpu = sorted(os.sched_getaffinity(0))[0]
+    mine = os.sched_getaffinity(0)
+    os.sched_setaffinity(0, {cpu})
+    child = subprocess.Popen([sys.executable, "-c", f"import os\nos.sched_setaffinity(0, {{{cpu}}})"
+                              "\nwhile True: pass"])
+    try:
+        pace = Pace(0.3)
+        busy_until = time.perf_counter() + 1.0
+        x = 0
+        while time.perf_counter() < busy_until:
+            x += 1
+        got = pace()
+    finally:
+        child.kill()
+        child.wait()
+        os.sched_setaffinity(0, mine)
+    assert got > 1.5
 
 
 def test_the_reserve_follows_what_is_left_to_check():
