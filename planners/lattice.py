@@ -414,127 +414,92 @@ def search(world, prims, turns, pushes, poly, basis, ell: float, reverse: bool, 
     ``step``: the propagation step (s), ``dt`` the time grid; ``max_steps``: a budget of
     propagation steps (each move check counts ``steps``); ``deadline``: ``perf_counter`` time;
     ``window``: ``(lo, hi)``, the unwrapped heading is kept in ``[lo, hi)`` (``hi - lo < 2 pi``:
-    no full turn), else headings wrap round. :class:`Search` with one :meth:`Search.run`."""
-    return Search(world, prims, turns, pushes, poly, basis, ell, reverse, v, om, step=step,
-                  dt=dt, start=start, goal=goal, tol_position=tol_position,
-                  tol_angle=tol_angle, size=size, weight=weight, cell=cell,
-                  headings=headings, steps=steps, field=field,
-                  window=window).run(deadline, max_steps)
+    no full turn), else headings wrap round.
+    """
+    t0 = time.perf_counter()
+    prims = np.array(prims, float, order="C").reshape(-1, 3)
+    start, goal = np.array(start, float), np.array(goal, float)
+    T = steps * step
+    if field is None:
+        field = disc_field(world.bodies, world.grown, world.inner, goal, size)
 
-
-class Search:
-    """One hybrid-A* search (:func:`search`'s arguments) that the clock can pause:
-    :meth:`run` returns status 'time' at the deadline with the open and closed sets kept,
-    and a later :meth:`run` goes on from there (the kernel's state is all in these arrays, so
-    the path found is the same however the search is cut into runs)."""
-
-    def __init__(self, world, prims, turns, pushes, poly, basis, ell: float, reverse: bool,
-                 v: float, om: float, *, step: float, dt: float, start, goal,
-                 tol_position: float, tol_angle: float, size: float, weight: float = WEIGHT,
-                 cell: float = CELL, headings: int = HEADINGS, steps: int = STEPS,
-                 field: DiscField | None = None, window: tuple | None = None):
-        self.t0 = time.perf_counter()
-        self.first = None
-        self.done: LatticeResult | None = None
-        self.chunk = 64
-        prims = np.array(prims, float, order="C").reshape(-1, 3)
-        start, goal = np.array(start, float), np.array(goal, float)
-        self.prims, self.steps = prims, steps
-        self.T = T = steps * step
-        if field is None:
-            field = disc_field(world.bodies, world.grown, world.inner, goal, size)
-        self.field = field
-        self.counters = counters = np.zeros(8, np.int64)
-        if not math.isfinite(field.at(start)):
-            self.done = self._result("unreachable")
-            return
-        lo, hi = world.inner
-        h = cell * size
-        nx, ny = int(math.ceil((hi[0] - lo[0]) / h)), int(math.ceil((hi[1] - lo[1]) / h))
-        nk = int(headings)
-        wlo, whi, gw = 0.0, 0.0, math.nan
-        if window is not None:
-            wlo, whi = float(window[0]), float(window[1])
-            nk = max(1, int(math.ceil(headings * (whi - wlo) / (2 * math.pi) - 1e-9)))
-            gw = min(whi, max(wlo, wlo + (goal[2] - wlo) % (2 * math.pi)))
-        ncell = nk * nx * ny
-        cap = int(min(MAX_NODES, max(1024, ncell)))
-        node_pose = np.empty((cap, 3))
-        node_g = np.empty(cap)
-        node_parent = np.empty(cap, np.int64)
-        node_prim = np.empty(cap, np.int32)
-        cell_best = np.full(ncell, np.inf)
-        cell_closed = np.zeros(ncell, np.uint8)
-        hf, hs, hi_ = np.empty(cap), np.empty(cap, np.int64), np.empty(cap, np.int64)
-        node_pose[0] = start
-        node_g[0], node_parent[0], node_prim[0] = 0.0, -1, -1
-        lat = np.array([lo[0], lo[1], h, nx, ny, nk, weight, CONNECT_RADIUS * size, wlo, whi,
-                        gw], float)
-        fgeo = np.array([field.lo[0], field.lo[1], field.h, field.centre[0], field.centre[1]])
-        tols = np.array([tol_position, tol_angle], float)
-        scale = 1.0 + 2.0 * float(max(np.max(np.abs(goal[:2])), np.max(np.abs(hi))))
-        steer_args = np.array([ell, v, om, CONNECT_CHECKS, 1e-6 * scale], float)
-        hstart = _heuristic(start[0], start[1], start[2], field.dist, *fgeo, goal, v, om, gw)
-        cs0 = _cell(start[0], start[1], start[2], lo[0], lo[1], h, nx, ny, nk, wlo, whi)
-        if cs0 < 0:
-            self.done = self._result("unreachable")
-            return
-        cell_best[cs0] = 0.0
-        counters[1] = _heap_push(hf, hs, hi_, 0, weight * hstart, 0, 0)
-        counters[0], counters[2] = 1, 1
-        self.word = np.zeros((3, 4))
-        turns = np.array(turns, float, order="C").reshape(-1, 3)
-        pushes = np.array(pushes, float, order="C").reshape(-1, 3)
-        poly = np.array(poly, float, order="C")
-        basis = np.array(basis, float, order="C")
-        self.nodes = (node_pose, node_parent, node_prim)
-        self.args = (world.packed, 2 * world.buffer, prims, float(T), lat, field.dist, fgeo,
-                     goal, tols, steer_args, turns, pushes, poly, basis, bool(reverse),
-                     float(dt), node_pose, node_g, node_parent, node_prim, cell_best,
-                     cell_closed, hf, hs, hi_, counters)
-
-    def _result(self, status, wps=None, links=None) -> LatticeResult:
-        c = self.counters
-        now = time.perf_counter() - self.t0
+    def result(status, wps=None, links=None, counters=None):
+        c = counters if counters is not None else np.zeros(8, np.int64)
         return LatticeResult(wps=wps, links=links, status=status, expansions=int(c[3]),
                              nodes=int(c[0]), checks=int(c[4]), steer_tries=int(c[5]),
-                             seconds=now, first_solution_time=now if wps else None)
+                             seconds=time.perf_counter() - t0,
+                             first_solution_time=(time.perf_counter() - t0) if wps else None)
 
-    def run(self, deadline: float | None = None, max_steps: int | None = None
-            ) -> LatticeResult:
-        """Search until a path, the end of the lattice, ``deadline`` (status 'time': call
-        again to go on) or ``max_steps`` propagation steps in all runs (status 'budget')."""
-        if self.done is not None:
-            return self.done
-        steps, counters = self.steps, self.counters
-        while True:
-            if deadline is not None and time.perf_counter() >= deadline:
-                return self._result("time")
-            n = self.chunk
-            if max_steps is not None:
-                # an expansion checks at most every primitive: start none that could overrun
-                n = min(n, (max_steps - int(counters[4]) * steps) // (steps * len(self.prims)))
-                if n <= 0:
-                    return self._result("budget")
-            t_c = time.perf_counter()
-            status = _search(*self.args, n, self.word)
-            el = time.perf_counter() - t_c
-            if deadline is None or el <= 0:
-                self.chunk = min(self.chunk * 2, 1 << 16)
-            else:  # chunks of about CHUNK_SECONDS, never past the deadline by much
-                self.chunk = int(max(8, min(self.chunk * 4, self.chunk * CHUNK_SECONDS / el)))
-            if status == _FOUND:
-                break
-            if status == _EMPTY:
-                self.done = self._result("exhausted")
-                return self.done
-            if status == _FULL:
-                self.done = self._result("memory")
-                return self.done
-        wps, links = _trace(*self.nodes, self.prims, self.T, int(counters[6]),
-                            self.word[: int(counters[7])])
-        self.done = self._result("found", wps, links)
-        return self.done
+    if not math.isfinite(field.at(start)):
+        return result("unreachable")
+    lo, hi = world.inner
+    h = cell * size
+    nx, ny = int(math.ceil((hi[0] - lo[0]) / h)), int(math.ceil((hi[1] - lo[1]) / h))
+    nk = int(headings)
+    wlo, whi, gw = 0.0, 0.0, math.nan
+    if window is not None:
+        wlo, whi = float(window[0]), float(window[1])
+        nk = max(1, int(math.ceil(headings * (whi - wlo) / (2 * math.pi) - 1e-9)))
+        gw = min(whi, max(wlo, wlo + (goal[2] - wlo) % (2 * math.pi)))
+    ncell = nk * nx * ny
+    cap = int(min(MAX_NODES, max(1024, ncell)))
+    node_pose = np.empty((cap, 3))
+    node_g = np.empty(cap)
+    node_parent = np.empty(cap, np.int64)
+    node_prim = np.empty(cap, np.int32)
+    cell_best = np.full(ncell, np.inf)
+    cell_closed = np.zeros(ncell, np.uint8)
+    hf, hs, hi_ = np.empty(cap), np.empty(cap, np.int64), np.empty(cap, np.int64)
+    node_pose[0] = start
+    node_g[0], node_parent[0], node_prim[0] = 0.0, -1, -1
+    lat = np.array([lo[0], lo[1], h, nx, ny, nk, weight, CONNECT_RADIUS * size, wlo, whi, gw],
+                   float)
+    fgeo = np.array([field.lo[0], field.lo[1], field.h, field.centre[0], field.centre[1]])
+    tols = np.array([tol_position, tol_angle], float)
+    scale = 1.0 + 2.0 * float(max(np.max(np.abs(goal[:2])), np.max(np.abs(hi))))
+    steer_args = np.array([ell, v, om, CONNECT_CHECKS, 1e-6 * scale], float)
+    counters = np.zeros(8, np.int64)
+    hstart = _heuristic(start[0], start[1], start[2], field.dist, *fgeo, goal, v, om, gw)
+    cs0 = _cell(start[0], start[1], start[2], lo[0], lo[1], h, nx, ny, nk, wlo, whi)
+    if cs0 < 0:
+        return result("unreachable")
+    cell_best[cs0] = 0.0
+    counters[1] = _heap_push(hf, hs, hi_, 0, weight * hstart, 0, 0)
+    counters[0], counters[2] = 1, 1
+    word = np.zeros((3, 4))
+    turns = np.array(turns, float, order="C").reshape(-1, 3)
+    pushes = np.array(pushes, float, order="C").reshape(-1, 3)
+    poly = np.array(poly, float, order="C")
+    basis = np.array(basis, float, order="C")
+    args = (world.packed, 2 * world.buffer, prims, float(T), lat, field.dist, fgeo, goal,
+            tols, steer_args, turns, pushes, poly, basis, bool(reverse), float(dt), node_pose,
+            node_g, node_parent, node_prim, cell_best, cell_closed, hf, hs, hi_, counters)
+    chunk = 64
+    while True:
+        if deadline is not None and time.perf_counter() >= deadline:
+            return result("time", counters=counters)
+        n = chunk
+        if max_steps is not None:
+            # an expansion checks at most every primitive: start none that could overrun
+            n = min(chunk, (max_steps - int(counters[4]) * steps) // (steps * len(prims)))
+            if n <= 0:
+                return result("budget", counters=counters)
+        t_c = time.perf_counter()
+        status = _search(*args, n, word)
+        el = time.perf_counter() - t_c
+        if deadline is None or el <= 0:
+            chunk = min(chunk * 2, 1 << 16)
+        else:  # chunks of about CHUNK_SECONDS, never past the deadline by much
+            chunk = int(max(8, min(chunk * 4, chunk * CHUNK_SECONDS / el)))
+        if status == _FOUND:
+            break
+        if status == _EMPTY:
+            return result("exhausted", counters=counters)
+        if status == _FULL:
+            return result("memory", counters=counters)
+    wps, links = _trace(node_pose, node_parent, node_prim, prims, T, int(counters[6]),
+                        word[: int(counters[7])])
+    return result("found", wps, links, counters)
 
 
 def _trace(node_pose, node_parent, node_prim, prims, T, end, word):
@@ -586,8 +551,6 @@ class RoundSolution:
     result: LatticeResult
     t_start: float = 0.0
     """``perf_counter`` time the search started."""
-    search: Search | None = None
-    """The paused search when the clock stopped it (``solve_round(resume=...)`` goes on)."""
     binding: str = "lattice (hybrid A*, numba)"
     closest: float = math.inf
     segments: tuple = ()
@@ -598,28 +561,23 @@ class RoundSolution:
 def solve_round(cs, world, turns, pushes, *, step: float, dt: float, start, goal,
                 tol_position: float, tol_angle: float, size: float, deadline: float,
                 max_steps: int | None = None, weight: float = WEIGHT, cell: float = CELL,
-                headings: int = HEADINGS, resume: RoundSolution | None = None
-                ) -> RoundSolution:
+                headings: int = HEADINGS) -> RoundSolution:
     """One lattice search for the planner's round loop (``plan --planner lattice``): the moves
     are the search's primitives (``turns`` and ``pushes``, with their reverses when the control
-    set allows them), the steering words those of :class:`Steering` on the same twists.
-    ``resume``: a round the clock stopped (status 'lattice time'), continued where it was
-    (its times count from its start)."""
+    set allows them), the steering words those of :class:`Steering` on the same twists;
+    ``weight``, ``cell`` and ``headings`` as in :func:`search`."""
     from .plan import primitives  # noqa: PLC0415  (the search's family: one definition)
 
+    t_start = time.perf_counter()
     rev = bool(cs.reverse)
     fam = primitives(cs, turns, pushes)
     args = (world, fam, turns, pushes, cs.polygon, cs.basis, float(cs.length_scale), rev,
             float(cs.speed_linear), float(cs.speed_angular))
     kw = dict(step=step, dt=dt, start=start, goal=goal, tol_position=tol_position,
-              tol_angle=tol_angle, size=size, weight=weight, cell=cell, headings=headings)
-    if resume is not None and resume.search is not None:
-        srch, t_start = resume.search, resume.t_start
-    else:
-        t_start = time.perf_counter()
-        srch = Search(*args, **kw,
-                      field=disc_field(world.bodies, world.grown, world.inner, goal, size))
-    r = srch.run(deadline, max_steps)
+              tol_angle=tol_angle, size=size, deadline=deadline, weight=weight, cell=cell,
+              headings=headings)
+    field = disc_field(world.bodies, world.grown, world.inner, goal, size)
+    r = search(*args, **kw, max_steps=max_steps, field=field)
     first = r.first_solution_time
     work = r.checks
     if r.found and heading_range(start, r.links) >= 2 * math.pi - LOOP_SLACK:
@@ -629,8 +587,7 @@ def solve_round(cs, world, turns, pushes, *, step: float, dt: float, start, goal
             left = None if max_steps is None else max_steps - work * STEPS
             if (left is not None and left <= 0) or time.perf_counter() >= deadline:
                 break
-            rw = search(*args, **kw, deadline=deadline, max_steps=left, field=srch.field,
-                        window=win)
+            rw = search(*args, **kw, max_steps=left, field=field, window=win)
             work += rw.checks
             if rw.found and (best is None or _cost(rw.links) < _cost(best.links) - 1e-9):
                 best = rw
@@ -644,7 +601,7 @@ def solve_round(cs, world, turns, pushes, *, step: float, dt: float, start, goal
                          stopped_by=stopped, propagations=r.checks * STEPS,
                          first_solution_time=first, graph_states=r.nodes,
                          graph_motions=max(0, r.nodes - 1), wps=r.wps, links=r.links, result=r,
-                         t_start=t_start, search=srch if r.status == "time" else None)
+                         t_start=t_start)
 
 
 def _cost(links) -> float:

@@ -31,7 +31,12 @@ class Pace:
     def __init__(self, window: float = 0.5, clock: Callable[[], float] = time.perf_counter,
                  cpu: Callable[[], float] = time.process_time):
         self.window, self.clock, self.cpu = float(window), clock, cpu
-        self._mark = (clock(), cpu())
+        self.restart()
+
+    def restart(self) -> None:
+        """Forget what was measured (a run's timed part measures only itself: start-up reads
+        files, and its waits are no load)."""
+        self._mark = (self.clock(), self.cpu())
         self._ratios = [1.0, 1.0]
 
     def __call__(self) -> float:

@@ -65,7 +65,6 @@ from .collision import World, assembly_bodies
 from .kinematics import se2_exp, wrap_angle
 from .pace import Pace
 from .reachability import no_plan
-from .reachability import warm_up as reach_warm_up
 from .strategies import STRATEGIES, Context, Strategy, planner_of
 from .strategies import make as make_strategy
 
@@ -411,7 +410,6 @@ def _world_stage(scenario, cs, limit: float, *, files: bool, warm_up=None) -> Wo
     spec = scenario.planning
     t_up = time.perf_counter()
     fastgeom.warm_up()
-    reach_warm_up()
     if warm_up is not None:
         warm_up()
     notes = ("first run on this machine: the planning kernels were compiled (numba) and "
@@ -487,6 +485,7 @@ class _Run:
         self.v, self.om = self.spec.speed_linear, self.spec.speed_angular
         self.t_begin = time.perf_counter()  # the time limit counts from here
         self.deadline = self.t_begin + self.limit
+        stage.reserve.pace.restart()  # the load of the timed part, not of the start-up
         m = max(1, math.ceil(self.step / MAX_DT - 1e-9))
         self.dt = self.step / m  # CSV time step: every control switch falls on a row
         self.start = np.asarray(self.spec.start, float)

@@ -448,12 +448,3 @@ def lead(bodies, obstacles, workspace, start, goal, tol_position: float, tol_ang
     kk, ii, jj = np.nonzero(free)
     chain = np.array(chain[::-1])
     return np.column_stack([xs[ii[chain]], ys[jj[chain]], thetas[kk[chain]]])
-
-
-def warm_up() -> None:
-    """The first proof search in a process pays for library set-up (shapely's and scipy's
-    first calls): one tiny search at start-up, outside the time limit."""
-    body = [np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 1.0], [0.0, 1.0]])]
-    wall = (np.array([[4.0, -1.0], [5.0, -1.0], [5.0, 11.0], [4.0, 11.0]]),)
-    search(body, wall, np.array([[-1.0, -1.0], [10.0, 10.0]]), (0.0, 0.0, 0.0),
-           (8.0, 5.0, 0.0), 0.5, 0.2, headings=8, cell=0.5)

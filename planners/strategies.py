@@ -17,12 +17,12 @@ same for every strategy (:mod:`.plan`).
   which round 0 returns as it is; the next rounds search lattices of other resolutions and
   weights (``LATTICE_ROUNDS``), later rounds are SST. It looks first, before the no-plan
   proof (:meth:`Strategy.early`, a short share of the limit): a path found then makes the
-  proof moot, and a goal with no plan is still refused within about a second; a first look
-  that found nothing goes on from where it paused.
+  proof moot, and a goal with no plan is still refused within about a second.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass
 
@@ -34,18 +34,19 @@ LEAD_SHARE, LEAD_MAX = 0.1, 1.5
 """The lead's grid search stops after this share of the limit, at most this many seconds."""
 LEAD_MARGIN = 0.5
 """The lead keeps this many lead cells of extra clearance (it is retried without)."""
-LATTICE_EARLY, LATTICE_EARLY_MAX = 0.04, 0.4
-"""The lattice's first look pauses after this share of the limit, at most this many seconds
-(the no-plan proof runs in the pause)."""
+LATTICE_EARLY, LATTICE_EARLY_MAX = 0.05, 0.5
+"""The lattice's first look stops after this share of the limit, at most this many seconds."""
 LATTICE_SHARE = 0.3
-"""The lattice search (when the first look found nothing) goes on for this share of the
+"""The lattice search (when the first look found nothing) stops after this share of the
 limit; SST rounds follow. Each of the later lattice rounds stops after this share too."""
-LATTICE_ROUNDS = ((1.0, 48, 0.25), (1.2, 72, 0.125), (1.0, 72, 0.125), (1.0, 64, 0.2),
-                  (1.0, 96, 1 / 6))
+LATTICE_ROUNDS = ((1.0, 48, 0.25), (1.2, 72, 0.125), (1.0, 72, 0.125), (1.0, 96, 1 / 6),
+                  (1.0, 64, 0.2), (1.0, 36, 1 / 3))
 """Rounds 1, 2, ... after the first path: lattice searches of other weights, heading bins and
 cells (``(weight, headings, cell in assembly sizes)``): each lattice's best path is another
-start for the shortening (seeds 1-2 on the nine public maps: the median ratio improved by up
-to 3 %, never worsened). SST rounds follow them."""
+start for the shortening (seeds 1-2 on the nine public maps: the ratio improved by up to 3 %,
+never worsened). SST rounds follow them. Under a step budget a round is stopped only by the
+budget or by the end of the limit (which the run then reports), so the path stays the same on
+any machine."""
 
 
 @dataclass(frozen=True)
@@ -171,7 +172,7 @@ class Lattice(Strategy):
     name, planner = "lattice", "sst"
 
     def __init__(self):
-        self.found = self.last = None
+        self.found = None
 
     def warm_up(self) -> None:
         from . import lattice  # noqa: PLC0415
@@ -189,7 +190,7 @@ class Lattice(Strategy):
                                    deadline=time.perf_counter() + seconds, **kw)
 
     def _search(self, ctx: Context, seconds: float) -> None:
-        sol = self._lattice(ctx, seconds, ctx.steps, resume=self.last)
+        sol = self._lattice(ctx, seconds, ctx.steps)
         self.found = sol if sol.found else None
         self.last = sol
 
@@ -199,7 +200,7 @@ class Lattice(Strategy):
 
     def prepare(self, ctx: Context) -> tuple[str, ...]:
         self.ctx = ctx
-        if self.found is None:  # the first look's search goes on, longer
+        if self.found is None:  # the same search again, longer (it is deterministic)
             self._search(ctx, LATTICE_SHARE * ctx.limit)
         if self.found is None:
             return (f"lattice: no path ({self.last.status}): SST rounds",)
@@ -210,10 +211,14 @@ class Lattice(Strategy):
             return self.found
         if self.found is not None and rnd <= len(LATTICE_ROUNDS):
             weight, headings, cell = LATTICE_ROUNDS[rnd - 1]
-            return self._lattice(self.ctx, min(problem.time_limit,
-                                               LATTICE_SHARE * self.ctx.limit),
-                                 problem.max_propagations, weight=weight, headings=headings,
-                                 cell=cell)
+            budget = problem.max_propagations
+            seconds = problem.time_limit if budget is not None else min(
+                problem.time_limit, LATTICE_SHARE * self.ctx.limit)
+            sol = self._lattice(self.ctx, seconds, budget, weight=weight, headings=headings,
+                                cell=cell)
+            if budget is not None and sol.stopped_by == "lattice time":
+                sol = dataclasses.replace(sol, stopped_by="time")  # the limit's end
+            return sol
         return oa.solve(problem)
 
 

@@ -174,30 +174,6 @@ def test_the_step_budget_is_never_exceeded(uturn):
     assert 0 < r.checks * lattice.STEPS <= budget
 
 
-def test_a_search_paused_by_its_budget_goes_on_to_the_same_path(uturn):
-    """``Search.run`` stopped part-way (a budget here, the clock in a run) keeps its open and
-    closed sets: the runs after it end with the path of one uninterrupted search."""
-    spec = uturn.planning
-    cs, world, turns, pushes, size, step, dt = _setup(uturn)
-    full, _, _ = _search(uturn)
-    srch = lattice.Search(world, np.vstack([turns, pushes]), turns, pushes, cs.polygon,
-                          cs.basis, cs.length_scale, False, spec.speed_linear,
-                          spec.speed_angular, step=step, dt=dt, start=spec.start,
-                          goal=spec.goal, tol_position=spec.goal_tolerance_position,
-                          tol_angle=spec.goal_tolerance_angle, size=size)
-    per = max(1, full.checks * lattice.STEPS // 5)
-    statuses = []
-    for k in range(1, 12):
-        r = srch.run(max_steps=k * per)
-        statuses.append(r.status)
-        if r.status != "budget":
-            break
-    assert statuses.count("budget") >= 3 and statuses[-1] == "found"
-    assert r.expansions == full.expansions and r.links == full.links
-    for p, q in zip(r.wps, full.wps, strict=True):
-        assert np.array_equal(p, q)
-
-
 def test_walled_in_gives_up_at_once(walled):
     """The disc's field does not reach the start from the goal: no search at all."""
     r, _, _ = _search(walled)
