@@ -77,6 +77,8 @@ WINDOWS = 0
 """Heading windows tried when the first path holds a full turn (:func:`windows`; 8 gives
 loop-free paths on the bug trap, but 16 % longer than the looped one, and shortening turns them
 back into a looped path of the looped one's duration: off)."""
+AVOID_WINDOWS = 8
+"""Heading windows tried when the path must not make a full turn (``planning.loops: avoid``)."""
 LOOP_SLACK = math.radians(1)
 """A path whose unwrapped heading spans a full turn less this holds a loop
 (:func:`stable_transport.planners.plan.count_loops`'s allowance)."""
@@ -561,11 +563,13 @@ class RoundSolution:
 def solve_round(cs, world, turns, pushes, *, step: float, dt: float, start, goal,
                 tol_position: float, tol_angle: float, size: float, deadline: float,
                 max_steps: int | None = None, weight: float = WEIGHT, cell: float = CELL,
-                headings: int = HEADINGS) -> RoundSolution:
+                headings: int = HEADINGS, avoid_loops: bool = False) -> RoundSolution:
     """One lattice search for the planner's round loop (``plan --planner lattice``): the moves
     are the search's primitives (``turns`` and ``pushes``, with their reverses when the control
     set allows them), the steering words those of :class:`Steering` on the same twists;
-    ``weight``, ``cell`` and ``headings`` as in :func:`search`."""
+    ``weight``, ``cell`` and ``headings`` as in :func:`search`. A path with a full turn is
+    searched again in heading windows: ``WINDOWS`` of them, ``AVOID_WINDOWS`` with
+    ``avoid_loops`` (``planning.loops: avoid``)."""
     from .plan import primitives  # noqa: PLC0415  (the search's family: one definition)
 
     t_start = time.perf_counter()
@@ -583,7 +587,8 @@ def solve_round(cs, world, turns, pushes, *, step: float, dt: float, start, goal
     if r.found and heading_range(start, r.links) >= 2 * math.pi - LOOP_SLACK:
         # a full turn: search again with the heading held in windows narrower than a turn
         best = None
-        for win in windows(float(start[2]), float(goal[2])):
+        for win in windows(float(start[2]), float(goal[2]),
+                           AVOID_WINDOWS if avoid_loops else None):
             left = None if max_steps is None else max_steps - work * STEPS
             if (left is not None and left <= 0) or time.perf_counter() >= deadline:
                 break

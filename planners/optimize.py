@@ -21,6 +21,8 @@ built, and every twist comes from the certified control set, so the shortened pa
 certificate (re-checked by :func:`stable_transport.planners.plan.certify` and the final collision
 re-check).
 Loops vanish: a full turn is never faster than the shortcut around it when that is free.
+With ``max_turn`` a move after which the path's heading spans ``max_turn`` or more is undone
+(``planning.loops: avoid``: no full turn even where one would be faster).
 The work is counted in moves: ``stop(moves)`` is asked before each move, so a move budget gives
 the same path on any machine (the random moves come from ``numpy.random.default_rng(seed)``).
 """
@@ -73,8 +75,10 @@ class Path:
 
 def shorten(path: Path, steering, *, goal, tol_position: float, tol_angle: float,
             size: float, rng: np.random.Generator, stop: Callable[[int], bool],
-            pose_free: Callable, on_improve: Callable | None = None) -> tuple[Path, int]:
-    """Shorten ``path`` in place until ``stop(moves)``; returns it and the number of moves."""
+            pose_free: Callable, on_improve: Callable | None = None,
+            max_turn: float | None = None) -> tuple[Path, int]:
+    """Shorten ``path`` in place until ``stop(moves)``; returns it and the number of moves.
+    ``max_turn``: undo every move after which :func:`heading_range` is at least this."""
     goal = np.asarray(goal, float)
     names = list(MOVE_WEIGHTS)
     probs = np.array([MOVE_WEIGHTS[k] for k in names])
@@ -86,6 +90,8 @@ def shorten(path: Path, steering, *, goal, tol_position: float, tol_angle: float
         n = len(path.links)
         kind = names[int(rng.choice(len(names), p=probs))]
         before = path.duration
+        if max_turn is not None:
+            kept = (path.w[:], path.links[:], path.cost[:])
         if kind == "shortcut" and n >= 2:
             i = int(rng.integers(0, n - 1))
             j = int(rng.integers(i + 2, n + 1))
@@ -133,6 +139,8 @@ def shorten(path: Path, steering, *, goal, tol_position: float, tol_angle: float
             path.w.insert(k + 1, mid)
             path.links[k:k + 1] = [lk[:m], lk[m:]]
             path.cost[k:k + 1] = [link_time(lk[:m]), link_time(lk[m:])]
+        if max_turn is not None and heading_range(path) >= max_turn:
+            path.w[:], path.links[:], path.cost[:] = kept
         if on_improve is not None and path.duration < before - 1e-12:
             on_improve(path.duration)
     return path, moves
@@ -147,6 +155,28 @@ def _unwrapped_headings(path: Path) -> np.ndarray:
     return np.array(th)
 
 
+def _link_ranges(path: Path) -> list:
+    """``(lowest, highest)`` unwrapped heading within each link (a link may turn a full turn;
+    the heading is linear in time along each twist, so its extremes lie at the joints)."""
+    th = _unwrapped_headings(path)
+    out = []
+    for i, lk in enumerate(path.links):
+        a = float(th[i])
+        vals = [a]
+        for tw, t in lk:
+            a += float(tw[2]) * t
+            vals.append(a)
+        out.append((min(vals), max(vals)))
+    return out
+
+
+def heading_range(path: Path) -> float:
+    """The range of the frame's unwrapped heading along the whole path (radians): a full turn
+    when it reaches ``2 pi``."""
+    r = _link_ranges(path)
+    return max(hi for _, hi in r) - min(lo for lo, _ in r) if r else 0.0
+
+
 def cut_loops(path: Path, steering, *, max_checks: int = 400,
               stop: Callable[[], bool] | None = None) -> int:
     """Remove full turns the path does not need (issue 22): for waypoints ``i < j`` between
@@ -158,15 +188,7 @@ def cut_loops(path: Path, steering, *, max_checks: int = 400,
     checks = 0
     while checks < max_checks:
         n = len(path.links)
-        th = _unwrapped_headings(path)
-        lo_hi = []
-        for i in range(n):  # heading range within each link (a link may turn a full turn)
-            a = float(th[i])
-            vals = [a]
-            for tw, t in path.links[i]:
-                a += float(tw[2]) * t
-                vals.append(a)
-            lo_hi.append((min(vals), max(vals)))
+        lo_hi = _link_ranges(path)
         pairs = []
         for i in range(n):
             lo, hi = lo_hi[i]

@@ -57,12 +57,14 @@ from stable_transport.errors import (
 )
 from stable_transport.jsonout import dumps, number
 from stable_transport.outputs import output_set, prepare_output_dir
+from stable_transport.scenario import LOOPS
 from stable_transport.trajectory import Trajectory, pose_error
 
 from . import fastgeom
 from .bounds import LowerBound, bound_geometry, gate_bound, lower_bound
 from .collision import World, assembly_bodies
 from .kinematics import se2_exp, wrap_angle
+from .optimize import heading_range
 from .pace import Pace
 from .reachability import no_plan
 from .strategies import STRATEGIES, Context, Strategy, planner_of
@@ -86,6 +88,8 @@ CONTROL_ATTEMPTS = 1
 """Random controls tried per directed extension (OMPL's SimpleDirectedControlSampler k)."""
 GOAL_BIAS = 0.2
 """RRT's and SST's goal bias (OMPL's default 0.05 is slow with these long control steps)."""
+FULL_TURN = 2 * math.pi - math.radians(1)
+"""A heading range this large is a full turn (:func:`count_loops`' 1 degree allowance)."""
 CONTROLS = "primitives"
 """The search's controls: ``"primitives"`` (the steering's certified twists, a finite set:
 :func:`_primitive_map`) or ``"cone"`` (any twist of the certified cone, :func:`_control_map`;
@@ -238,7 +242,7 @@ def _size(bodies) -> float:
 def plan(scenario, *, planner: str | None = None, time_limit: float | None = None,
          seed: int | None = None, steps: int | None = None, out_dir=None,
          progress=None, shortening: bool = True, animate: bool = False,
-         controls: str = CONTROLS) -> PlanResult:
+         controls: str = CONTROLS, loops: str | None = None) -> PlanResult:
     """Plan the scenario's ``planning:`` query; write ``trajectory.csv`` and ``path.png``.
 
     ``steps`` is a deterministic work budget in propagation steps (module docstring; default
@@ -248,13 +252,15 @@ def plan(scenario, *, planner: str | None = None, time_limit: float | None = Non
     behaviour before issue 8, kept for benchmarks). Raises ScenarioError for unusable
     input and PlanningFailed when no certified path is found (then the run's output set is
     empty: an older run's files are removed from ``out_dir``, so they cannot pass for this
-    run's answer). ``controls`` picks the search's controls (``CONTROLS``).
+    run's answer). ``controls`` picks the search's controls (``CONTROLS``); ``loops``
+    (``allow`` / ``avoid``, default ``planning.loops``) whether the path may make a full turn.
     """
     clock: dict = {}
     try:
         return _plan(scenario, planner=planner, time_limit=time_limit, seed=seed, steps=steps,
                      animate=animate and out_dir is not None, controls=controls,
-                     out_dir=out_dir, progress=progress, shortening=shortening, clock=clock)
+                     out_dir=out_dir, progress=progress, shortening=shortening, clock=clock,
+                     loops=loops)
     except PlanningFailed as err:
         if "t_begin" in clock:  # the timed part of a run that found nothing (s)
             err.planning_time = time.perf_counter() - clock["t_begin"]
@@ -335,7 +341,8 @@ def count_loops(trajectory: Trajectory) -> int:
     th = np.concatenate([[trajectory.start[2]],
                          trajectory.start[2] + np.cumsum(trajectory.twists[:, 2]
                                                          * trajectory.durations)])
-    return int(math.floor((float(th.max() - th.min()) + math.radians(1)) / (2 * math.pi)))
+    return int(math.floor((float(th.max() - th.min()) + 2 * math.pi - FULL_TURN)
+                          / (2 * math.pi)))
 
 
 @dataclass(frozen=True)
@@ -349,9 +356,10 @@ class Settings:
     limit: float
     seed: int | None
     steps: int | None
+    loops: str = "allow"
 
 
-def _settings(scenario, planner, time_limit, seed, steps, planners) -> Settings:
+def _settings(scenario, planner, time_limit, seed, steps, planners, loops=None) -> Settings:
     file = str(scenario.path) if getattr(scenario, "path", None) else None
     spec = scenario.planning
     if spec is None:
@@ -372,7 +380,11 @@ def _settings(scenario, planner, time_limit, seed, steps, planners) -> Settings:
             raise ScenarioError(f"steps must be a whole number >= 1, got {steps!r}", file=file,
                                 key="planning.steps")
         steps = int(steps)
-    return Settings(file, spec, name, limit, seed, steps)
+    loops = str(loops or getattr(spec, "loops", "allow")).lower()
+    if loops not in LOOPS:
+        raise ScenarioError(f"loops must be one of {', '.join(LOOPS)}, got {loops!r}",
+                            file=file, key="planning.loops")
+    return Settings(file, spec, name, limit, seed, steps, loops)
 
 
 def _control_set_stage(scenario) -> tuple[csm.ControlSet, float]:
@@ -427,14 +439,15 @@ def _world_stage(scenario, cs, limit: float, *, files: bool, warm_up=None) -> Wo
 
 
 def _plan(scenario, *, planner, time_limit, seed, steps, out_dir, progress, animate,
-          shortening=True, controls=CONTROLS, clock=None) -> PlanResult:
+          shortening=True, controls=CONTROLS, clock=None, loops=None) -> PlanResult:
     """The stages in order: settings, control set, world (start-up), then within the limit
     the strategy's first look, the bound, the no-plan proof, the search rounds and shortening
     (or the straight push), the certificate and the files (:class:`_Run`)."""
     from . import ompl_adapter as oa  # noqa: PLC0415  (OMPL only when planning)
 
     cpu0 = time.process_time()
-    cfg = _settings(scenario, planner, time_limit, seed, steps, (*oa.PLANNERS, *STRATEGIES))
+    cfg = _settings(scenario, planner, time_limit, seed, steps, (*oa.PLANNERS, *STRATEGIES),
+                    loops)
     out = prepare_output_dir(out_dir) if out_dir is not None else None  # fail early
     files = {"csv": out / "trajectory.csv", "png": out / "path.png"} if out else {}
     cs, cs_time = _control_set_stage(scenario)
@@ -496,6 +509,7 @@ class _Run:
         self.unit = (units.get("length", "") if isinstance(units, dict) else "") or ""
         self.best = [math.inf, self.t_begin, [], []]  # best duration, origin, curve, samples
         self.work = [0]  # steps used: propagation steps + MOVE_STEPS per shortening move
+        self.max_turn = FULL_TURN if cfg.loops == "avoid" else None  # planning.loops
         self.stages: list = []  # (stage, seconds) of the timed part
         self._last = self.t_begin
         self.common = dict(control_set=cs, seed=cfg.seed, time_limit=cfg.limit, files=files,
@@ -612,7 +626,7 @@ class _Run:
             tol_angle=self.tol_a, speed_linear=self.v, speed_angular=self.om,
             directions=np.arctan2(fam[:, 1], fam[:, 0]), limit=self.limit, world=world,
             control_set=cs, turns=self.turns, pushes=self.pushes, step=self.step, dt=self.dt,
-            steps=self.steps)
+            steps=self.steps, avoid_loops=self.max_turn is not None)
         if type(strategy).early is Strategy.early:
             return False
         found = strategy.early(self.ctx)
@@ -666,7 +680,7 @@ class _Run:
         new, moves = shorten(path, self.steering, goal=self.goal, tol_position=self.tol_p,
                              tol_angle=self.tol_a, size=self.size,
                              rng=np.random.default_rng([self.seed, key]), stop=stop,
-                             pose_free=self.world.pose_free)
+                             pose_free=self.world.pose_free, max_turn=self.max_turn)
         return new, moves, stop
 
     def _cut_loops(self, path) -> bool:
@@ -721,6 +735,7 @@ class _Run:
         best_path, last_states, first, stopped = None, None, None, "converged"
         tot_props, search_time, search_cpu, moves_total, rounds = 0, 0.0, 0.0, 0, 0
         search_duration = math.nan
+        looped = math.inf  # the fastest path found with a full turn (planning.loops: avoid)
         graph = [None, None]
         sol = None
         for rnd in range(MAX_ROUNDS):
@@ -794,12 +809,23 @@ class _Run:
             if self._cut_loops(path) and stop.why == "converged":
                 stop.why = "time"  # the clock shaped this path: it may differ elsewhere
             moves_total += moves
-            if best_path is None or path.duration < best_path.duration - 1e-12:
+            if self.max_turn is not None and heading_range(path) >= self.max_turn:
+                looped = min(looped, path.duration)  # planning.loops: avoid: not a candidate
+            elif best_path is None or path.duration < best_path.duration - 1e-12:
                 best_path = path
-            _improve(self.best, best_path.duration)
+            if best_path is not None:
+                _improve(self.best, best_path.duration)
             if stop.why in ("time", "budget"):
                 stopped = stop.why
                 break
+        if best_path is None and math.isfinite(looped):
+            raise PlanningFailed(
+                f"no path without a full turn found by {self.cfg.name} within "
+                + (f"the step budget ({steps} steps" if steps is not None else
+                   f"the time limit ({limit:g} s")
+                + f"; planning.loops: avoid): the fastest path found lasts {looped:.4g} s and "
+                "turns the assembly a full turn; set planning.loops: allow (or --loops allow), "
+                "or give a longer --time-limit or more --steps", status="loops")
         if best_path is None:
             closest = sol.closest if sol is not None else math.inf
             raise PlanningFailed(
@@ -1385,7 +1411,7 @@ class _Progress:
 
 def run_plan_cli(args) -> int:
     """``stable-transport plan SCENARIO [--out DIR] [--planner] [--time-limit] [--seed]
-    [--steps] [--json]``."""
+    [--steps] [--loops] [--json]``."""
     from stable_transport.scenario import load_scenario  # noqa: PLC0415
 
     want_json = bool(getattr(args, "json", False))
@@ -1400,7 +1426,8 @@ def run_plan_cli(args) -> int:
                       time_limit=getattr(args, "time_limit", None),
                       seed=getattr(args, "seed", None), steps=getattr(args, "steps", None),
                       out_dir=getattr(args, "out", None), progress=bar,
-                      animate=bool(getattr(args, "animate", False)))
+                      animate=bool(getattr(args, "animate", False)),
+                      loops=getattr(args, "loops", None))
     except StableTransportError as err:
         bar.close()
         status, message = exit_status(err)

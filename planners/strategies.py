@@ -78,6 +78,10 @@ class Context:
     dt: float = 0.0
     steps: int | None = None
     """The propagation step (s), the CSV's time step (s) and the run's step budget."""
+    avoid_loops: bool = False
+    """``planning.loops: avoid``: the path must not make a full turn (the lattice rounds after
+    the first search look for one in heading windows; the first search, under the clock, does
+    not, so a step budget still gives the same path on any machine)."""
 
 
 class Strategy:
@@ -215,7 +219,7 @@ class Lattice(Strategy):
             seconds = problem.time_limit if budget is not None else min(
                 problem.time_limit, LATTICE_SHARE * self.ctx.limit)
             sol = self._lattice(self.ctx, seconds, budget, weight=weight, headings=headings,
-                                cell=cell)
+                                cell=cell, avoid_loops=self.ctx.avoid_loops)
             if budget is not None and sol.stopped_by == "lattice time":
                 sol = dataclasses.replace(sol, stopped_by="time")  # the limit's end
             return sol

@@ -120,7 +120,7 @@ def _add_force_option(p: argparse.ArgumentParser) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from .scenario import PLANNERS
+    from .scenario import LOOPS, PLANNERS
 
     parser = _Parser(
         prog="stable-transport",
@@ -192,6 +192,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", metavar="DIR",
                    help="output directory for trajectory.csv and path.png (and with --animate "
                         "path.gif, path.html; default: no files)")
+    p.add_argument("--loops", type=str.lower, choices=LOOPS,
+                   help="allow: keep a full turn of the assembly that makes the path faster; "
+                        "avoid: plan without any (default: planning.loops, else allow)")
     p.add_argument("--planner", type=str.lower, choices=PLANNERS,
                    help="search strategy or OMPL planner (default: the scenario's "
                         "planning.planner, else lattice)")

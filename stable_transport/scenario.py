@@ -39,7 +39,8 @@ Rules the paper leaves open, decided here:
 * Planning: ``obstacles`` default to none, ``planner`` to ``lattice``, ``time_limit`` to 10 s and
   ``seed`` to 0, ``min_margin`` (the robustness margin every control twist keeps) to 0.25,
   ``require_unique`` (control twists must be unique P pushes, uniqueness.py) to false,
-  ``steps`` (a deterministic work budget in propagation steps) to none;
+  ``steps`` (a deterministic work budget in propagation steps) to none, ``loops`` (``allow``:
+  a full turn that makes the path faster is kept; ``avoid``: no full turn) to ``allow``;
   tolerances, speeds, the margin and the time limit must be positive. The assembly (pusher and
   parts) placed at ``start`` and at ``goal`` must lie inside the workspace and touch no obstacle.
   Angles are typed in degrees and stored in radians.
@@ -87,7 +88,10 @@ _PART = ("name", "polygon", "mass", "mu_support", "cm", "support_radius", "suppo
          "support_area")
 _CONTACT = ("part", "other", "point", "normal", "mu")
 _PLANNING = ("workspace", "obstacles", "start", "goal", "goal_tolerance", "speed", "planner",
-             "time_limit", "seed", "min_margin", "require_unique", "steps")
+             "time_limit", "seed", "min_margin", "require_unique", "steps", "loops")
+LOOPS = ("allow", "avoid")
+"""``planning.loops``: ``allow`` keeps a full turn of the frame that makes the path faster;
+``avoid`` plans without any (a tethered tool, a cable that must not wind up)."""
 DEFAULT_MIN_MARGIN = 0.25
 """Default ``planning.min_margin``: the robustness margin (labels.py) every twist of the
 control set must keep. In MuJoCo, frictional P pushes with margins below ~0.2 crept along
@@ -127,6 +131,7 @@ class PlanningSpec:
     min_margin: float = DEFAULT_MIN_MARGIN  # least margin of every control-set twist
     require_unique: bool = False  # control twists must be unique P pushes (uniqueness.py)
     steps: int | None = None  # deterministic work budget in propagation steps (issue 8)
+    loops: str = "allow"  # one of LOOPS: whether a path may make a full turn (issue 22)
 
 
 @dataclass(frozen=True)
@@ -894,6 +899,10 @@ def _planning(rd: _Reader, value, assembly: Assembly) -> PlanningSpec:
         raise rd.error(f"{key}.steps", f"must be a whole number from 1 to {limits.MAX_STEPS} "
                                        f"(limits.MAX_STEPS), got {_kind(steps)}")
 
+    loops = rd.string(pl["loops"], f"{key}.loops").lower() if "loops" in pl else "allow"
+    if loops not in LOOPS:
+        raise rd.error(f"{key}.loops", f"must be one of {', '.join(LOOPS)}, got {pl['loops']!r}")
+
     bodies = [assembly.pusher.polygon, *(p.polygon for p in assembly.parts)]
     floor = box(*ws[0], *ws[1])
     for which, pose in (("start", start), ("goal", goal)):
@@ -917,7 +926,7 @@ def _planning(rd: _Reader, value, assembly: Assembly) -> PlanningSpec:
                         speed_angular=float(np.radians(w)), planner=planner,
                         time_limit=time_limit, seed=int(seed), min_margin=float(min_margin),
                         require_unique=require_unique,
-                        steps=None if steps is None else int(steps))
+                        steps=None if steps is None else int(steps), loops=loops)
 
 
 def _map(rd: _Reader, value) -> MapSpec:

@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from stable_transport import control_set as csm
 from stable_transport.planners import lattice
 from stable_transport.planners import plan as plan_mod
 from stable_transport.planners.collision import World, assembly_bodies
@@ -230,5 +231,50 @@ def test_plan_with_the_lattice_is_certified_checked_and_reproducible(trap, tmp_p
     chk = ct.check_file(trap.path, tmp_path / "a" / "trajectory.csv")
     assert chk.ok, chk.summary()
     plan_mod.plan(trap, planner="lattice", steps=3000, seed=1, out_dir=tmp_path / "b")
+    assert (tmp_path / "a" / "trajectory.csv").read_bytes() == \
+        (tmp_path / "b" / "trajectory.csv").read_bytes()
+
+
+def test_shortening_under_max_turn_never_turns_further(trap):
+    """``shorten(max_turn=...)`` undoes every move after which the heading spans ``max_turn``:
+    started from a lattice path, with ``max_turn`` just above that path's own heading range,
+    the shortened path never spans more, and it is no longer than before."""
+    from stable_transport.planners import optimize
+    from stable_transport.planners.steering import Steering
+
+    spec = trap.planning
+    r, cs, world = _search(trap)
+    path = optimize.Path(r.wps, r.links)
+    before, span = path.duration, optimize.heading_range(path)
+    _, _, turns, pushes, size, _, dt = _setup(trap)
+    steering = Steering(turns, pushes, dt, contains=cs.contains, world=world, control_set=cs,
+                        scale=lambda t: csm.scale_to_speed(t, cs.speed_linear,
+                                                           cs.speed_angular))
+    cap = span + math.radians(2)
+    seen = []
+    new, moves = optimize.shorten(
+        path, steering, goal=spec.goal, tol_position=spec.goal_tolerance_position,
+        tol_angle=spec.goal_tolerance_angle, size=size, rng=np.random.default_rng(3),
+        stop=lambda m: (seen.append(optimize.heading_range(path)) or m >= 300),
+        pose_free=world.pose_free, max_turn=cap)
+    assert moves == 300 and max(seen) < cap
+    assert new.duration <= before + 1e-9
+
+
+@pytest.mark.slow
+def test_loops_avoid_plans_the_bug_trap_without_a_full_turn(tmp_path):
+    """On the public bug trap the fastest path keeps a full turn (``loops: allow``, the
+    default); ``--loops avoid`` finds one without any (slower), certified, passing the checker,
+    and the same seed and steps give the same bytes."""
+    sc = load_scenario(ROOT / "benchmarks" / "maps" / "bugtrap.yaml")
+    looped = plan_mod.plan(sc, steps=20_000, seed=1, time_limit=120)
+    assert looped.loops == 1
+    runs = [plan_mod.plan(sc, steps=800_000, seed=1, time_limit=120, loops="avoid",
+                          out_dir=tmp_path / k) for k in ("a", "b")]
+    for r in runs:
+        assert r.loops == 0 and r.duration > looped.duration
+        assert r.stopped_by not in ("time",)
+    chk = ct.check_file(sc.path, tmp_path / "a" / "trajectory.csv")
+    assert chk.ok and "0 loop(s)" in chk.summary(), chk.summary()
     assert (tmp_path / "a" / "trajectory.csv").read_bytes() == \
         (tmp_path / "b" / "trajectory.csv").read_bytes()

@@ -155,6 +155,14 @@ def test_defaults():
     assert scenario_from_dict(cm).assembly.gravity == 981
 
 
+def test_planning_loops_default_to_allow_and_take_either_word():
+    d = block_dict()
+    d["planning"] = planning_dict()
+    assert scenario_from_dict(d).planning.loops == "allow"
+    d["planning"]["loops"] = "Avoid"
+    assert scenario_from_dict(d).planning.loops == "avoid"
+
+
 def test_closed_ring_and_clockwise_polygons_are_accepted():
     d = block_dict()
     d["parts"][0]["polygon"] = [[0, 0], [0, 100], [400, 100], [400, 0], [0, 0]]
@@ -441,6 +449,7 @@ BAD = [
     ("speed-missing", _plan(speed={"linear": 1}), "planning.speed.angular", "missing"),
     ("time-limit", _plan(time_limit=0), "planning.time_limit", "positive"),
     ("planner", _plan(planner="rrtt"), "planning.planner", r"unknown planner 'rrtt' \(did you"),
+    ("loops", _plan(loops="never"), "planning.loops", r"one of allow, avoid, got 'never'"),
     ("tolerance-negative", _plan(goal_tolerance={"position": -1, "angle": 5}),
      "planning.goal_tolerance.position", "positive"),
     ("tolerance-angle", _plan(goal_tolerance={"position": 1, "angle": -5}),
