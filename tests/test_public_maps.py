@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import shapely
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from shapely.geometry import Point, Polygon, box
 
@@ -276,6 +276,7 @@ def test_checker_counts_a_full_turn_as_a_loop():
 @settings(max_examples=25, deadline=None)
 @given(st.lists(st.tuples(st.floats(0, 50), st.floats(0, 50)), min_size=3, max_size=12),
        st.floats(0.05, 2.0))
+@example(points=[(0.0, 47.0)] * 3, tol=0.05)  # wholly outside the workspace: nothing to cover
 def test_converter_obstacles_never_shrink(points, tol):
     """``obstacles_for``: the scenario's obstacles cover the source region (inside the
     workspace), whatever the simplification tolerance."""
@@ -283,7 +284,9 @@ def test_converter_obstacles_never_shrink(points, tol):
     ws = ((0.0, 0.0), (45.0, 45.0))
     rings = convert.obstacles_for(g, ws, tol=tol)
     union = shapely.union_all([Polygon(r) for r in rings])
-    assert union.buffer(1e-7).covers(shapely.intersection(g, box(0, 0, 45, 45)))
+    inside = shapely.intersection(g, box(0, 0, 45, 45))
+    # (shapely: no geometry "covers" an empty one: nothing to cover is checked apart)
+    assert inside.is_empty or union.buffer(1e-7).covers(inside)
     for r in rings:
         assert Polygon(r).is_valid and len(r) >= 3
         assert np.all(np.round(r, 2) == r)
