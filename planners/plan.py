@@ -132,9 +132,11 @@ turning twists and this many times the lower bound's duration (shortening then c
 BOUND_SHARE = 0.05
 """The lower bound's visibility graph, and later its gates, each stop after this share of the
 limit (keeping the tightest proven bound finished by then, :mod:`.bounds`)."""
-NOPLAN_SHARE, NOPLAN_MAX = 0.15, 2.0
+NOPLAN_SHARE, NOPLAN_MAX, NOPLAN_WALL = 0.15, 2.0, 0.4
 """The free-space search for a no-plan proof (:mod:`.reachability`) stops after this share of
-the limit, at most this many seconds."""
+the limit, at most this many seconds, both stretched by the load's pace (they are CPU time: a
+proof that needs 0.4 s of CPU needs 1.8 s at load 9 on 2 cores), and at most ``NOPLAN_WALL``
+of the limit in all."""
 N_PUSHES = 7
 """Translations of the stable arc the steering words use."""
 @dataclass(frozen=True)
@@ -571,10 +573,11 @@ class _Run:
             raise PlanningFailed("no path found: no path of the assembly frame's origin around "
                                  "the obstacles reaches the goal (the goal is walled in), so "
                                  "no plan exists", status="unreachable")
+        budget = min(min(NOPLAN_MAX, NOPLAN_SHARE * self.limit) * self.reserve_of.slowdown(),
+                     NOPLAN_WALL * self.limit)
         self.reach = no_plan(self.stage.bodies, self.world.grown, self.world.inner,
                              self.start, self.goal, self.tol_p, self.tol_a,
-                             deadline=time.perf_counter() + min(NOPLAN_MAX,
-                                                                NOPLAN_SHARE * self.limit))
+                             deadline=time.perf_counter() + budget)
         if self.reach.reachable is False and self.reach.proof:
             raise PlanningFailed(f"no plan exists: {self.reach.describe(self.unit)}; answered "
                                  f"after {time.perf_counter() - self.t_begin:.2f} s",

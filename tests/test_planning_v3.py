@@ -17,7 +17,7 @@ from hypothesis import strategies as st
 from stable_transport import control_set as csm
 from stable_transport.errors import PlanningFailed
 from stable_transport.labels import certify as recheck
-from stable_transport.planners import bounds, reachability
+from stable_transport.planners import bounds, reachability, strategies
 from stable_transport.planners import plan as plan_mod
 from stable_transport.planners.collision import World, assembly_bodies
 from stable_transport.planners.pace import MAX_PACE, Pace
@@ -245,6 +245,24 @@ def test_plan_in_the_room_says_no_plan_with_a_proof(room):
         plan_mod.plan(room, seed=1, steps=400, time_limit=30)
     if err.value.status == "unreachable":
         assert "proof" in str(err.value)
+
+
+@pytest.mark.parametrize(("pace", "seconds"), [(1.0, 1.5), (2.0, 3.0), (3.0, 4.0)])
+def test_the_no_plan_proof_gets_its_share_in_cpu_time(room, monkeypatch, pace, seconds):
+    """The proof's share of a 10 s limit (15 %) is CPU time: stretched by the load's pace, at
+    most 40 % of the limit in wall time (a recording stand-in for the proof answers no)."""
+    asked = []
+
+    def fake(*args, deadline=None):
+        asked.append(deadline - time.perf_counter())
+        return reachability.Reach(False, True, 1.0, 36, 0.0)
+
+    monkeypatch.setattr(plan_mod, "no_plan", fake)
+    monkeypatch.setattr(plan_mod.Reserve, "slowdown", lambda self: pace)
+    monkeypatch.setattr(strategies.Lattice, "early", lambda self, ctx: False)
+    with pytest.raises(PlanningFailed, match="no plan exists"):
+        plan_mod.plan(room, seed=1, time_limit=10)
+    assert len(asked) == 1 and asked[0] == pytest.approx(seconds, abs=0.05)
 
 
 def test_animate_does_not_change_the_plan(tmp_path):
