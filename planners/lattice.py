@@ -54,6 +54,7 @@ import shapely
 
 from . import fastgeom
 from .fastgeom import motion_free, se2_step
+from .optimize import FULL_TURN, heading_span
 
 CELL = 0.25
 """Floor cell of the state lattice, in assembly sizes."""
@@ -79,9 +80,6 @@ loop-free paths on the bug trap, but 16 % longer than the looped one, and shorte
 back into a looped path of the looped one's duration: off)."""
 AVOID_WINDOWS = 8
 """Heading windows tried when the path must not make a full turn (``planning.loops: avoid``)."""
-LOOP_SLACK = math.radians(1)
-"""A path whose unwrapped heading spans a full turn less this holds a loop
-(:func:`stable_transport.planners.plan.count_loops`'s allowance)."""
 MAX_NODES = 4_000_000
 """At most this many search nodes (memory: about 60 bytes each)."""
 
@@ -584,7 +582,7 @@ def solve_round(cs, world, turns, pushes, *, step: float, dt: float, start, goal
     r = search(*args, **kw, max_steps=max_steps, field=field)
     first = r.first_solution_time
     work = r.checks
-    if r.found and heading_range(start, r.links) >= 2 * math.pi - LOOP_SLACK:
+    if r.found and heading_span(start[2], r.links) >= FULL_TURN:
         # a full turn: search again with the heading held in windows narrower than a turn
         best = None
         for win in windows(float(start[2]), float(goal[2]),
@@ -612,15 +610,6 @@ def solve_round(cs, world, turns, pushes, *, step: float, dt: float, start, goal
 def _cost(links) -> float:
     return float(sum(t for lk in links for _, t in lk))
 
-
-def heading_range(start, links) -> float:
-    """The range of the unwrapped heading along the links (radians)."""
-    a = lo = hi = float(start[2])
-    for lk in links:
-        for tw, t in lk:
-            a += float(tw[2]) * t
-            lo, hi = min(lo, a), max(hi, a)
-    return hi - lo
 
 
 def windows(theta0: float, theta_goal: float, n: int | None = None) -> list:

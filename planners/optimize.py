@@ -40,6 +40,9 @@ PERTURB_MIN, PERTURB_MAX = 0.02, 2.0
 """Waypoint perturbation scale range, in assembly sizes."""
 MOVE_WEIGHTS = {"shortcut": 0.35, "perturb": 0.45, "end": 0.1, "split": 0.1}
 MAX_WAYPOINTS = 40
+FULL_TURN = 2 * math.pi - math.radians(1)
+"""A heading range this large is a full turn (a 1 degree allowance: a path that comes back to
+its heading after one turn is a loop)."""
 
 
 def link_time(link) -> float:
@@ -170,11 +173,20 @@ def _link_ranges(path: Path) -> list:
     return out
 
 
+def heading_span(theta0: float, links) -> float:
+    """The range of the frame's unwrapped heading from ``theta0`` along ``links`` (radians;
+    linear in time along each twist, so its extremes lie at the joints)."""
+    a = lo = hi = float(theta0)
+    for lk in links:
+        for tw, t in lk:
+            a += float(tw[2]) * t
+            lo, hi = min(lo, a), max(hi, a)
+    return hi - lo
+
+
 def heading_range(path: Path) -> float:
-    """The range of the frame's unwrapped heading along the whole path (radians): a full turn
-    when it reaches ``2 pi``."""
-    r = _link_ranges(path)
-    return max(hi for _, hi in r) - min(lo for lo, _ in r) if r else 0.0
+    """:func:`heading_span` of the whole path: a full turn when it reaches ``FULL_TURN``."""
+    return heading_span(path.w[0][2], path.links)
 
 
 def cut_loops(path: Path, steering, *, max_checks: int = 400,

@@ -64,7 +64,7 @@ from . import fastgeom
 from .bounds import LowerBound, bound_geometry, gate_bound, lower_bound
 from .collision import World, assembly_bodies
 from .kinematics import se2_exp, wrap_angle
-from .optimize import heading_range
+from .optimize import FULL_TURN, heading_range
 from .pace import Pace
 from .reachability import no_plan
 from .strategies import STRATEGIES, Context, Strategy, planner_of
@@ -88,8 +88,6 @@ CONTROL_ATTEMPTS = 1
 """Random controls tried per directed extension (OMPL's SimpleDirectedControlSampler k)."""
 GOAL_BIAS = 0.2
 """RRT's and SST's goal bias (OMPL's default 0.05 is slow with these long control steps)."""
-FULL_TURN = 2 * math.pi - math.radians(1)
-"""A heading range this large is a full turn (:func:`count_loops`' 1 degree allowance)."""
 CONTROLS = "primitives"
 """The search's controls: ``"primitives"`` (the steering's certified twists, a finite set:
 :func:`_primitive_map`) or ``"cone"`` (any twist of the certified cone, :func:`_control_map`;

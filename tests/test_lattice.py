@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from stable_transport import control_set as csm
-from stable_transport.planners import lattice
+from stable_transport.planners import lattice, optimize
 from stable_transport.planners import plan as plan_mod
 from stable_transport.planners.collision import World, assembly_bodies
 from stable_transport.planners.kinematics import se2_exp
@@ -205,7 +205,7 @@ def test_windows_hold_no_full_turn(trap):
         if r.found:
             found += 1
             _check_path(trap, r, cs, world)
-            assert lattice.heading_range(spec.start, r.links) < 2 * math.pi - math.radians(1)
+            assert optimize.heading_span(spec.start[2], r.links) < 2 * math.pi - math.radians(1)
             assert plan_mod.count_loops(_trajectory(spec.start, r.links)) == 0
     assert found >= 1
 
@@ -239,7 +239,6 @@ def test_shortening_under_max_turn_never_turns_further(trap):
     """``shorten(max_turn=...)`` undoes every move after which the heading spans ``max_turn``:
     started from a lattice path, with ``max_turn`` just above that path's own heading range,
     the shortened path never spans more, and it is no longer than before."""
-    from stable_transport.planners import optimize
     from stable_transport.planners.steering import Steering
 
     spec = trap.planning
