@@ -175,13 +175,21 @@ def _dist_to_poly(px, py, g, t):
 
 
 @nb.njit(cache=True)
+def sc(phi):
+    """``S = sin(phi) / phi`` and ``C = (1 - cos phi) / phi`` of the SE(2) exponential, stable
+    near 0: C as ``2 sin^2(phi / 2) / phi``, which does not cancel (the numpy twin is
+    `stable_transport.se2.sc`)."""
+    if abs(phi) < 1e-9:
+        return 1.0 - phi * phi / 6.0, phi / 2.0
+    h = math.sin(0.5 * phi)
+    return math.sin(phi) / phi, 2.0 * h * h / phi
+
+
+@nb.njit(cache=True)
 def se2_step(x, y, th, vx, vy, w, t):
     """Pose after holding the body twist (vx, vy, w) for time t (closed-form exponential)."""
     phi = w * t
-    if abs(phi) < 1e-9:
-        s, c = 1.0 - phi * phi / 6.0, phi / 2.0
-    else:
-        s, c = math.sin(phi) / phi, (1.0 - math.cos(phi)) / phi
+    s, c = sc(phi)
     dx = t * (s * vx - c * vy)
     dy = t * (c * vx + s * vy)
     ct, st = math.cos(th), math.sin(th)
@@ -459,10 +467,7 @@ def steer(g, buffer2, turns, pushes, poly, basis, ell, reverse, vmax, wmax, dt, 
     dxw, dyw = pg[0] - p0[0], pg[1] - p0[1]
     dx, dy = c0 * dxw + s0 * dyw, -s0 * dxw + c0 * dyw
     phi = (pg[2] - p0[2] + math.pi) % TAU - math.pi
-    if abs(phi) < 1e-9:
-        a, b = 1.0 - phi * phi / 6.0, phi / 2.0
-    else:
-        a, b = math.sin(phi) / phi, (1.0 - math.cos(phi)) / phi
+    a, b = sc(phi)
     kk = a * a + b * b
     xv, yv = (a * dx + b * dy) / kk, (-b * dx + a * dy) / kk
     best1 = math.inf

@@ -28,6 +28,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from stable_transport.se2 import sc
 from stable_transport.trajectory import pose_error
 
 from .kinematics import se2_exp
@@ -92,10 +93,7 @@ def _log(start, goal) -> np.ndarray:
     p0, pg = np.asarray(start, float), np.asarray(goal, float)
     d = _rot(p0[2]).T @ (pg[:2] - p0[:2])
     phi = float((pg[2] - p0[2] + math.pi) % TAU - math.pi)
-    if abs(phi) < 1e-9:
-        a, b = 1.0 - phi * phi / 6.0, phi / 2.0
-    else:
-        a, b = math.sin(phi) / phi, (1.0 - math.cos(phi)) / phi
+    a, b = (float(v) for v in sc(phi))
     k = a * a + b * b
     return np.array([(a * d[0] + b * d[1]) / k, (-b * d[0] + a * d[1]) / k, phi])
 

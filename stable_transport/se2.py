@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 
-def _sc(a):
+def sc(a):
     """S = sin(a)/a and C = (1 - cos a)/a, stable at a = 0 (np.sinc)."""
     return np.sinc(a / np.pi), np.sin(a / 2) * np.sinc(a / (2 * np.pi))
 
@@ -28,7 +28,7 @@ def exp(twist, t) -> np.ndarray:
     twist = np.asarray(twist, dtype=float)
     t = np.asarray(t, dtype=float)[..., None]
     v, a = twist[..., :2] * t, (twist[..., 2:3] * t)[..., 0]
-    s, c = _sc(a)
+    s, c = sc(a)
     return np.stack([s * v[..., 0] - c * v[..., 1], c * v[..., 0] + s * v[..., 1], a], axis=-1)
 
 

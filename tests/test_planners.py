@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import shapely
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from stable_transport import control_set as csm
@@ -63,6 +63,7 @@ def _euler(pose, twist, t, n=4000):
 
 @settings(max_examples=25, deadline=None)
 @given(finite, finite, finite, finite, finite, st.floats(0, 2))
+@example(th=0.0, vx=0.0, vy=1.0, w=3.060904475382717e-06, x=0.0, t=1.0)  # 1 - cos cancels
 def test_se2_exp_matches_ode(th, vx, vy, w, x, t):
     pose, tw = (x, -x, th), (vx, vy, w)
     np.testing.assert_allclose(se2_exp(pose, tw, t)[0], _euler(pose, tw, t, 400), atol=1e-7)
