@@ -119,6 +119,22 @@ def _add_force_option(p: argparse.ArgumentParser) -> None:
                         "which assembly it was planned for)")
 
 
+def _add_perturb_run_options(p: argparse.ArgumentParser, size_type, count_type, *,
+                             seed_note: str = "", scheduler_note: str = "") -> None:
+    """The options of a ``--perturb`` run that ``map`` and ``simulate`` share: the perturbation
+    size, its seed, the workers and a Dask scheduler."""
+    p.add_argument("--perturb-size", type=size_type, nargs=2, metavar=("LENGTH", "DEG"),
+                   help="largest start displacement (scenario length unit) and rotation "
+                        "(degrees) of each part (default: 2 %% of the assembly size and 2 deg)")
+    p.add_argument("--seed", type=_seed, default=0, metavar="S",
+                   help=f"seed of the perturbations (default 0{seed_note})")
+    p.add_argument("--workers", type=count_type, metavar="W",
+                   help="worker processes for --perturb (default: Dask processes when the "
+                        "estimated work pays for them, else in process; 0: in process)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help=f"run --perturb on an existing Dask scheduler{scheduler_note}")
+
+
 def build_parser() -> argparse.ArgumentParser:
     from .scenario import LOOPS, PLANNERS
 
@@ -163,19 +179,11 @@ def build_parser() -> argparse.ArgumentParser:
                         "one part, 1.2 s for Fig. 9's three, on an idle core; docs/physics.md), "
                         "plus one unperturbed run per COR: N 8 with the default K is about "
                         "75 s CPU, minutes on a busy machine")
-    p.add_argument("--perturb-size", type=_finite, nargs=2, metavar=("LENGTH", "DEG"),
-                   help="largest start displacement (scenario length unit) and rotation "
-                        "(degrees) of each part (default: 2 %% of the assembly size and 2 deg)")
     p.add_argument("--perturb-cors", type=_int, metavar="K",
                    help="P CORs of the perturbation layer, both senses together, evenly "
                         "spread over the P regions (default 8)")
-    p.add_argument("--seed", type=_seed, default=0, metavar="S",
-                   help="seed of the perturbations (default 0; same seed, same perturb_map.csv)")
-    p.add_argument("--workers", type=_int, metavar="W",
-                   help="worker processes for --perturb (default: Dask processes when the "
-                        "estimated work pays for them, else in process; 0: in process)")
-    p.add_argument("--scheduler", metavar="ADDRESS",
-                   help="run --perturb on an existing Dask scheduler (as simulate)")
+    _add_perturb_run_options(p, _finite, _int, seed_note="; same seed, same perturb_map.csv",
+                             scheduler_note=" (as simulate)")
     p.add_argument("--json", action="store_true",
                    help="print one JSON object (counts, files, and the perturbation layer "
                         "with units) instead of the summary")
@@ -251,16 +259,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="perturbation robustness: push N times from random displaced and "
                         "rotated starts (no overlap) and report the fractions returned / "
                         "displaced but assembled / broken (docs/physics.md)")
-    p.add_argument("--perturb-size", type=float, nargs=2, metavar=("LENGTH", "DEG"),
-                   help="largest start displacement (scenario length unit) and rotation "
-                        "(degrees) of each part (default: 2 %% of the assembly size and 2 deg)")
-    p.add_argument("--seed", type=_seed, default=0, metavar="N",
-                   help="seed of the perturbations (default 0)")
-    p.add_argument("--workers", type=int, metavar="N",
-                   help="worker processes for --perturb (default: Dask processes when the "
-                        "estimated work pays for them, else in process; 0: in process)")
-    p.add_argument("--scheduler", metavar="ADDRESS",
-                   help="run --perturb on an existing Dask scheduler")
+    _add_perturb_run_options(p, float, int)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(run=cmd_simulate)
 
