@@ -22,19 +22,11 @@ from stable_transport.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "benchmarks"))
+sys.path.insert(0, str(ROOT / "benchmarks" / "maps"))
 import check_trajectory as ct  # noqa: E402
+import convert  # noqa: E402  (the open-floor assembly of the public maps)
 
-HEAD = """
-name: {name}
-units: {{length: cm, mass: kg}}
-gravity: 981
-pusher:
-  polygon: [[-1, -1], [16, -1], [16, 0], [0, 0], [0, 15], [-1, 15]]
-parts:
-  - {{name: large, polygon: [[0, 0], [12, 0], [12, 8], [0, 8]], mass: 0.2856, mu_support: 0.3}}
-  - {{name: small, polygon: [[0, 8], [8, 8], [8, 12], [0, 12]], mass: 0.0952, mu_support: 0.3}}
-contact_mu: 0.0
-contacts: auto
+HEAD = convert.ASSEMBLY + """\
 planning:
   workspace: {workspace}
   obstacles: {obstacles}
