@@ -18,8 +18,8 @@ duration drops:
 
 Every link is collision-checked segment by segment with the planner's swept check while it is
 built, and every twist comes from the certified control set, so the shortened path keeps the
-certificate (re-checked by :func:`stable_transport.planners.plan.certify` and the final collision
-re-check).
+certificate (re-checked by :func:`stable_transport.planners.certificate.certify` and the
+final collision re-check).
 Loops vanish: a full turn is never faster than the shortcut around it when that is free.
 With ``max_turn`` a move after which the path's heading spans ``max_turn`` or more is undone
 (``planning.loops: avoid``: no full turn even where one would be faster).

@@ -40,7 +40,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -49,24 +48,19 @@ import numpy as np
 
 from stable_transport import cache as st_cache
 from stable_transport import control_set as csm
-from stable_transport.errors import (
-    PlanningFailed,
-    ScenarioError,
-    StableTransportError,
-    exit_status,
-)
-from stable_transport.jsonout import dumps, number
+from stable_transport.errors import PlanningFailed, ScenarioError
 from stable_transport.outputs import output_set, prepare_output_dir
 from stable_transport.scenario import LOOPS
 from stable_transport.trajectory import Trajectory, pose_error
 
 from . import fastgeom
 from .bounds import LowerBound, bound_geometry, gate_bound, lower_bound
+from .certificate import Certifier, certify
 from .collision import World, assembly_bodies
 from .kinematics import se2_exp, wrap_angle
 from .optimize import FULL_TURN, heading_range
-from .pace import Pace
 from .reachability import no_plan
+from .reserve import RECALIBRATE, Reserve, clock_stop
 from .strategies import STRATEGIES, Context, Strategy, planner_of
 from .strategies import make as make_strategy
 
@@ -107,18 +101,6 @@ MAX_ROUNDS = 50
 ROUNDS_SHARE = 0.6
 """Rounds (a search from a new seed, then shortening; the best path is kept) start while less
 than this share of the time limit (or of the step budget) is used; the rest polishes the best."""
-RESERVE_SAFETY = 1.5
-"""The measured costs of the certificate, the re-check and the figure are kept back this many
-times over (the machine's load can change between the measurement and the end)."""
-RESERVE_FIXED = (0.05, 0.03)
-"""Plus ``RESERVE_FIXED[0] + RESERVE_FIXED[1] * limit`` seconds for the rest (CSV, output set,
-the clock's last look)."""
-FIGURE_PROBE = (2000, 40)
-"""The start-up measure of ``path.png`` draws a path of this many poses with this many
-footprints (a long plan's figure, not an empty one)."""
-RECALIBRATE = 0.5
-"""Seconds of the windows over which the reserve's pace is measured (:meth:`Reserve.slowdown`)
-and between the shortening's looks at it."""
 PAYOFF_MOVES = 150
 """Past the reserve's deadline with several unchecked directions, at most this many more
 shortening moves (until one stalls) before paying them off (:func:`_stop_rule`)."""
@@ -689,7 +671,7 @@ class _Run:
         clock stopped it (the path is then clock-dependent)."""
         from .optimize import cut_loops  # noqa: PLC0415
 
-        loop_stop = _clock_stop(lambda: self.deadline - self.reserve_of.of(path, 1.0))
+        loop_stop = clock_stop(lambda: self.deadline - self.reserve_of.of(path, 1.0))
         cut_loops(path, self.steering, stop=loop_stop)
         return loop_stop.fired
 
@@ -949,98 +931,6 @@ def _stop_rule(path, stall_moves, steps, work, t_end, best, progress, report,
     return stop
 
 
-@dataclass(frozen=True)
-class Reserve:
-    """The time the end of a run needs (certificate, collision re-check, figure, files),
-    measured on this map at start-up (issue 22) in CPU seconds and stretched by the machine's
-    load at the moment (:class:`.pace.Pace`). The certificate's part is what the run's
-    :class:`Certifier` has not checked yet, at its measured cost per direction with the
-    decision-rule LP (the check the end falls back to when the paper's LPs would not fit)."""
-
-    certifier: Certifier
-    check: float
-    """CPU seconds of the final re-check per propagation step of path duration."""
-    figure: float
-    """CPU seconds to draw ``path.png`` with this map's obstacles (0 without files)."""
-    fixed: float
-    step: float
-    pace: Pace = field(default_factory=Pace, compare=False, repr=False)
-    """Wall seconds per CPU second of the process lately (``RECALIBRATE`` s windows)."""
-
-    def slowdown(self) -> float:
-        """How much the load stretches CPU-bound work now (at least 1, :class:`.pace.Pace`)."""
-        return self.pace()
-
-    def __call__(self, twists, duration: float, extra_turns: int = 0,
-                 safety: float = RESERVE_SAFETY) -> float:
-        """Seconds for a path of ``twists`` lasting ``duration`` (plus ``extra_turns``
-        unchecked turning directions: a path not found yet): ``safety`` times the measured
-        CPU seconds, plus the fixed part, times the :meth:`slowdown`."""
-        d = duration if math.isfinite(duration) else 0.0
-        c = self.certifier
-        cert = c.seconds(twists) + extra_turns * (c.fast_cost or c.turn_cost)
-        return self.slowdown() * (safety * (cert + d / self.step * self.check + self.figure)
-                                  + self.fixed)
-
-    def of(self, path, safety: float = RESERVE_SAFETY) -> float:
-        """The reserve of a :class:`stable_transport.planners.optimize.Path`."""
-        return self([tw for tw, _ in path.segments()], path.duration, safety=safety)
-
-    @classmethod
-    def measure(cls, scenario, cs, world, step: float, limit: float, *, files: bool,
-                certifier: Certifier) -> Reserve:
-        """Time one certificate (a full-speed turning generator and a translation: the words
-        of the steering use them), one step's re-check and (with ``files``) the map's
-        figure, in CPU seconds."""
-        spec = scenario.planning
-        start = np.asarray(spec.start, float)
-        gens = cs.turning_generators() if cs.kind == "cone" else np.zeros((0, 3))
-        if len(gens) == 0:
-            gens = cs.generators
-        tw = csm.scale_to_speed(np.atleast_2d(gens)[:1], cs.speed_linear, cs.speed_angular)
-        if cs.kind == "cone":
-            tw = np.vstack([tw, csm.scale_to_speed(cs.translations(1), cs.speed_linear,
-                                                   cs.speed_angular)])
-        certifier.add(tw)
-        if len(gens) > 1 and cs.kind == "cone":  # the decision-rule LP's cost, on another
-            certifier.add(csm.scale_to_speed(np.atleast_2d(gens)[1:2], cs.speed_linear,
-                                             cs.speed_angular), fast=True)
-        c0 = time.process_time()
-        world.motion_clear(start, tw[-1], 4 * step)
-        t_check = (time.process_time() - c0) / 4
-        t_fig = 0.0
-        if files:
-            import io  # noqa: PLC0415
-
-            from .plotting import plot_path  # noqa: PLC0415
-            from .plotting import warm_up as warm_plots  # noqa: PLC0415
-
-            warm_plots()  # matplotlib's import and font set-up are start-up, not the figure
-            c0 = time.process_time()
-            line = start + np.linspace(0.0, 1.0, FIGURE_PROBE[0])[:, None] * (
-                np.asarray(spec.goal, float) - start)  # a path's worth of drawing
-            plot_path(io.BytesIO(), workspace=spec.workspace, obstacles=spec.obstacles,
-                      bodies=world.bodies, start=spec.start, goal=spec.goal, poses=line,
-                      footprints=line[::FIGURE_PROBE[0] // FIGURE_PROBE[1]], title="x",
-                      goal_tolerance=spec.goal_tolerance_position)
-            t_fig = time.process_time() - c0
-        return cls(certifier=certifier, check=t_check, figure=t_fig,
-                   fixed=RESERVE_FIXED[0] + RESERVE_FIXED[1] * limit, step=step,
-                   pace=certifier.pace)
-
-
-def _clock_stop(end):
-    """``stop()`` for :func:`stable_transport.planners.optimize.cut_loops`: True once the
-    clock passes ``end()``; ``.fired`` remembers it (the run is then clock-dependent)."""
-    def stop():
-        if time.perf_counter() >= end():
-            stop.fired = True
-        return stop.fired
-
-    stop.fired = False
-    return stop
-
-
 def _finish(result: PlanResult, t_begin: float, cpu0: float) -> PlanResult:
     """The timed part's wall time (already set when an animation followed it) and CPU time."""
     total = result.total_time if result.total_time > 0 else time.perf_counter() - t_begin
@@ -1049,139 +939,6 @@ def _finish(result: PlanResult, t_begin: float, cpu0: float) -> PlanResult:
 
 def traj_duration(durations) -> float:
     return float(np.sum(durations)) if len(durations) else 0.0
-
-
-def _direction_keys(twists) -> list:
-    """One hashable key per twist: its unit vector rounded to 1e-12. The label and margin of a
-    twist depend on its direction only (a positive multiple is the same push, slower or
-    faster), so one check per key serves every twist of that direction."""
-    t = np.atleast_2d(np.asarray(twists, float)).reshape(-1, 3)
-    n = np.linalg.norm(t, axis=1, keepdims=True)
-    unit = np.round(t / np.where(n > 0, n, 1.0), 12) + 0.0
-    return [tuple(map(float, u)) for u in unit]
-
-
-class Certifier:
-    """The independent re-labelling of a run's twists (:func:`stable_transport.labels.certify`),
-    once per direction and remembered for the run, so that the reserve kept for the final
-    certificate is what is still unchecked (issue 22) and can be paid off before the end."""
-
-    def __init__(self, assembly, pace: Pace | None = None):
-        self.assembly = assembly
-        self.pace = pace if pace is not None else Pace(RECALIBRATE)
-        """The load's stretch of CPU seconds into wall seconds (:class:`.pace.Pace`)."""
-        self.known: dict = {}
-        self.checks: list = []
-        self.notes: list = []
-        self.lp_solves = 0
-        self.turn_cost = 0.0
-        """CPU seconds per turning direction, the largest measured so far."""
-        self.move_cost = 0.0
-        """CPU seconds per translation direction, the largest measured so far."""
-        self.fast_cost = 0.0
-        """CPU seconds per turning direction with the decision-rule LP (``add(fast=True)``)."""
-
-    def pending(self, twists) -> tuple[int, int]:
-        """Unchecked ``(turning, translation)`` directions among ``twists``."""
-        seen, turn, move = set(), 0, 0
-        for k in _direction_keys(twists):
-            if k in self.known or k in seen:
-                continue
-            seen.add(k)
-            if abs(k[2]) > 0:
-                turn += 1
-            else:
-                move += 1
-        return turn, move
-
-    def seconds(self, twists, fast: bool = True) -> float:
-        """CPU seconds to check what is unchecked in ``twists`` (``fast``: with the
-        decision-rule LP, the check the end of a run falls back to)."""
-        turn, move = self.pending(twists)
-        return turn * (self.fast_cost if fast and self.fast_cost else self.turn_cost) \
-            + move * self.move_cost
-
-    def add(self, twists, limit: int | None = None, fast: bool = False) -> None:
-        """Check the unchecked directions of ``twists`` (at most ``limit`` of them): the
-        paper's LPs, or with ``fast`` the decision-rule LP for rotations (sufficient for P,
-        about ten times cheaper; a rotation it cannot prove gets the paper's LPs)."""
-        from stable_transport.labels import certify as recheck  # noqa: PLC0415
-
-        t = np.atleast_2d(np.asarray(twists, float)).reshape(-1, 3)
-        keys, todo, rows = _direction_keys(t), set(), []
-        for k, row in zip(keys, t, strict=True):
-            if k not in self.known and k not in todo:
-                todo.add(k)
-                rows.append(row)
-        rows = rows[:limit] if limit is not None else rows
-        for kind in (True, False):  # turning twists, then translations (their costs differ)
-            batch = [r for r in rows if (abs(r[2]) > 0) == kind]
-            if not batch:
-                continue
-            quick = fast and kind
-            c0 = time.process_time()
-            cert = recheck(self.assembly, np.array(batch), max_lps=0 if quick else None)
-            cost = (time.process_time() - c0) / len(batch)
-            if quick:
-                self.fast_cost = max(self.fast_cost, cost)
-            elif kind:
-                self.turn_cost = max(self.turn_cost, cost)
-            else:
-                self.move_cost = max(self.move_cost, cost)
-            self._keep(cert, batch)
-            if quick:  # what the sufficient test did not prove: the paper's LPs
-                again = [r for r, k in zip(batch, _direction_keys(batch), strict=True)
-                         if self.known[k][0] != "P"]
-                if again:
-                    for k in _direction_keys(again):
-                        del self.known[k]
-                    self._keep(recheck(self.assembly, np.array(again)), again)
-
-    def _keep(self, cert, batch) -> None:
-        if cert.check not in self.checks:
-            self.checks.append(cert.check)
-        if cert.note and cert.note not in self.notes:
-            self.notes.append(cert.note)
-        self.lp_solves += int(cert.lp_solves)
-        for k, lab, flab, mar in zip(_direction_keys(batch), cert.labels, cert.facet_labels,
-                                     cert.margins, strict=True):
-            self.known[k] = (str(lab), str(flab), float(mar))
-
-    def certificate(self, twists, deadline: float | None = None):
-        """The :class:`stable_transport.labels.Certificate` of ``twists`` (checking what is
-        still unchecked: with the paper's LPs when they fit before ``deadline``, else with the
-        decision-rule LP)."""
-        from stable_transport.labels import Certificate  # noqa: PLC0415
-
-        t = np.atleast_2d(np.asarray(twists, float)).reshape(-1, 3)
-        fast = deadline is not None and (
-            time.perf_counter() + RESERVE_SAFETY * self.pace() * self.seconds(t, fast=False)
-            > deadline)
-        self.add(t, fast=fast)
-        got = [self.known[k] for k in _direction_keys(t)]
-        return Certificate(twists=t, labels=np.array([g[0] for g in got], dtype="<U1"),
-                           facet_labels=np.array([g[1] for g in got], dtype="<U1"),
-                           margins=np.array([g[2] for g in got], float),
-                           check="; ".join(self.checks) or "none (no segments)",
-                           lp_solves=self.lp_solves, note="; ".join(self.notes))
-
-
-def certify(assembly, start, twists, durations, dt, certifier: Certifier | None = None,
-            deadline: float | None = None) -> tuple[Trajectory, object]:
-    """Re-label every segment's twist, with the facets and with an independent check
-    (:func:`stable_transport.labels.certify`: the paper's LPs over all corner combinations
-    when 8^n allows, else one facet-free decision-rule LP per twist), once per direction
-    (:class:`Certifier`). Any disagreement or a twist that is not P fails the plan; returns
-    the trajectory and the certificate."""
-    twists = np.atleast_2d(np.asarray(twists, float)).reshape(-1, 3)
-    cert = (certifier or Certifier(assembly)).certificate(twists, deadline)
-    traj = Trajectory(start=start, twists=twists, durations=np.asarray(durations, float),
-                      labels=np.asarray(cert.facet_labels), margins=np.asarray(cert.margins),
-                      dt=dt)
-    if len(twists) and not cert.certified:
-        raise PlanningFailed(f"the path's certificate failed: {cert.summary()}",
-                             status="certificate")
-    return traj, cert
 
 
 def _check_result(traj: Trajectory, world: World, goal, tol_p, tol_a) -> None:
@@ -1272,191 +1029,3 @@ def write_outputs(result: PlanResult, scenario, out: Path, *, animate: bool = Fa
     if not traj.n_segments:
         result.files.pop("csv", None)
     return dataclasses.replace(result, notes=result.notes + notes, **timed)
-
-
-def _num(x):
-    """A JSON number, or null (with a ``<key>_reason``, :mod:`stable_transport.jsonout`)."""
-    return None if x is None else number(x)
-
-
-def _reproducibility(result: PlanResult) -> str:
-    if not result.searched:
-        return ("deterministic (nothing to plan)" if result.stopped_by == "zero-length" else
-                "deterministic (closed form, no search)")
-    if result.seed is None:
-        return "unseeded: the run may differ"
-    if result.steps is None:
-        return (f"seed {result.seed} with a time limit only: the run may differ (give --steps "
-                "for byte-identical files)")
-    if result.stopped_by == "time":
-        return (f"seed {result.seed}, {result.steps} steps, but the time limit ended the run "
-                "first: the run may differ")
-    return f"seed {result.seed} and {result.steps} steps: byte-identical files on any machine"
-
-
-def _ended(result: PlanResult) -> str:
-    return "converged" if result.stopped_by == "converged" else f"stopped by {result.stopped_by}"
-
-
-def _u(unit: str) -> str:
-    return f" {unit}" if unit else ""
-
-
-def summary(result: PlanResult, length_unit: str = "") -> str:
-    """The ``plan`` summary; ``length_unit`` (the scenario's ``units.length``) names the unit
-    of the lengths (durations and times are seconds, angles degrees)."""
-    t, cs = result.trajectory, result.control_set
-    rt = ", ".join("inf" if math.isinf(r) else f"{r:.4g}" for r in cs.min_turning_radius) \
-        + _u(length_unit)
-    lb = result.lower_bound
-    if result.stopped_by == "zero-length":
-        lines = ["found: yes (zero-length plan: the start is already within the goal tolerance;"
-                 " no motion needed, no trajectory.csv)", "duration: 0.000 s"]
-    else:
-        lines = [
-            f"found: yes ({result.planner}, {result.binding})",
-            f"duration: {t.duration:.3f} s"
-            + (f" (lower bound {lb.duration:.3f} s, ratio {result.ratio:.3f})" if lb else ""),
-            f"length: {t.length:.4g}{_u(length_unit)}",
-            f"control switches: {t.switches} ({t.n_segments} segments)"
-            + (f", {result.loops} full loop(s)" if result.loops else ", no loops"),
-            f"planning time: {result.total_time:.2f} s of the {result.time_limit:g} s limit "
-            f"(search {result.search_time:.2f} s"
-            + (f", first solution after {result.first_solution_time:.2f} s"
-               if result.first_solution_time is not None else "")
-            + f", {result.propagations} propagation steps; shortening {result.moves} moves, "
-            f"{result.search_duration:.2f} s -> {t.duration:.2f} s, "
-            f"{_ended(result)})",
-            f"start-up: control set {result.control_set_time:.2f} s, kernels and modules "
-            f"{result.startup_time:.2f} s (not counted against the limit)",
-            f"reproducibility: {_reproducibility(result)}",
-            f"minimum margin: {t.min_margin:.4g} (dimensionless; every segment labelled P)",
-            f"certificate: {result.certificate}",
-        ]
-    k = len(cs.generators)
-    lines.append(f"control set: {cs.kind} with {k} generator{'' if k == 1 else 's'}, "
-                 f"{cs.motion_model}, min turning radius cw/ccw {rt}, coverage "
-                 f"{100 * cs.coverage:.0f}% of the P set")
-    for note in result.notes:
-        lines.append(f"note: {note}")
-    for f in result.files.values():
-        lines.append(f"wrote {f}")
-    return "\n".join(lines)
-
-
-JSON_UNITS = {"duration": "s", "lower_bound": "s", "ratio": "1", "length": "{length}",
-              "min_margin": "1", "time_limit": "s", "planning_time": "s", "search_time": "s",
-              "first_solution_time": "s", "search_duration": "s", "control_set_time": "s",
-              "startup_time": "s", "cpu_time": "s", "propagations": "steps",
-              "moves": "moves", "steps": "steps", "segments": "1", "switches": "1",
-              "loops": "full turns", "graph_states": "states", "graph_motions": "motions",
-              "stage_times": "s"}
-"""The unit of every number of ``plan --json`` (its ``units`` object; ``{length}`` is the
-scenario's ``units.length``; "1": a pure number)."""
-
-
-def as_json(result: PlanResult, length_unit: str = "") -> dict:
-    """The ``plan --json`` object (non-finite numbers as null; ``units`` names each number's
-    unit, issue 19)."""
-    t, lb = result.trajectory, result.lower_bound
-    units = {k: (length_unit or "length unit of the scenario") if v == "{length}" else v
-             for k, v in JSON_UNITS.items()}
-    return {
-        "found": True, "planner": result.planner, "binding": result.binding,
-        "duration": _num(t.duration), "lower_bound": _num(lb.duration if lb else None),
-        "ratio": _num(result.ratio), "length": _num(t.length), "segments": t.n_segments,
-        "switches": t.switches, "loops": result.loops, "min_margin": _num(t.min_margin),
-        "time_limit": _num(result.time_limit), "steps": result.steps, "seed": result.seed,
-        "planning_time": _num(result.total_time), "search_time": _num(result.search_time),
-        "first_solution_time": _num(result.first_solution_time),
-        "propagations": result.propagations, "moves": result.moves,
-        "search_duration": _num(result.search_duration), "stopped_by": result.stopped_by,
-        "deterministic": result.deterministic,
-        "control_set_time": _num(result.control_set_time),
-        "startup_time": _num(result.startup_time), "cpu_time": _num(result.cpu_time),
-        "certificate": result.certificate or None,
-        "graph_states": result.graph_states, "graph_motions": result.graph_motions,
-        "stage_times": {k: _num(v) for k, v in result.stage_times},
-        "files": {k: str(v) for k, v in result.files.items()},
-        "units": units,
-    }
-
-
-class _Progress:
-    """The live line on a terminal (stderr): elapsed / limit, best duration, its ratio to the
-    lower bound, propagation steps. Nothing when stderr is not a terminal."""
-
-    def __init__(self, stream=None):
-        self.stream = stream or sys.stderr
-        self.active = bool(getattr(self.stream, "isatty", lambda: False)())
-        self.shown = False
-
-    def __call__(self, elapsed, limit, best, bound, steps):
-        if not self.active:
-            return
-        if math.isfinite(best):
-            ratio = f" ({best / bound:.3f}x the lower bound)" if bound > 0 else ""
-            b = f"best {best:.2f} s{ratio}"
-        else:
-            b = "no path yet"
-        self.stream.write(f"\r\x1b[Kplanning {elapsed:5.1f} / {limit:g} s: {b}, "
-                          f"{steps} steps")
-        self.stream.flush()
-        self.shown = True
-
-    def close(self):
-        if self.shown:
-            self.stream.write("\r\x1b[K")
-            self.stream.flush()
-
-
-def run_plan_cli(args) -> int:
-    """``stable-transport plan SCENARIO [--out DIR] [--planner] [--time-limit] [--seed]
-    [--steps] [--loops] [--json]``."""
-    from stable_transport.scenario import load_scenario  # noqa: PLC0415
-
-    want_json = bool(getattr(args, "json", False))
-    n_perturb = getattr(args, "perturb_n", None)  # checked by the command line (cli.cmd_plan)
-    bar = _Progress()
-    try:
-        scenario = load_scenario(args.scenario)
-        from stable_transport.cli import warn_fragile  # noqa: PLC0415
-
-        warn_fragile(scenario.assembly)  # nearly opposite friction edges: P narrowed (issue 21)
-        result = plan(scenario, planner=getattr(args, "planner", None),
-                      time_limit=getattr(args, "time_limit", None),
-                      seed=getattr(args, "seed", None), steps=getattr(args, "steps", None),
-                      out_dir=getattr(args, "out", None), progress=bar,
-                      animate=bool(getattr(args, "animate", False)),
-                      loops=getattr(args, "loops", None))
-    except StableTransportError as err:
-        bar.close()
-        status, message = exit_status(err)
-        if want_json and isinstance(err, PlanningFailed):
-            print(dumps({"found": False, "status": str(err.status), "message": str(err),
-                         "planning_time": _num(getattr(err, "planning_time", None)),
-                         "units": {"planning_time": "s"}}))
-        prefix = "found: no\n" if isinstance(err, PlanningFailed) and not want_json else ""
-        print(prefix + message, file=sys.stderr)
-        return status
-    bar.close()
-    units = getattr(scenario, "units", None)
-    unit = (units.get("length", "") if isinstance(units, dict) else "") or ""
-    report = None
-    if n_perturb is not None:  # after the timed part, like --animate (issue 18 item 4)
-        from stable_transport.simulation import perturb  # noqa: PLC0415
-
-        length, angle = args.perturb_size_of(scenario.assembly)
-        report = perturb.certificate_robustness(scenario.assembly, units, result.trajectory,
-                                                n_perturb, length=length, angle=angle)
-    if want_json:
-        out = as_json(result, unit)
-        if report is not None:
-            out["perturbation"] = report
-            out["units"]["perturbation"] = perturb.certificate_units(unit or "length unit")
-        print(dumps(out))
-    else:
-        print(summary(result, unit)
-              + ("" if report is None else "\n" + "\n".join(perturb.certificate_lines(report,
-                                                                                       unit))))
-    return 0

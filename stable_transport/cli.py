@@ -816,7 +816,7 @@ class _Unavailable(Exception):
 def cmd_plan(args: argparse.Namespace) -> int:
     args.perturb_n = perturb_count(args)  # a bad --perturb: one line, exit 2, before any work
     args.perturb_size_of = lambda assembly: perturb_size(args, assembly)
-    return int(_lazy("stable_transport.planners.plan", "run_plan_cli", "planning")(args))
+    return int(_lazy("stable_transport.planners.report", "run_plan_cli", "planning")(args))
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:

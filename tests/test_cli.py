@@ -233,10 +233,10 @@ def _fake_module(monkeypatch, name: str, func: str, impl):
     mod = types.ModuleType(name)
     setattr(mod, func, impl)
     monkeypatch.setitem(sys.modules, name, mod)
-    if name == "stable_transport.planners.plan":
+    if name == "stable_transport.planners.report":
         import stable_transport.planners as planners
 
-        monkeypatch.setattr(planners, "plan", mod, raising=False)
+        monkeypatch.setattr(planners, "report", mod, raising=False)
 
 
 def test_plan_passes_its_arguments(monkeypatch, capsys):
@@ -246,7 +246,7 @@ def test_plan_passes_its_arguments(monkeypatch, capsys):
         seen.update(vars(args))
         return 0
 
-    _fake_module(monkeypatch, "stable_transport.planners.plan", "run_plan_cli", run)
+    _fake_module(monkeypatch, "stable_transport.planners.report", "run_plan_cli", run)
     rc, _, _ = _run(capsys, "plan", BLOCK, "--out", "o", "--planner", "rrt",
                     "--time-limit", "2.5", "--seed", "7")
     assert rc == 0
@@ -258,13 +258,16 @@ def test_plan_failure_exits_1(monkeypatch, capsys):
     def run(args):
         raise PlanningFailed("no path within 2 s", status="TIMEOUT")
 
-    _fake_module(monkeypatch, "stable_transport.planners.plan", "run_plan_cli", run)
+    _fake_module(monkeypatch, "stable_transport.planners.report", "run_plan_cli", run)
     rc, _, err = _run(capsys, "plan", BLOCK, "--out", "o")
     assert rc == 1 and "no path" in err and len(err.strip().splitlines()) == 1
 
 
-def test_missing_command_module_exits_2(monkeypatch, capsys):
-    module = "stable_transport.planners.plan"
+@pytest.mark.parametrize("module", ["stable_transport.planners.report",
+                                    "stable_transport.planners.plan"])
+def test_missing_command_module_exits_2(monkeypatch, capsys, module):
+    """The plan command's module, or the planner it imports, missing: one line naming it."""
+    monkeypatch.delitem(sys.modules, "stable_transport.planners.report", raising=False)
     monkeypatch.setitem(sys.modules, module, None)  # makes the import fail
     rc, _, err = _run(capsys, "plan", BLOCK, "--out", "o")
     assert rc == 2 and module in err and len(err.strip().splitlines()) == 1

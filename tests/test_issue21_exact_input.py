@@ -136,18 +136,18 @@ def test_cli_json_and_map_warning(tmp_path):
 def test_plan_warns_on_fragile_geometry(monkeypatch, capsys):
     """`plan` prints the warning before planning (the planner itself is not run here)."""
     from stable_transport.errors import StableTransportError
-    from stable_transport.planners import plan as plan_module
+    from stable_transport.planners import report
 
     def fail(*a, **k):
         raise StableTransportError("stop here")
 
-    monkeypatch.setattr(plan_module, "plan", fail)
+    monkeypatch.setattr(report, "plan", fail)
 
     class Args:
         scenario = str(CORNER)
         json = False
 
-    plan_module.run_plan_cli(Args())
+    report.run_plan_cli(Args())
     assert "warning: fragile geometry" in capsys.readouterr().err
 
 

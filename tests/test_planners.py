@@ -22,6 +22,7 @@ from hypothesis import strategies as st
 from stable_transport import control_set as csm
 from stable_transport.errors import PlanningFailed, ScenarioError
 from stable_transport.planners import plan as plan_mod
+from stable_transport.planners import report
 from stable_transport.planners.collision import World
 from stable_transport.planners.fastgeom import se2_step
 from stable_transport.planners.kinematics import se2_exp
@@ -208,7 +209,7 @@ def test_same_seed_same_bytes(corridor, corridor_plan, tmp_path):
 def test_cli_found_and_summary(tmp_path, capsys):
     args = argparse.Namespace(scenario=str(CORRIDOR), out=str(tmp_path), planner="kpiece1",
                               time_limit=30.0, seed=1, steps=4000)
-    assert plan_mod.run_plan_cli(args) == 0
+    assert report.run_plan_cli(args) == 0
     text = capsys.readouterr().out
     for word in ("found: yes", "duration:", "lower bound", "ratio", "length:",
                  "control switches:", "planning time:", "minimum margin:",
@@ -220,7 +221,7 @@ def test_blocked_goal_exit_1_and_no_files(tmp_path, capsys):
     (tmp_path / "trajectory.csv").write_text("stale")
     args = argparse.Namespace(scenario=str(BLOCKED), out=str(tmp_path), planner="kpiece1",
                               time_limit=1.0, seed=1)
-    assert plan_mod.run_plan_cli(args) == 1
+    assert report.run_plan_cli(args) == 1
     err = capsys.readouterr().err
     assert "no path found" in err
     assert not (tmp_path / "trajectory.csv").exists() and not (tmp_path / "path.png").exists()
@@ -229,7 +230,7 @@ def test_blocked_goal_exit_1_and_no_files(tmp_path, capsys):
 def test_unknown_planner_is_exit_2(tmp_path, capsys):
     args = argparse.Namespace(scenario=str(CORRIDOR), out=str(tmp_path), planner="prm",
                               time_limit=1.0, seed=1)
-    assert plan_mod.run_plan_cli(args) == 2
+    assert report.run_plan_cli(args) == 2
     assert "planning.planner" in capsys.readouterr().err
 
 

@@ -18,6 +18,7 @@ import pytest
 
 from stable_transport.jsonout import dumps
 from stable_transport.planners import plan as plan_mod
+from stable_transport.planners import report
 from stable_transport.planners.collision import World, assembly_bodies
 from stable_transport.planners.optimize import Path as WPath
 from stable_transport.planners.optimize import shorten
@@ -89,7 +90,7 @@ def test_same_seed_and_steps_same_bytes(corridor, tmp_path):
     rb = plan_mod.plan(corridor, seed=5, steps=5000, time_limit=60, out_dir=b)
     assert ra.deterministic and rb.deterministic
     assert (a / "trajectory.csv").read_bytes() == (b / "trajectory.csv").read_bytes()
-    assert "byte-identical" in plan_mod.summary(ra)
+    assert "byte-identical" in report.summary(ra)
 
 
 def test_planning_steps_key_is_the_default_budget(corridor):
@@ -174,19 +175,19 @@ def test_start_at_goal_is_a_zero_length_plan(corridor, tmp_path, capsys):
     res = plan_mod.plan(sc, seed=1, out_dir=tmp_path)
     assert res.trajectory.n_segments == 0 and res.duration == 0 and res.stopped_by == \
         "zero-length"
-    assert "zero-length plan" in plan_mod.summary(res)
+    assert "zero-length plan" in report.summary(res)
     assert (tmp_path / "path.png").exists() and not (tmp_path / "trajectory.csv").exists()
-    assert plan_mod.as_json(res)["duration"] == 0
+    assert report.as_json(res)["duration"] == 0
 
 
 def test_json_has_the_figures_and_null_for_non_finite(corridor):
     res = plan_mod.plan(corridor, seed=1, steps=3000, time_limit=60)
-    out = json.loads(dumps(plan_mod.as_json(res)))  # strict JSON
+    out = json.loads(dumps(report.as_json(res)))  # strict JSON
     for k in ("duration", "lower_bound", "ratio", "planning_time", "propagations",
               "first_solution_time", "deterministic", "loops", "certificate"):
         assert k in out
     assert out["ratio"] == pytest.approx(out["duration"] / out["lower_bound"])
-    odd = json.loads(dumps(plan_mod.as_json(dataclasses.replace(res, search_duration=math.inf))))
+    odd = json.loads(dumps(report.as_json(dataclasses.replace(res, search_duration=math.inf))))
     assert odd["search_duration"] is None and odd["search_duration_reason"] == "infinity"
 
 
@@ -198,7 +199,7 @@ class _Tty(io.StringIO):
 def test_progress_line_only_on_a_terminal():
     tty, pipe = _Tty(), io.StringIO()
     for stream in (tty, pipe):
-        bar = plan_mod._Progress(stream)
+        bar = report._Progress(stream)
         bar(1.5, 10.0, math.inf, 30.0, 1200)
         bar(2.0, 10.0, 36.0, 30.0, 5000)
         bar.close()

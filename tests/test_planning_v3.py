@@ -17,7 +17,7 @@ from hypothesis import strategies as st
 from stable_transport import control_set as csm
 from stable_transport.errors import PlanningFailed
 from stable_transport.labels import certify as recheck
-from stable_transport.planners import bounds, reachability, strategies
+from stable_transport.planners import bounds, reachability, report, strategies
 from stable_transport.planners import plan as plan_mod
 from stable_transport.planners.collision import World, assembly_bodies
 from stable_transport.planners.pace import MAX_PACE, Pace
@@ -326,12 +326,12 @@ def test_graph_size_progress_samples_and_units(tmp_path):
     best = np.array([s[1] for s in r.progress_samples])
     assert np.all(np.diff(best[np.isfinite(best)]) <= 1e-12)  # never worse later
     assert best[-1] == pytest.approx(r.duration, rel=1e-9) or best[-1] <= r.duration
-    j = plan_mod.as_json(r, "cm")
+    j = report.as_json(r, "cm")
     numbers = [k for k, v in j.items() if isinstance(v, (int, float)) and not isinstance(
         v, bool) and k != "seed"]
     assert set(numbers) <= set(j["units"]), set(numbers) - set(j["units"])
     assert j["units"]["length"] == "cm"
-    assert "length: " in plan_mod.summary(r, "cm") and " cm\n" in plan_mod.summary(r, "cm")
+    assert "length: " in report.summary(r, "cm") and " cm\n" in report.summary(r, "cm")
     # where the timed part went: every stage once, in order, adding up to the timed part
     # (the default lattice strategy looks first; its path makes the no-plan search moot)
     assert r.planner == "lattice"
