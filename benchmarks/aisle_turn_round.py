@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 import yaml
+from bench_public_maps import parse_seeds  # this directory's benchmark (run as a script)
 
 from stable_transport.planners import plan as plan_mod
 from stable_transport.scenario import scenario_from_dict
@@ -26,11 +27,6 @@ from stable_transport.scenario import scenario_from_dict
 MAP = Path(__file__).parent / "maps" / "warehouse_uturn.yaml"
 GOAL = [172.0, 340.0, 90.0]
 """In the start's aisle, 31 cm above the start, heading up (degrees, as typed in YAML)."""
-
-
-def _seeds(text: str) -> list[int]:
-    lo, _, hi = text.partition("-")
-    return list(range(int(lo), int(hi or lo) + 1))
 
 
 def main() -> None:
@@ -46,13 +42,12 @@ def main() -> None:
     shift = math.hypot(GOAL[0] - start[0], GOAL[1] - start[1])
     print(f"start {start[:2].round(2).tolist()} heading {math.degrees(start[2]):.0f} deg, "
           f"goal {GOAL[:2]} heading {GOAL[2]:.0f} deg: displacement {shift:.1f} cm")
-    for seed in _seeds(args.seeds):
+    for seed in parse_seeds(args.seeds):
         out = args.out / f"seed{seed}" if args.out else None
         r = plan_mod.plan(sc, time_limit=args.time_limit, seed=seed, out_dir=out)
         t = r.trajectory
-        print(f"seed {seed}: {r.planner}, duration {t.duration:.2f} s, length "
-              f"{float(np.sum(np.hypot(t.twists[:, 0], t.twists[:, 1]) * t.durations)):.1f} cm, "
-              f"loops {plan_mod.count_loops(t)}, bound {r.lower_bound.duration:.2f} s, "
+        print(f"seed {seed}: {r.planner}, duration {t.duration:.2f} s, length {t.length:.1f} cm, "
+              f"loops {r.loops}, bound {r.lower_bound.duration:.2f} s, "
               f"timed part {r.planning_time:.2f} s")
 
 
