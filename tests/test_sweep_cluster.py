@@ -57,6 +57,9 @@ def _worker_state() -> dict:
             "blas": {i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"},
             "profile": dask.config.get("distributed.worker.profile.enabled"),
             "sigint": signal.getsignal(signal.SIGINT) is signal.SIG_IGN,
+            # its own process group: the terminal's Ctrl-C for the sweep's group misses it
+            # (PyNormaliz sets its own SIGINT handler while it computes, ignoring is not enough)
+            "own_group": os.getpgid(0) == os.getpid(),
             "warm": {"PyNormaliz", "highspy", "flint", "scipy.optimize", "scipy.spatial",
                      "stable_transport.cache"} <= set(sys.modules)}
 
@@ -78,7 +81,7 @@ def test_embedded_cluster_rows_equal_direct_evaluation(tmp_path, capsys, monkeyp
     # warmed up at cluster start, one BLAS thread, no profiler, no MALLOC_TRIM_THRESHOLD_
     assert [list(s.values()) for s in states] == [[{"trim": None, "blas": {1},
                                                     "profile": False, "sigint": True,
-                                                    "warm": True}] * 2]
+                                                    "own_group": True, "warm": True}] * 2]
     assert status == 0 and stderr == ""
     assert "8 variants (4 ok, 4 invalid, 0 failed); evaluated 8" in stdout
     assert "on 2 workers" in stdout

@@ -237,3 +237,16 @@ def _rss_mib(pid: int) -> float:
             if line.startswith("VmRSS:"):
                 return int(line.split()[1]) / 1024
     return 0.0
+
+
+@pytest.mark.skipif(not hasattr(os, "setpgid"), reason="no process groups here")
+def test_a_worker_leaves_the_sweeps_process_group():
+    """``engine.leave_process_group`` (each embedded worker's set-up): the process becomes the
+    leader of a group of its own, so a Ctrl-C for the sweep's group does not reach it; a second
+    call changes nothing. Run in a child process (this one keeps its group)."""
+    code = ("import os; from stable_transport.sweep.engine import leave_process_group as leave; "
+            "before = os.getpgid(0); leave(); first = os.getpgid(0); leave(); "
+            "print(before != os.getpid(), first == os.getpid(), os.getpgid(0) == first)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True, timeout=120)
+    assert out.stdout.split() == ["True", "True", "True"], out.stderr

@@ -5,8 +5,9 @@ complete.
 
 * Processes, one thread each: OMPL and HiGHS callbacks hold the GIL, so threads do not scale.
   The embedded cluster has one worker per core (``dask.system.CPU_COUNT``, which
-  honours CPU affinity and cgroup limits) unless told otherwise; its workers ignore SIGINT, so
-  a Ctrl-C reaches the sweep alone, which closes the cluster.
+  honours CPU affinity and cgroup limits) unless told otherwise; its workers leave the sweep's
+  process group and ignore SIGINT, so a Ctrl-C reaches the sweep alone, which closes the
+  cluster.
 * A worker lost mid-task (killed, out of memory) is Dask's business: the scheduler re-runs its
   tasks on the other workers (and on the worker the nanny restarts), up to
   ``distributed.scheduler.allowed-failures`` times; a task that outlives that many workers is
@@ -21,6 +22,7 @@ from __future__ import annotations
 
 import contextlib
 import logging
+import os
 import signal
 import threading
 import time
@@ -89,11 +91,17 @@ except ImportError:  # pragma: no cover - dask[distributed] is a dependency
 
 class WorkerSetup(WorkerPlugin):
     """The embedded workers' set-up, run once per worker process when the cluster starts (and
-    in a worker the nanny restarts), before any variant: SIGINT is ignored (a Ctrl-C in the
-    terminal reaches the whole process group, and the sweep, not its workers, decides what
-    happens), and :func:`~stable_transport.sweep.metrics.warm_up` pays the first-use imports
-    and first calls, so that they count in the cluster's start-up, not in a variant's
-    ``eval_time``."""
+    in a worker the nanny restarts), before any variant.
+
+    A Ctrl-C in the terminal (or a closing terminal) signals the sweep's whole process group,
+    and the sweep, not its workers, decides what happens. So each worker moves to a process
+    group of its own (:func:`leave_process_group`) and ignores SIGINT. Ignoring alone is not
+    enough: PyNormaliz installs its own SIGINT handler while it computes facets, so a Ctrl-C
+    in the middle of a variant raised ``KeyboardInterrupt`` inside the worker, and the worker
+    printed a traceback on the sweep's terminal.
+
+    :func:`~stable_transport.sweep.metrics.warm_up` then pays the first-use imports and first
+    calls, so that they count in the cluster's start-up, not in a variant's ``eval_time``."""
 
     name = "stable-transport-worker-setup"
 
@@ -101,9 +109,22 @@ class WorkerSetup(WorkerPlugin):
         self.metrics = tuple(metrics)
 
     def setup(self, worker) -> None:
+        leave_process_group()
         if threading.current_thread() is threading.main_thread():
             signal.signal(signal.SIGINT, signal.SIG_IGN)
         warm_up(self.metrics)
+
+
+def leave_process_group() -> None:
+    """Make this process the leader of a process group of its own (POSIX ``setpgid(0, 0)``),
+    so that signals for the group it was started in (the terminal's Ctrl-C, ``killpg``) do not
+    reach it; a no-op where there are no process groups, or when it already leads its group or
+    a session."""
+    if not hasattr(os, "setpgid"):
+        return
+    with contextlib.suppress(OSError):  # a session leader cannot change its group
+        if os.getpgid(0) != os.getpid():
+            os.setpgid(0, 0)
 
 
 def default_workers() -> int:
