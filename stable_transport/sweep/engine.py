@@ -120,10 +120,8 @@ def leave_process_group() -> None:
     so that signals for the group it was started in (the terminal's Ctrl-C, ``killpg``) do not
     reach it; a no-op where there are no process groups, or when it already leads its group or
     a session."""
-    if not hasattr(os, "setpgid"):
-        return
-    with contextlib.suppress(OSError):  # a session leader cannot change its group
-        if os.getpgid(0) != os.getpid():
+    if hasattr(os, "setpgid"):
+        with contextlib.suppress(OSError):  # a session leader cannot change its group
             os.setpgid(0, 0)
 
 
