@@ -194,7 +194,10 @@ def test_the_pace_sees_a_process_that_shares_the_cpu():
     assert got > 1.5
 
 
-def test_the_reserve_follows_what_is_left_to_check():
+def test_the_reserve_follows_what_is_left_to_check(monkeypatch):
+    """What is left to check, at a fixed pace: the load's pace is re-read at every call, and
+    on a busy machine the LPs of ``c.add`` raised it between the two (seen at load 3.6)."""
+    monkeypatch.setattr(plan_mod.Reserve, "slowdown", lambda self: 1.0)
     sc = load_scenario(ROOT / "scenarios" / "open_floor.yaml")
     spec = sc.planning
     cs = plan_mod.cached_control_set(sc.assembly, spec.speed_linear, spec.speed_angular)
