@@ -42,11 +42,11 @@ def _raise(signum, frame):
 def main() -> int:
     """Install the early handlers, import the command line and run it."""
     global _DONE
-    for sig in _SIGNALS:
-        if _signal.getsignal(sig) is not _signal.SIG_IGN:
-            _signal.signal(sig, _raise)
     try:
-        try:
+        try:  # the handlers go in inside the ``try``: a signal that lands the moment the last
+            for sig in _SIGNALS:  # one is in is caught here, not raised before it
+                if _signal.getsignal(sig) is not _signal.SIG_IGN:
+                    _signal.signal(sig, _raise)
             from .cli import main as run
 
             return run(early=_Early)

@@ -384,3 +384,29 @@ def test_a_signal_after_the_run_has_reported_ends_with_its_status():
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,
                          timeout=120)
     assert (run.returncode, run.stdout, run.stderr) == (143, "answer\n", "")
+
+
+def test_a_signal_the_moment_the_last_handler_is_in_gives_the_one_line():
+    """A SIGHUP delivered right as the entry point's last handler went in (a preemption there
+    at load 2.5) escaped as a ``_start._Early`` traceback, exit 1: the handlers were installed
+    before the ``try`` that reports the interruption. The signal is sent from inside the
+    installing call here, so it lands at that exact moment on every run."""
+    code = ("import os, sys, _signal\n"
+            "import stable_transport._start as start\n"
+            "class Shim:\n"
+            "    def __getattr__(self, name):\n"
+            "        return getattr(_signal, name)\n"
+            "    def signal(self, sig, handler):\n"
+            "        old = _signal.signal(sig, handler)\n"
+            "        if sig == _signal.SIGHUP:\n"
+            "            os.kill(os.getpid(), sig)\n"
+            "        return old\n"
+            "start._signal = Shim()\n"
+            "sys.argv = ['stable-transport', 'classify', sys.argv[1], '--translate', '90']\n"
+            "sys.exit(start.main())\n")
+    env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    env.pop("STABLE_TRANSPORT_DEBUG", None)
+    run = subprocess.run([sys.executable, "-c", code, str(SCENARIOS / "paper_fig9.yaml")],
+                         capture_output=True, text=True, env=env, timeout=120)
+    assert run.returncode == 128 + signal.SIGHUP, run.stderr
+    assert run.stderr.strip().splitlines() == ["stable-transport: interrupted (SIGHUP)"]
