@@ -407,14 +407,15 @@ def search(world, prims, turns, pushes, poly, basis, ell: float, reverse: bool, 
            tol_angle: float, size: float, deadline: float | None = None,
            max_steps: int | None = None, weight: float = WEIGHT, cell: float = CELL,
            headings: int = HEADINGS, steps: int = STEPS, field: DiscField | None = None,
-           window: tuple | None = None) -> LatticeResult:
+           window: tuple | None = None, connect: bool = True) -> LatticeResult:
     """Hybrid-A* from ``start`` to the goal region (module docstring). ``prims`` (P, 3): the
     moves' twists; ``turns``, ``pushes``, ``poly``, ``basis``, ``ell``, ``reverse``: the
     steering words' twists and the control set's chart (:class:`Steering`'s kernel arguments);
     ``step``: the propagation step (s), ``dt`` the time grid; ``max_steps``: a budget of
     propagation steps (each move check counts ``steps``); ``deadline``: ``perf_counter`` time;
     ``window``: ``(lo, hi)``, the unwrapped heading is kept in ``[lo, hi)`` (``hi - lo < 2 pi``:
-    no full turn), else headings wrap round.
+    no full turn), else headings wrap round. ``connect=False``: no steering words to the goal
+    (the backward search, :func:`backward`, whose moves are the reversed primitives).
     """
     t0 = time.perf_counter()
     prims = np.array(prims, float, order="C").reshape(-1, 3)
@@ -452,8 +453,8 @@ def search(world, prims, turns, pushes, poly, basis, ell: float, reverse: bool, 
     hf, hs, hi_ = np.empty(cap), np.empty(cap, np.int64), np.empty(cap, np.int64)
     node_pose[0] = start
     node_g[0], node_parent[0], node_prim[0] = 0.0, -1, -1
-    lat = np.array([lo[0], lo[1], h, nx, ny, nk, weight, CONNECT_RADIUS * size, wlo, whi, gw],
-                   float)
+    lat = np.array([lo[0], lo[1], h, nx, ny, nk, weight,
+                    CONNECT_RADIUS * size if connect else -1.0, wlo, whi, gw], float)
     fgeo = np.array([field.lo[0], field.lo[1], field.h, field.centre[0], field.centre[1]])
     tols = np.array([tol_position, tol_angle], float)
     scale = 1.0 + 2.0 * float(max(np.max(np.abs(goal[:2])), np.max(np.abs(hi))))
@@ -500,6 +501,49 @@ def search(world, prims, turns, pushes, poly, basis, ell: float, reverse: bool, 
     wps, links = _trace(node_pose, node_parent, node_prim, prims, T, int(counters[6]),
                         word[: int(counters[7])])
     return result("found", wps, links, counters)
+
+
+def goal_seeds(goal, tol_position: float, tol_angle: float) -> np.ndarray:
+    """Poses of the goal region a backward search starts from: the goal, its heading turned by
+    the angle tolerance either way, and its position moved by the position tolerance (less a
+    part in a thousand) along the four diagonals: (7, 3)."""
+    g = np.asarray(goal, float)
+    r = 0.999 * tol_position / math.sqrt(2.0)
+    a = 0.999 * tol_angle
+    out = [g, g + (0.0, 0.0, a), g - (0.0, 0.0, a)]
+    out += [g + (sx * r, sy * r, 0.0) for sx in (-1, 1) for sy in (-1, 1)]
+    return np.array(out)
+
+
+def backward(world, prims, turns, pushes, poly, basis, ell: float, reverse: bool, v: float,
+             om: float, *, step: float, dt: float, start, goal, tol_position: float,
+             tol_angle: float, size: float, deadline: float | None = None,
+             max_steps: int | None = None, cell: float = CELL, headings: int = HEADINGS,
+             steps: int = STEPS) -> tuple[str, int]:
+    """Which lattice poses can reach the goal region? The search of :func:`search` run
+    backwards in time: from each free pose of :func:`goal_seeds`, with the reversed moves
+    (``-prims``: a move and its reverse sweep the same region, so the collision checks are the
+    same) and no steering words, towards the start's tolerance region. Returns
+    ``('exhausted', poses)`` when every seed's search ended with its open list empty (the
+    lattice poses from which the goal region can be entered number ``poses``, the start not
+    among them: a resolution-limited no), else ``('found' | 'time' | ..., poses)`` (no claim;
+    a seed whose search 'found' the start only says the backward search cannot tell)."""
+    seeds = [p for p in goal_seeds(goal, tol_position, tol_angle) if world.pose_free(*p)]
+    if not seeds:
+        return "no free seed", 0
+    total, budget = 0, max_steps
+    field = disc_field(world.bodies, world.grown, world.inner, start, size)  # towards the start
+    for p in seeds:
+        r = search(world, -np.asarray(prims, float), turns, pushes, poly, basis, ell, reverse,
+                   v, om, step=step, dt=dt, start=p, goal=start, tol_position=tol_position,
+                   tol_angle=tol_angle, size=size, deadline=deadline, max_steps=budget,
+                   cell=cell, headings=headings, steps=steps, field=field, connect=False)
+        total += r.nodes
+        if r.status != "exhausted":
+            return r.status, total
+        if budget is not None:
+            budget -= r.checks * steps
+    return "exhausted", total
 
 
 def _trace(node_pose, node_parent, node_prim, prims, T, end, word):
@@ -561,12 +605,13 @@ class RoundSolution:
 def solve_round(cs, world, turns, pushes, *, step: float, dt: float, start, goal,
                 tol_position: float, tol_angle: float, size: float, deadline: float,
                 max_steps: int | None = None, weight: float = WEIGHT, cell: float = CELL,
-                headings: int = HEADINGS, avoid_loops: bool = False) -> RoundSolution:
+                headings: int = HEADINGS, steps: int = STEPS,
+                avoid_loops: bool = False) -> RoundSolution:
     """One lattice search for the planner's round loop (``plan --planner lattice``): the moves
     are the search's primitives (``turns`` and ``pushes``, with their reverses when the control
     set allows them), the steering words those of :class:`Steering` on the same twists;
-    ``weight``, ``cell`` and ``headings`` as in :func:`search`. A path with a full turn is
-    searched again in heading windows: ``WINDOWS`` of them, ``AVOID_WINDOWS`` with
+    ``weight``, ``cell``, ``headings`` and ``steps`` as in :func:`search`. A path with a full
+    turn is searched again in heading windows: ``WINDOWS`` of them, ``AVOID_WINDOWS`` with
     ``avoid_loops`` (``planning.loops: avoid``)."""
     from .plan import primitives  # noqa: PLC0415  (the search's family: one definition)
 
@@ -577,7 +622,7 @@ def solve_round(cs, world, turns, pushes, *, step: float, dt: float, start, goal
             float(cs.speed_linear), float(cs.speed_angular))
     kw = dict(step=step, dt=dt, start=start, goal=goal, tol_position=tol_position,
               tol_angle=tol_angle, size=size, deadline=deadline, weight=weight, cell=cell,
-              headings=headings)
+              headings=headings, steps=steps)
     field = disc_field(world.bodies, world.grown, world.inner, goal, size)
     r = search(*args, **kw, max_steps=max_steps, field=field)
     first = r.first_solution_time
@@ -587,7 +632,7 @@ def solve_round(cs, world, turns, pushes, *, step: float, dt: float, start, goal
         best = None
         for win in windows(float(start[2]), float(goal[2]),
                            AVOID_WINDOWS if avoid_loops else None):
-            left = None if max_steps is None else max_steps - work * STEPS
+            left = None if max_steps is None else max_steps - work * steps
             if (left is not None and left <= 0) or time.perf_counter() >= deadline:
                 break
             rw = search(*args, **kw, max_steps=left, field=field, window=win)
@@ -601,7 +646,7 @@ def solve_round(cs, world, turns, pushes, *, step: float, dt: float, start, goal
     stopped = {"found": "done", "time": "lattice time", "budget": "lattice budget"}.get(
         r.status, r.status)
     return RoundSolution(found=r.found, status="found" if r.found else f"lattice {r.status}",
-                         stopped_by=stopped, propagations=r.checks * STEPS,
+                         stopped_by=stopped, propagations=r.checks * steps,
                          first_solution_time=first, graph_states=r.nodes,
                          graph_motions=max(0, r.nodes - 1), wps=r.wps, links=r.links, result=r,
                          t_start=t_start)

@@ -454,6 +454,8 @@ def _plan(scenario, *, planner, time_limit, seed, steps, out_dir, progress, anim
     found = strategy is not None and run.early(strategy, controls)
     run.bound()
     run.no_plan(skip=found)
+    if strategy is not None and not found:
+        run.exhausted(strategy)
     if strategy is None:
         twists, durations, stats = run.straight_push()
     else:
@@ -566,6 +568,19 @@ class _Run:
         if self.reach.reachable is False:
             self.common["notes"] += (self.reach.describe(self.unit),)
 
+    def exhausted(self, strategy) -> None:
+        """End the run when the strategy's first look found, at its resolution, that no goal
+        pose can be reached (:meth:`.strategies.Strategy.no_path`): a resolution-limited no,
+        said as such, within about a second instead of at the end of the limit."""
+        why = strategy.no_path(self.ctx)
+        if why is None:
+            return
+        space = self.reach.describe(self.unit) if self.reach else "no free-space search"
+        raise PlanningFailed(
+            f"no plan found: {why}. This is resolution-limited, not a proof ({space}); "
+            f"answered after {time.perf_counter() - self.t_begin:.2f} s; --planner sst "
+            "searches the whole limit without the lattice", status="exhausted")
+
     def report(self, nsteps=0) -> None:
         if self.progress is not None:
             self.progress(time.perf_counter() - self.t_begin, self.limit, self.best[0],
@@ -626,6 +641,7 @@ class _Run:
                 f" of the {self.limit:g} s limit: the run may end late (give a longer "
                 "--time-limit)",)
         self.common["notes"] += strategy.prepare(self.ctx)
+        self.exhausted(strategy)
         self.mark("prepare")
         best_path, stats = self._rounds(strategy, self._guess(), shortening)
         self.mark("rounds")

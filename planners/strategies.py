@@ -36,6 +36,17 @@ LEAD_MARGIN = 0.5
 """The lead keeps this many lead cells of extra clearance (it is retried without)."""
 LATTICE_EARLY, LATTICE_EARLY_MAX = 0.05, 0.5
 """The lattice's first look stops after this share of the limit, at most this many seconds."""
+LATTICE_CONFIRM, LATTICE_CONFIRM_MAX = 0.3, 3.0
+"""When a lattice search is exhausted, the finer lattice that confirms it stops after this
+share of the limit, at most this many seconds (then no claim is made and SST rounds follow:
+on such a query the finer lattice is the better search, so it may take the lattice's share)."""
+BACKWARD, BACKWARD_MAX = 0.04, 0.4
+"""When the first look neither finds a path nor is exhausted, the backward lattice search from
+the goal region (:func:`.lattice.backward`) stops after this share of the limit, at most this
+many seconds: a goal that can be entered from a handful of poses only is found out at once."""
+CONFIRM_LATTICE = (96, 0.125, 1)
+"""The confirming lattice: heading bins, cell (assembly sizes), propagation steps per move:
+twice as fine in each as the first look's (48, 0.25, 2)."""
 LATTICE_SHARE = 0.3
 """The lattice search (when the first look found nothing) stops after this share of the
 limit; SST rounds follow. Each of the later lattice rounds stops after this share too."""
@@ -101,6 +112,13 @@ class Strategy:
     def prepare(self, ctx: Context) -> tuple[str, ...]:
         """Once, before the first round; returns notes for the summary."""
         return ()
+
+    def no_path(self, ctx: Context) -> str | None:
+        """After :meth:`early` and the no-plan proof (when it did not close), and again after
+        :meth:`prepare`: why the strategy's own search, at its resolution, reaches no goal pose
+        (a resolution-limited no, not a proof), or None when it cannot say. The planner then
+        answers at once instead of searching the rest of the limit."""
+        return None
 
     def solve(self, problem: oa.Problem, rnd: int, last_states) -> oa.Solution:
         """Round ``rnd``'s search; ``last_states``: the poses of the last path found (or
@@ -177,6 +195,8 @@ class Lattice(Strategy):
 
     def __init__(self):
         self.found = None
+        self.exhausted = None
+        self.backward_done = False
 
     def warm_up(self) -> None:
         from . import lattice  # noqa: PLC0415
@@ -194,13 +214,72 @@ class Lattice(Strategy):
                                    deadline=time.perf_counter() + seconds, **kw)
 
     def _search(self, ctx: Context, seconds: float) -> None:
+        """The first lattice; when it is exhausted (every cell the certified moves reach from
+        the start expanded, none in the goal region: a boxed-in start, as random queries on
+        the public maps give), a lattice twice as fine in cell, heading and move length
+        searches again (``CONFIRM_LATTICE``): a path it finds is kept, and its exhaustion too
+        is the resolution-limited no of :meth:`no_path`."""
         sol = self._lattice(ctx, seconds, ctx.steps)
         self.found = sol if sol.found else None
         self.last = sol
+        if sol.found or sol.result.status != "exhausted":
+            return
+        headings, cell, steps = CONFIRM_LATTICE
+        fine = self._lattice(ctx, min(LATTICE_CONFIRM_MAX, LATTICE_CONFIRM * ctx.limit),
+                             ctx.steps, headings=headings, cell=cell, steps=steps)
+        if fine.found:
+            self.found = self.last = fine
+        elif fine.result.status == "exhausted":
+            self.exhausted = (
+                f"the lattice of certified motions is exhausted: from the start it reaches "
+                f"{sol.result.nodes} poses at {2 * cell:g} assembly sizes and "
+                f"{headings // 2} heading bins, and {fine.result.nodes} at {cell:g} sizes, "
+                f"{headings} bins and half-length moves, none in the goal region")
 
     def early(self, ctx: Context) -> bool:
         self._search(ctx, min(LATTICE_EARLY_MAX, LATTICE_EARLY * ctx.limit))
         return self.found is not None
+
+    def no_path(self, ctx: Context) -> str | None:
+        """An exhausted search from the start (:meth:`_search`), else, once, the backward
+        check of :meth:`_backward` (after the proof: a goal the proof refuses costs it
+        nothing)."""
+        if self.found is None and self.exhausted is None and not self.backward_done:
+            self.backward_done = True
+            self._backward(ctx)
+        return self.exhausted
+
+    def _backward(self, ctx: Context) -> None:
+        """The lattice run backwards from the goal region (:func:`.lattice.backward`), then,
+        when it is exhausted, twice as fine (``CONFIRM_LATTICE``): both exhausted is the
+        resolution-limited no of :meth:`no_path` (a goal that only a few poses lead into,
+        none of them reached from the start: a goal pose facing into a corner)."""
+        from . import lattice  # noqa: PLC0415
+        from .plan import primitives  # noqa: PLC0415  (the search's family: one definition)
+
+        cs = ctx.control_set
+        args = (ctx.world, primitives(cs, ctx.turns, ctx.pushes), ctx.turns, ctx.pushes,
+                cs.polygon, cs.basis, float(cs.length_scale), bool(cs.reverse),
+                float(cs.speed_linear), float(cs.speed_angular))
+        kw = dict(step=ctx.step, dt=ctx.dt, start=ctx.start, goal=ctx.goal,
+                  tol_position=ctx.tol_position, tol_angle=ctx.tol_angle, size=ctx.size,
+                  max_steps=ctx.steps)
+        t0 = time.perf_counter()
+        coarse, n0 = lattice.backward(*args, **kw, deadline=t0 + min(BACKWARD_MAX,
+                                                                      BACKWARD * ctx.limit))
+        if coarse != "exhausted":
+            return
+        headings, cell, steps = CONFIRM_LATTICE
+        fine, n1 = lattice.backward(
+            *args, **kw, headings=headings, cell=cell, steps=steps,
+            deadline=time.perf_counter() + min(LATTICE_CONFIRM_MAX, LATTICE_CONFIRM * ctx.limit))
+        if fine == "exhausted":
+            self.exhausted = (
+                f"the lattice of certified motions enters the goal region from only {n0} poses "
+                f"at {2 * cell:g} assembly sizes and {headings // 2} heading bins, and {n1} at "
+                f"{cell:g} sizes, {headings} bins and half-length moves (searched backwards "
+                "from the goal region), none of them reached from the start")
+
 
     def prepare(self, ctx: Context) -> tuple[str, ...]:
         self.ctx = ctx

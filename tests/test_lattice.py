@@ -269,3 +269,145 @@ def test_loops_avoid_plans_the_bug_trap_without_a_full_turn(tmp_path):
     assert chk.ok and "0 loop(s)" in chk.summary(), chk.summary()
     assert (tmp_path / "a" / "trajectory.csv").read_bytes() == \
         (tmp_path / "b" / "trajectory.csv").read_bytes()
+
+
+CORNERED = dict(name="cornered", workspace=[[0, 0], [240, 150]], obstacles=[],
+                start=[18, 26, -131], goal=[180, 100, 0])
+"""The start faces the workspace's lower-left corner (a random query on the public passage map
+drew it): the footprint could back out, so the free-space search finds the goal reachable, but
+every certified motion pushes into the walls within a few cm."""
+
+
+@pytest.fixture(scope="module")
+def cornered(tmp_path_factory):
+    return _scenario(tmp_path_factory, CORNERED)
+
+
+def test_a_cornered_start_exhausts_the_lattice(cornered):
+    r, _, _ = _search(cornered)
+    assert r.status == "exhausted" and not r.found and r.expansions < 100
+
+
+def test_a_cornered_start_is_answered_at_once_as_resolution_limited(cornered):
+    """Both lattices exhausted (the first look's and the twice-as-fine one that confirms it):
+    the run ends with that answer, said to be resolution-limited, long before the limit
+    (before, it searched the whole limit and then said it had found nothing)."""
+    import time
+
+    from stable_transport.errors import PlanningFailed
+
+    t0 = time.perf_counter()
+    with pytest.raises(PlanningFailed) as info:
+        plan_mod.plan(cornered, time_limit=300, seed=1)
+    assert time.perf_counter() - t0 < 150  # not the limit (about 2 s on a quiet machine)
+    err = info.value
+    assert err.status == "exhausted"
+    msg = str(err)
+    assert "lattice of certified motions is exhausted" in msg
+    assert "resolution-limited, not a proof" in msg
+    assert "goal reachable in the free configuration space" in msg  # the proof did not close
+
+
+def test_every_certified_move_from_the_cornered_start_hits_the_walls(cornered):
+    """The independent check behind the answer: held for two assembly sizes of travel, each of
+    the search's primitives from the start meets the walls grown by the planner's clearance
+    (the shapely reference check, not the search's compiled one)."""
+    spec = cornered.planning
+    _, world, turns, pushes, size, _, _ = _setup(cornered)
+    start = np.asarray(spec.start, float)
+    for tw in np.vstack([turns, pushes]):
+        speed = math.hypot(tw[0], tw[1]) + abs(tw[2]) * world.radius
+        assert not world.motion_free_shapely(start, tuple(tw), 2 * size / speed), tw
+
+
+@pytest.mark.parametrize(("fine", "found", "claim"), [("found", True, False),
+                                                      ("exhausted", False, True),
+                                                      ("time", False, False)])
+def test_an_exhausted_first_look_is_confirmed_by_a_finer_lattice(monkeypatch, fine, found,
+                                                                 claim):
+    """The first look exhausted: the finer lattice's path is kept; only its exhaustion too is
+    the resolution-limited no; a finer search the clock stopped claims nothing."""
+    import types
+
+    from stable_transport.planners import strategies
+
+    calls = []
+
+    def fake(ctx, seconds, max_steps, **kw):
+        calls.append(kw)
+        status = "exhausted" if not kw else fine
+        res = types.SimpleNamespace(status=status, nodes=7 if not kw else 70)
+        return types.SimpleNamespace(found=status == "found", result=res)
+
+    monkeypatch.setattr(strategies.Lattice, "_lattice", staticmethod(fake))
+    s = strategies.Lattice()
+    ctx = types.SimpleNamespace(limit=10.0, steps=None)
+    assert s.early(ctx) is found
+    assert calls == [{}, dict(zip(("headings", "cell", "steps"), strategies.CONFIRM_LATTICE,
+                                  strict=True))]
+    s.backward_done = True  # (the backward check is another test's)
+    assert (s.no_path(ctx) is not None) is claim
+    if claim:
+        assert "7 poses" in s.no_path(ctx) and "70 at" in s.no_path(ctx)
+
+
+DEAD_END = ([284.157, 95.781, 166.763], [90.613, 17.441, 26.813])
+"""A random query on the public random-polygons map (start, goal; degrees): the goal pose sits
+between obstacles that only a handful of lattice poses lead into."""
+
+
+@pytest.fixture(scope="module")
+def dead_end_goal():
+    import yaml
+
+    from stable_transport.scenario import scenario_from_dict
+
+    path = ROOT / "benchmarks" / "maps" / "random_polygons.yaml"
+    data = yaml.safe_load(path.read_text())
+    data["planning"]["start"], data["planning"]["goal"] = DEAD_END
+    return scenario_from_dict(data, file=f"{path} (dead-end goal)")
+
+
+def test_the_backward_search_finds_how_few_poses_lead_into_a_dead_end_goal(dead_end_goal):
+    """Backwards from every seed of the goal region the lattice is exhausted after a handful
+    of poses; backwards from the map's own goal it is not (it reaches the start)."""
+    import yaml
+
+    spec = dead_end_goal.planning
+    cs, world, turns, pushes, size, step, dt = _setup(dead_end_goal)
+    args = (world, plan_mod.primitives(cs, turns, pushes), turns, pushes, cs.polygon,
+            cs.basis, cs.length_scale, bool(cs.reverse), spec.speed_linear,
+            spec.speed_angular)
+    kw = dict(step=step, dt=dt, tol_position=spec.goal_tolerance_position,
+              tol_angle=spec.goal_tolerance_angle, size=size)
+    status, poses = lattice.backward(*args, **kw, start=spec.start, goal=spec.goal)
+    assert status == "exhausted" and 0 < poses < 100
+    own = yaml.safe_load((ROOT / "benchmarks" / "maps" / "random_polygons.yaml").read_text())
+    g = own["planning"]["goal"]
+    status, _ = lattice.backward(*args, **kw, start=spec.start,
+                                 goal=[g[0], g[1], math.radians(g[2])])
+    assert status == "found"
+    seeds = lattice.goal_seeds(spec.goal, spec.goal_tolerance_position,
+                               spec.goal_tolerance_angle)
+    g = np.asarray(spec.goal, float)
+    assert np.allclose(seeds[0], g) and len(seeds) == 7
+    assert np.all(np.hypot(*(seeds[:, :2] - g[:2]).T) < spec.goal_tolerance_position)
+    assert np.all(np.abs(seeds[:, 2] - g[2]) < spec.goal_tolerance_angle)
+
+
+def test_a_dead_end_goal_is_answered_at_once_as_resolution_limited(dead_end_goal):
+    """The backward search from the goal region exhausted, twice as fine too: the run ends with
+    that answer (before: the whole limit, SST included, then "no path found"; SST found none
+    in 30 s either)."""
+    import time
+
+    from stable_transport.errors import PlanningFailed
+
+    t0 = time.perf_counter()
+    with pytest.raises(PlanningFailed) as info:
+        plan_mod.plan(dead_end_goal, time_limit=300, seed=1)
+    assert time.perf_counter() - t0 < 150  # not the limit (about 2 s on a quiet machine)
+    assert info.value.status == "exhausted"
+    msg = str(info.value)
+    assert "enters the goal region from only" in msg and "searched backwards" in msg
+    assert "resolution-limited, not a proof" in msg
