@@ -515,15 +515,15 @@ def goal_seeds(goal, tol_position: float, tol_angle: float) -> np.ndarray:
     return np.array(out)
 
 
-def backward(world, prims, turns, pushes, poly, basis, ell: float, reverse: bool, v: float,
-             om: float, *, step: float, dt: float, start, goal, tol_position: float,
-             tol_angle: float, size: float, deadline: float | None = None,
+def backward(cs, world, turns, pushes, *, step: float, dt: float, start, goal,
+             tol_position: float, tol_angle: float, size: float, deadline: float | None = None,
              max_steps: int | None = None, cell: float = CELL, headings: int = HEADINGS,
              steps: int = STEPS) -> tuple[str, int]:
-    """Which lattice poses can reach the goal region? The search of :func:`search` run
-    backwards in time: from each free pose of :func:`goal_seeds`, with the reversed moves
-    (``-prims``: a move and its reverse sweep the same region, so the collision checks are the
-    same) and no steering words, towards the start's tolerance region. Returns
+    """Which lattice poses can reach the goal region? The search of :func:`search` on the
+    moves of :func:`solve_round`, run backwards in time: from each free pose of
+    :func:`goal_seeds`, with the moves reversed (a move and its reverse sweep the same region,
+    so the collision checks are the same) and no steering words, towards the start's tolerance
+    region. Returns
     ``('exhausted', poses)`` when every seed's search ended with its open list empty (the
     lattice poses from which the goal region can be entered number ``poses``, the start not
     among them: a resolution-limited no), else ``('found' | 'time' | ..., poses)`` (no claim;
@@ -531,13 +531,14 @@ def backward(world, prims, turns, pushes, poly, basis, ell: float, reverse: bool
     seeds = [p for p in goal_seeds(goal, tol_position, tol_angle) if world.pose_free(*p)]
     if not seeds:
         return "no free seed", 0
+    world_, fam, *rest = _search_args(cs, world, turns, pushes)
     total, budget = 0, max_steps
     field = disc_field(world.bodies, world.grown, world.inner, start, size)  # towards the start
     for p in seeds:
-        r = search(world, -np.asarray(prims, float), turns, pushes, poly, basis, ell, reverse,
-                   v, om, step=step, dt=dt, start=p, goal=start, tol_position=tol_position,
-                   tol_angle=tol_angle, size=size, deadline=deadline, max_steps=budget,
-                   cell=cell, headings=headings, steps=steps, field=field, connect=False)
+        r = search(world_, -fam, *rest, step=step, dt=dt, start=p, goal=start,
+                   tol_position=tol_position, tol_angle=tol_angle, size=size,
+                   deadline=deadline, max_steps=budget, cell=cell, headings=headings,
+                   steps=steps, field=field, connect=False)
         total += r.nodes
         if r.status != "exhausted":
             return r.status, total
@@ -613,13 +614,8 @@ def solve_round(cs, world, turns, pushes, *, step: float, dt: float, start, goal
     ``weight``, ``cell``, ``headings`` and ``steps`` as in :func:`search`. A path with a full
     turn is searched again in heading windows: ``WINDOWS`` of them, ``AVOID_WINDOWS`` with
     ``avoid_loops`` (``planning.loops: avoid``)."""
-    from .plan import primitives  # noqa: PLC0415  (the search's family: one definition)
-
     t_start = time.perf_counter()
-    rev = bool(cs.reverse)
-    fam = primitives(cs, turns, pushes)
-    args = (world, fam, turns, pushes, cs.polygon, cs.basis, float(cs.length_scale), rev,
-            float(cs.speed_linear), float(cs.speed_angular))
+    args = _search_args(cs, world, turns, pushes)
     kw = dict(step=step, dt=dt, start=start, goal=goal, tol_position=tol_position,
               tol_angle=tol_angle, size=size, deadline=deadline, weight=weight, cell=cell,
               headings=headings, steps=steps)
@@ -650,6 +646,17 @@ def solve_round(cs, world, turns, pushes, *, step: float, dt: float, start, goal
                          first_solution_time=first, graph_states=r.nodes,
                          graph_motions=max(0, r.nodes - 1), wps=r.wps, links=r.links, result=r,
                          t_start=t_start)
+
+
+def _search_args(cs, world, turns, pushes) -> tuple:
+    """:func:`search`'s positional arguments for the control set ``cs``: the world, the moves
+    (the search's primitives, :func:`stable_transport.planners.plan.primitives`) and the
+    steering words' twists and chart."""
+    from .plan import primitives  # noqa: PLC0415  (the search's family: one definition)
+
+    return (world, np.asarray(primitives(cs, turns, pushes), float), turns, pushes,
+            cs.polygon, cs.basis, float(cs.length_scale), bool(cs.reverse),
+            float(cs.speed_linear), float(cs.speed_angular))
 
 
 def _cost(links) -> float:

@@ -17,7 +17,9 @@ same for every strategy (:mod:`.plan`).
   which round 0 returns as it is; the next rounds search lattices of other resolutions and
   weights (``LATTICE_ROUNDS``), later rounds are SST. It looks first, before the no-plan
   proof (:meth:`Strategy.early`, a short share of the limit): a path found then makes the
-  proof moot, and a goal with no plan is still refused within about a second.
+  proof moot, and a goal with no plan is still refused within about a second. When its
+  lattice is exhausted from the start, or backwards from the goal region, and again twice as
+  fine, it says so (:meth:`Strategy.no_path`) and the run ends with that resolution-limited no.
 """
 
 from __future__ import annotations
@@ -230,11 +232,13 @@ class Lattice(Strategy):
         if fine.found:
             self.found = self.last = fine
         elif fine.result.status == "exhausted":
+            from .lattice import CELL, HEADINGS  # noqa: PLC0415
+
             self.exhausted = (
                 f"the lattice of certified motions is exhausted: from the start it reaches "
-                f"{sol.result.nodes} poses at {2 * cell:g} assembly sizes and "
-                f"{headings // 2} heading bins, and {fine.result.nodes} at {cell:g} sizes, "
-                f"{headings} bins and half-length moves, none in the goal region")
+                f"{sol.result.nodes} poses at {CELL:g} assembly sizes and {HEADINGS} heading "
+                f"bins, and {fine.result.nodes} at {cell:g} sizes, {headings} bins and "
+                "half-length moves, none in the goal region")
 
     def early(self, ctx: Context) -> bool:
         self._search(ctx, min(LATTICE_EARLY_MAX, LATTICE_EARLY * ctx.limit))
@@ -252,21 +256,16 @@ class Lattice(Strategy):
     def _backward(self, ctx: Context) -> None:
         """The lattice run backwards from the goal region (:func:`.lattice.backward`), then,
         when it is exhausted, twice as fine (``CONFIRM_LATTICE``): both exhausted is the
-        resolution-limited no of :meth:`no_path` (a goal that only a few poses lead into,
-        none of them reached from the start: a goal pose facing into a corner)."""
+        resolution-limited no of :meth:`no_path` (a goal pose between obstacles that only a
+        few poses lead into, none of them reached from the start)."""
         from . import lattice  # noqa: PLC0415
-        from .plan import primitives  # noqa: PLC0415  (the search's family: one definition)
 
-        cs = ctx.control_set
-        args = (ctx.world, primitives(cs, ctx.turns, ctx.pushes), ctx.turns, ctx.pushes,
-                cs.polygon, cs.basis, float(cs.length_scale), bool(cs.reverse),
-                float(cs.speed_linear), float(cs.speed_angular))
+        args = (ctx.control_set, ctx.world, ctx.turns, ctx.pushes)
         kw = dict(step=ctx.step, dt=ctx.dt, start=ctx.start, goal=ctx.goal,
                   tol_position=ctx.tol_position, tol_angle=ctx.tol_angle, size=ctx.size,
                   max_steps=ctx.steps)
-        t0 = time.perf_counter()
-        coarse, n0 = lattice.backward(*args, **kw, deadline=t0 + min(BACKWARD_MAX,
-                                                                      BACKWARD * ctx.limit))
+        coarse, n0 = lattice.backward(
+            *args, **kw, deadline=time.perf_counter() + min(BACKWARD_MAX, BACKWARD * ctx.limit))
         if coarse != "exhausted":
             return
         headings, cell, steps = CONFIRM_LATTICE
@@ -276,10 +275,9 @@ class Lattice(Strategy):
         if fine == "exhausted":
             self.exhausted = (
                 f"the lattice of certified motions enters the goal region from only {n0} poses "
-                f"at {2 * cell:g} assembly sizes and {headings // 2} heading bins, and {n1} at "
-                f"{cell:g} sizes, {headings} bins and half-length moves (searched backwards "
-                "from the goal region), none of them reached from the start")
-
+                f"at {lattice.CELL:g} assembly sizes and {lattice.HEADINGS} heading bins, and "
+                f"{n1} at {cell:g} sizes, {headings} bins and half-length moves (searched "
+                "backwards from the goal region), none of them reached from the start")
 
     def prepare(self, ctx: Context) -> tuple[str, ...]:
         self.ctx = ctx

@@ -375,9 +375,7 @@ def test_the_backward_search_finds_how_few_poses_lead_into_a_dead_end_goal(dead_
 
     spec = dead_end_goal.planning
     cs, world, turns, pushes, size, step, dt = _setup(dead_end_goal)
-    args = (world, plan_mod.primitives(cs, turns, pushes), turns, pushes, cs.polygon,
-            cs.basis, cs.length_scale, bool(cs.reverse), spec.speed_linear,
-            spec.speed_angular)
+    args = (cs, world, turns, pushes)
     kw = dict(step=step, dt=dt, tol_position=spec.goal_tolerance_position,
               tol_angle=spec.goal_tolerance_angle, size=size)
     status, poses = lattice.backward(*args, **kw, start=spec.start, goal=spec.goal)
