@@ -7,11 +7,20 @@ the command line and its libraries are imported ends the run with the one line
 KeyboardInterrupt traceback or a silent death. :func:`stable_transport.cli.main` then installs
 the run's own handlers (:func:`stable_transport.outputs.signals_raise`). Signals ignored by the
 caller (``nohup``) stay ignored.
+
+After the run has reported, a signal ends the process at once with 128 + n (the output is
+complete). The interpreter's shutdown, though, puts every Python-level handler back to the
+system default (CPython's ``_PySignal_Fini``), and a SIGHUP or SIGTERM in that last window
+killed the process without a word (exit -1: ``test_signals_at_random_times`` at load, in two
+test processes). So the last step before that shutdown (the first ``atexit`` callback
+registered, the last to run) ignores the three signals: one arriving then is ignored and the
+process ends with the run's own status.
 """
 
 from __future__ import annotations
 
 import _signal  # the built-in module: no import cost (``signal`` imports enum)
+import atexit
 import os
 import sys
 
@@ -39,9 +48,17 @@ def _raise(signum, frame):
     raise _Early(signum)
 
 
+def _ignore_from_now_on() -> None:
+    """The last ``atexit`` step (module docstring): the three signals ignored for the rest of
+    the interpreter's shutdown, where Python would put their handlers back to the default."""
+    for sig in _SIGNALS:
+        _signal.signal(sig, _signal.SIG_IGN)
+
+
 def main() -> int:
     """Install the early handlers, import the command line and run it."""
     global _DONE
+    atexit.register(_ignore_from_now_on)  # first registered: runs after every other one
     try:
         try:  # the handlers go in inside the ``try``: a signal that lands the moment the last
             for sig in _SIGNALS:  # one is in is caught here, not raised before it

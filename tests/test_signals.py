@@ -410,3 +410,26 @@ def test_a_signal_the_moment_the_last_handler_is_in_gives_the_one_line():
                          capture_output=True, text=True, env=env, timeout=120)
     assert run.returncode == 128 + signal.SIGHUP, run.stderr
     assert run.stderr.strip().splitlines() == ["stable-transport: interrupted (SIGHUP)"]
+
+
+def test_a_signal_in_the_last_moments_of_shutdown_is_ignored_not_a_silent_death():
+    """At load, a SIGHUP during the interpreter's shutdown killed the run without a word (exit
+    -1): Python puts its handlers back to the default as it shuts down. The entry point's last
+    atexit step ignores the three signals; a signal sent after it (from a callback registered
+    before the entry point's, so run after it) changes nothing: the run's status, its output
+    whole."""
+    code = ("import atexit, os, signal, sys\n"
+            "import stable_transport._start as start\n"
+            "def late():\n"
+            "    os.kill(os.getpid(), signal.SIGHUP)\n"
+            "    print('after the signal', flush=True)\n"
+            "atexit.register(late)\n"
+            "sys.argv = ['stable-transport', 'classify', sys.argv[1], '--translate', '90']\n"
+            "sys.exit(start.main())\n")
+    env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    env.pop("STABLE_TRANSPORT_DEBUG", None)
+    run = subprocess.run([sys.executable, "-c", code, str(SCENARIOS / "paper_fig9.yaml")],
+                         capture_output=True, text=True, env=env, timeout=120)
+    assert (run.returncode, run.stderr) == (0, ""), run
+    lines = run.stdout.split()
+    assert lines[0] in ("P", "I", "U") and "after the signal" in run.stdout
