@@ -386,28 +386,34 @@ def test_a_signal_after_the_run_has_reported_ends_with_its_status():
     assert (run.returncode, run.stdout, run.stderr) == (143, "answer\n", "")
 
 
+def _classify_through_the_entry_point(prelude: str) -> subprocess.CompletedProcess:
+    """``classify paper_fig9.yaml --translate 90`` through ``_start.main`` in a fresh
+    interpreter, after ``prelude`` (Python source; ``start`` is the entry point's module)."""
+    code = ("import atexit, os, signal, sys, _signal\n"
+            "import stable_transport._start as start\n" + prelude +
+            "sys.argv = ['stable-transport', 'classify', sys.argv[1], '--translate', '90']\n"
+            "sys.exit(start.main())\n")
+    env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    env.pop("STABLE_TRANSPORT_DEBUG", None)
+    return subprocess.run([sys.executable, "-c", code, str(SCENARIOS / "paper_fig9.yaml")],
+                          capture_output=True, text=True, env=env, timeout=120)
+
+
 def test_a_signal_the_moment_the_last_handler_is_in_gives_the_one_line():
     """A SIGHUP delivered right as the entry point's last handler went in (a preemption there
     at load 2.5) escaped as a ``_start._Early`` traceback, exit 1: the handlers were installed
     before the ``try`` that reports the interruption. The signal is sent from inside the
     installing call here, so it lands at that exact moment on every run."""
-    code = ("import os, sys, _signal\n"
-            "import stable_transport._start as start\n"
-            "class Shim:\n"
-            "    def __getattr__(self, name):\n"
-            "        return getattr(_signal, name)\n"
-            "    def signal(self, sig, handler):\n"
-            "        old = _signal.signal(sig, handler)\n"
-            "        if sig == _signal.SIGHUP:\n"
-            "            os.kill(os.getpid(), sig)\n"
-            "        return old\n"
-            "start._signal = Shim()\n"
-            "sys.argv = ['stable-transport', 'classify', sys.argv[1], '--translate', '90']\n"
-            "sys.exit(start.main())\n")
-    env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
-    env.pop("STABLE_TRANSPORT_DEBUG", None)
-    run = subprocess.run([sys.executable, "-c", code, str(SCENARIOS / "paper_fig9.yaml")],
-                         capture_output=True, text=True, env=env, timeout=120)
+    run = _classify_through_the_entry_point(
+        "class Shim:\n"
+        "    def __getattr__(self, name):\n"
+        "        return getattr(_signal, name)\n"
+        "    def signal(self, sig, handler):\n"
+        "        old = _signal.signal(sig, handler)\n"
+        "        if sig == _signal.SIGHUP:\n"
+        "            os.kill(os.getpid(), sig)\n"
+        "        return old\n"
+        "start._signal = Shim()\n")
     assert run.returncode == 128 + signal.SIGHUP, run.stderr
     assert run.stderr.strip().splitlines() == ["stable-transport: interrupted (SIGHUP)"]
 
@@ -418,18 +424,11 @@ def test_a_signal_in_the_last_moments_of_shutdown_is_ignored_not_a_silent_death(
     atexit step ignores the three signals; a signal sent after it (from a callback registered
     before the entry point's, so run after it) changes nothing: the run's status, its output
     whole."""
-    code = ("import atexit, os, signal, sys\n"
-            "import stable_transport._start as start\n"
-            "def late():\n"
-            "    os.kill(os.getpid(), signal.SIGHUP)\n"
-            "    print('after the signal', flush=True)\n"
-            "atexit.register(late)\n"
-            "sys.argv = ['stable-transport', 'classify', sys.argv[1], '--translate', '90']\n"
-            "sys.exit(start.main())\n")
-    env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
-    env.pop("STABLE_TRANSPORT_DEBUG", None)
-    run = subprocess.run([sys.executable, "-c", code, str(SCENARIOS / "paper_fig9.yaml")],
-                         capture_output=True, text=True, env=env, timeout=120)
+    run = _classify_through_the_entry_point(
+        "def late():\n"
+        "    os.kill(os.getpid(), signal.SIGHUP)\n"
+        "    print('after the signal', flush=True)\n"
+        "atexit.register(late)\n")
     assert (run.returncode, run.stderr) == (0, ""), run
     lines = run.stdout.split()
     assert lines[0] in ("P", "I", "U") and "after the signal" in run.stdout
