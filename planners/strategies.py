@@ -206,14 +206,25 @@ class Lattice(Strategy):
         lattice.warm_up()
 
     @staticmethod
+    def _query(ctx: Context, seconds: float, **kw) -> tuple[tuple, dict]:
+        """The positional and keyword arguments of the lattice's searches
+        (:func:`.lattice.solve_round`, :func:`.lattice.backward`) for this query, stopping
+        ``seconds`` from now."""
+        return (ctx.control_set, ctx.world, ctx.turns, ctx.pushes), dict(
+            step=ctx.step, dt=ctx.dt, start=ctx.start, goal=ctx.goal,
+            tol_position=ctx.tol_position, tol_angle=ctx.tol_angle, size=ctx.size,
+            deadline=time.perf_counter() + seconds, **kw)
+
+    @staticmethod
+    def _confirm_seconds(ctx: Context) -> float:
+        return min(LATTICE_CONFIRM_MAX, LATTICE_CONFIRM * ctx.limit)
+
+    @staticmethod
     def _lattice(ctx: Context, seconds: float, max_steps, **kw):
         from . import lattice  # noqa: PLC0415
 
-        return lattice.solve_round(ctx.control_set, ctx.world, ctx.turns, ctx.pushes,
-                                   step=ctx.step, dt=ctx.dt, start=ctx.start, goal=ctx.goal,
-                                   tol_position=ctx.tol_position, tol_angle=ctx.tol_angle,
-                                   size=ctx.size, max_steps=max_steps,
-                                   deadline=time.perf_counter() + seconds, **kw)
+        args, kwargs = Lattice._query(ctx, seconds, max_steps=max_steps, **kw)
+        return lattice.solve_round(*args, **kwargs)
 
     def _search(self, ctx: Context, seconds: float) -> None:
         """The first lattice; when it is exhausted (every cell the certified moves reach from
@@ -227,8 +238,8 @@ class Lattice(Strategy):
         if sol.found or sol.result.status != "exhausted":
             return
         headings, cell, steps = CONFIRM_LATTICE
-        fine = self._lattice(ctx, min(LATTICE_CONFIRM_MAX, LATTICE_CONFIRM * ctx.limit),
-                             ctx.steps, headings=headings, cell=cell, steps=steps)
+        fine = self._lattice(ctx, self._confirm_seconds(ctx), ctx.steps, headings=headings,
+                             cell=cell, steps=steps)
         if fine.found:
             self.found = self.last = fine
         elif fine.result.status == "exhausted":
@@ -260,18 +271,15 @@ class Lattice(Strategy):
         few poses lead into, none of them reached from the start)."""
         from . import lattice  # noqa: PLC0415
 
-        args = (ctx.control_set, ctx.world, ctx.turns, ctx.pushes)
-        kw = dict(step=ctx.step, dt=ctx.dt, start=ctx.start, goal=ctx.goal,
-                  tol_position=ctx.tol_position, tol_angle=ctx.tol_angle, size=ctx.size,
-                  max_steps=ctx.steps)
-        coarse, n0 = lattice.backward(
-            *args, **kw, deadline=time.perf_counter() + min(BACKWARD_MAX, BACKWARD * ctx.limit))
+        args, kw = self._query(ctx, min(BACKWARD_MAX, BACKWARD * ctx.limit),
+                               max_steps=ctx.steps)
+        coarse, n0 = lattice.backward(*args, **kw)
         if coarse != "exhausted":
             return
         headings, cell, steps = CONFIRM_LATTICE
-        fine, n1 = lattice.backward(
-            *args, **kw, headings=headings, cell=cell, steps=steps,
-            deadline=time.perf_counter() + min(LATTICE_CONFIRM_MAX, LATTICE_CONFIRM * ctx.limit))
+        args, kw = self._query(ctx, self._confirm_seconds(ctx), max_steps=ctx.steps,
+                               headings=headings, cell=cell, steps=steps)
+        fine, n1 = lattice.backward(*args, **kw)
         if fine == "exhausted":
             self.exhausted = (
                 f"the lattice of certified motions enters the goal region from only {n0} poses "
