@@ -159,9 +159,10 @@ class _Correlator:
     """``blocked[c] = any(occ_l[c + o] for l, o in offsets_l)`` (out of range: not occupied)
     for one or several occupancy maps ``occ_l`` (``(nx, ny)`` or ``(L, nx, ny)``), each with its
     own offset set per call, as FFT correlations of integer counts: the maps' transforms are
-    computed once, the offset sets' in one batched transform, and the counts summed before one
-    inverse transform (a sum of non-negative whole counts is positive when one is; exact after
-    rounding: the counts are far below the float's precision)."""
+    computed once, the offset sets' in one batched transform (:meth:`spectrum`, shared by every
+    correlator of the same padded size), and the counts summed before one inverse transform (a
+    sum of non-negative whole counts is positive when one is; exact after rounding: the counts
+    are far below the float's precision)."""
 
     def __init__(self, occ, reach: int):
         occ = np.asarray(occ)
@@ -171,26 +172,30 @@ class _Correlator:
         self.size = tuple(sfft.next_fast_len(m + 2 * reach + 1, real=True) for m in self.shape)
         self.f_occ = sfft.rfft2(occs.astype(float), self.size)
 
-    def __call__(self, offsets) -> np.ndarray:
-        nx, ny = self.shape
+    def spectrum(self, offsets):
+        """``(maps used, transforms of their offset sets)`` for :meth:`apply`."""
         sets = [offsets] if self.single else list(offsets)
         use = [k for k, o in enumerate(sets) if len(o)]
         if not use:
-            return np.zeros(self.shape, bool)
+            return use, None
         kern = np.zeros((len(use), *self.size))
         for row, k in enumerate(use):
             o = np.asarray(sets[k]).reshape(-1, 2)
             # correlation as a convolution: offset o goes to index -o (mod the padded size)
             kern[row, (-o[:, 0]) % self.size[0], (-o[:, 1]) % self.size[1]] = 1.0
-        f = np.einsum("lij,lij->ij", self.f_occ[use], sfft.rfft2(kern))
+        return use, sfft.rfft2(kern)
+
+    def apply(self, use, f_kern) -> np.ndarray:
+        if not use:
+            return np.zeros(self.shape, bool)
+        nx, ny = self.shape
+        f_occ = self.f_occ if len(use) == len(self.f_occ) else self.f_occ[use]
+        f = np.einsum("lij,lij->ij", f_occ, f_kern)
         count = sfft.irfft2(f, self.size)[:nx, :ny]
         return count > 0.5
 
-
-def _blocked(occ, offsets) -> np.ndarray:
-    """One offset set (:class:`_Correlator`)."""
-    reach = int(np.max(np.abs(offsets))) if len(offsets) else 0
-    return _Correlator(occ, reach)(np.asarray(offsets).reshape(-1, 2))
+    def __call__(self, offsets) -> np.ndarray:
+        return self.apply(*self.spectrum(offsets))
 
 
 def _connected(free, start_idx, goal_mask, open_border: bool = False) -> bool:
@@ -235,7 +240,14 @@ def _free(fp, rmax, h, thetas, obstacles, ws, xs, ys, proof: bool, deadline=None
     """Free cells ``(len(thetas), len(xs), len(ys))`` (heading bins centred on ``thetas``,
     squares centred on ``xs`` x ``ys``), or None past ``deadline``. Proof mode blocks a cell by
     either test of the module docstring: the turn's slack inside the body, or inside the
-    obstacles (``DEPTH_LEVELS`` bands of offsets)."""
+    obstacles (``DEPTH_LEVELS`` bands of offsets).
+
+    Quarter turns are exact on the square lattice: the offsets of the bin ``theta + pi/2`` are
+    those of ``theta`` turned by a quarter (the same body point ``R(-theta) o``, at the same
+    ``|o|``), so when the bins split the circle evenly into a multiple of 4, the offsets and their
+    transforms are computed for the first quarter of the bins only, and bin ``k + r n/4`` is
+    bin ``k``'s correlation with the occupancy turned back by ``r`` quarters, turned forward
+    again (:func:`_quarter_bins`)."""
     hw = math.pi / len(thetas)
     occ = _occupied(obstacles, ws[0], ws[1], xs, ys, h, inner=proof)
     free = np.empty((len(thetas), len(xs), len(ys)), bool)
@@ -245,19 +257,40 @@ def _free(fp, rmax, h, thetas, obstacles, ws, xs, ys, proof: bool, deadline=None
         radii = rmax * np.arange(1, DEPTH_LEVELS + 1) / DEPTH_LEVELS
         occ = np.stack([occ] + [depth > (h * math.sqrt(0.5) + r * hw) * (1 + 1e-9) + 1e-12
                                 for r in radii])
-    corr = _Correlator(occ, reach_cells)
-    for k, th in enumerate(thetas):
+    else:
+        occ = occ[None]
+    turns = 4 if _quarter_bins(thetas) else 1
+    base = len(thetas) // turns
+    # turned by r quarters: occ_r[d] = occ[R^r d + t] (np.rot90 by -r), R (i, j) = (-j, i)
+    corrs = [_Correlator(np.rot90(occ, -r, axes=(1, 2)), reach_cells) for r in range(turns)]
+    for k in range(base):
         if deadline is not None and time.perf_counter() > deadline:
             return None
-        body = _offsets(fp, rmax, h, float(th), hw, proof)
+        th = float(thetas[k])
+        body = _offsets(fp, rmax, h, th, hw, proof)
         if proof:
-            o = _offsets(fp, rmax, h, float(th), 0.0, proof)
+            o = _offsets(fp, rmax, h, th, 0.0, proof)
             band = np.searchsorted(radii, np.hypot(*o.T) * h * (1 - 1e-12))
-            blocked = corr([body] + [o[band == j] for j in range(DEPTH_LEVELS)])
+            sets = [body] + [o[band == j] for j in range(DEPTH_LEVELS)]
         else:
-            blocked = corr(body)
-        free[k] = ~blocked
+            sets = [body]
+        spectra = {}
+        for r, corr in enumerate(corrs):
+            if corr.size not in spectra:
+                spectra[corr.size] = corr.spectrum(sets)
+            free[k + r * base] = ~np.rot90(corr.apply(*spectra[corr.size]), r)
     return free
+
+
+def _quarter_bins(thetas) -> bool:
+    """The bins split the circle evenly into a multiple of 4 (``theta_k = theta_0 + 2 pi k /
+    n``), so bin ``k + n/4`` is bin ``k`` turned by a quarter."""
+    n = len(thetas)
+    if n % 4 or n == 0:
+        return False
+    step = 2 * math.pi / n
+    return bool(np.allclose(np.asarray(thetas, float) - thetas[0], step * np.arange(n),
+                            rtol=0.0, atol=1e-12))
 
 
 def search(bodies, obstacles, workspace, start, goal, tol_position: float, tol_angle: float,

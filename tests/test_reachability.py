@@ -83,3 +83,63 @@ def test_shipped_goals_are_reachable_in_free_space(name):
     got = _no_plan(ROOT / "scenarios" / f"{name}.yaml")
     assert got.reachable is True
 
+
+
+def _shifted_or(occ, offset_sets) -> np.ndarray:
+    """``blocked[c] = any(occ_l[c + o])`` by shifting arrays: the definition, with no FFT."""
+    nx, ny = occ.shape[1:]
+    out = np.zeros((nx, ny), bool)
+    for m, offsets in zip(occ, offset_sets, strict=True):
+        for i, j in offsets:
+            a0, a1, b0, b1 = max(0, -i), min(nx, nx - i), max(0, -j), min(ny, ny - j)
+            if a0 < a1 and b0 < b1:
+                out[a0:a1, b0:b1] |= m[a0 + i:a1 + i, b0 + j:b1 + j]
+    return out
+
+
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(st.tuples(st.floats(0, 70), st.floats(0, 40), st.floats(0.5, 12),
+                          st.floats(0.5, 12)), min_size=1, max_size=5),
+       st.sampled_from([0.9, 1.4]), st.sampled_from([8, 24, 36]), st.booleans())
+def test_quarter_turned_bins_equal_the_definition(boxes, h, headings, proof):
+    """``_free`` computes the offsets of a quarter of the bins and turns them (exact on the
+    square lattice); on a floor that is not square (two transform sizes) every bin's free map
+    equals the shift-and-or definition with that bin's own offsets (in proof mode, whose
+    offsets keep a margin; the sampled mode's offsets on the body's boundary may differ by
+    rounding, so there the turned offsets are the reference)."""
+    obstacles = [np.array([[x, y], [x + w, y], [x + w, y + d], [x, y + d]])
+                 for x, y, w, d in boxes]
+    ws = np.array([[0.0, 0.0], [70.0, 40.0]])
+    fp, rmax = rc._grid(BODIES, ws, h, 8)[1:3]
+    hw = math.pi / headings
+    thetas = -math.pi + hw + 2 * hw * np.arange(headings)
+    assert rc._quarter_bins(thetas)
+    xs = np.arange(-rmax + h / 2, 70 + rmax + h, h)
+    ys = np.arange(-rmax + h / 2, 40 + rmax + h, h)
+    free = rc._free(fp, rmax, h, thetas, obstacles, ws, xs, ys, proof=proof)
+    occ = rc._occupied(obstacles, ws[0], ws[1], xs, ys, h, inner=proof)[None]
+    radii = rmax * np.arange(1, rc.DEPTH_LEVELS + 1) / rc.DEPTH_LEVELS
+    if proof:
+        depth = rc._depth(obstacles, ws[0], ws[1], xs, ys)
+        occ = np.concatenate([occ] + [(depth > (h * math.sqrt(0.5) + r * hw) * (1 + 1e-9)
+                                       + 1e-12)[None] for r in radii])
+    quarter = headings // 4
+    for k, th in enumerate(thetas):
+        if proof:
+            body = rc._offsets(fp, rmax, h, th, hw, True)
+            o = rc._offsets(fp, rmax, h, th, 0.0, True)
+            band = np.searchsorted(radii, np.hypot(*o.T) * h * (1 - 1e-12))
+            sets = [body] + [o[band == j] for j in range(rc.DEPTH_LEVELS)]
+        else:
+            o = rc._offsets(fp, rmax, h, thetas[k % quarter], hw, False)
+            for _ in range(k // quarter):
+                o = np.column_stack([-o[:, 1], o[:, 0]])
+            sets = [o]
+        np.testing.assert_array_equal(free[k], ~_shifted_or(occ, sets), err_msg=f"bin {k}")
+
+
+def test_uneven_bins_are_not_quarter_turned():
+    """Bins that do not split the circle into a multiple of 4 are computed one by one."""
+    assert not rc._quarter_bins(np.linspace(-math.pi, math.pi, 10, endpoint=False))
+    assert not rc._quarter_bins(np.array([0.0, 1.0, 2.0, 3.0]))
+    assert rc._quarter_bins(np.linspace(-math.pi, math.pi, 12, endpoint=False) + 0.1)
