@@ -515,22 +515,34 @@ def goal_seeds(goal, tol_position: float, tol_angle: float) -> np.ndarray:
     return np.array(out)
 
 
+@dataclass(frozen=True)
+class Backward:
+    """What :func:`backward` found: ``status`` ('exhausted', 'found', 'time', 'budget',
+    'memory', 'no free seed'), the lattice ``poses`` its searches reached, and with 'found' the
+    search (``path``) whose moves, run backwards from a goal seed, reached the start's
+    tolerance region (:func:`forward_of`)."""
+
+    status: str
+    poses: int
+    path: LatticeResult | None = None
+
+
 def backward(cs, world, turns, pushes, *, step: float, dt: float, start, goal,
              tol_position: float, tol_angle: float, size: float, deadline: float | None = None,
              max_steps: int | None = None, cell: float = CELL, headings: int = HEADINGS,
-             steps: int = STEPS) -> tuple[str, int]:
+             steps: int = STEPS) -> Backward:
     """Which lattice poses can reach the goal region? The search of :func:`search` on the
     moves of :func:`solve_round`, run backwards in time: from each free pose of
     :func:`goal_seeds`, with the moves reversed (a move and its reverse sweep the same region,
     so the collision checks are the same) and no steering words, towards the start's tolerance
-    region. Returns
-    ``('exhausted', poses)`` when every seed's search ended with its open list empty (the
+    region. Status 'exhausted' when every seed's search ended with its open list empty (the
     lattice poses from which the goal region can be entered number ``poses``, the start not
-    among them: a resolution-limited no), else ``('found' | 'time' | ..., poses)`` (no claim;
-    a seed whose search 'found' the start only says the backward search cannot tell)."""
+    among them: a resolution-limited no); 'found' when a seed's search reached the start's
+    region (its path, turned forwards by :func:`forward_of`, is a plan once a steering word
+    joins the exact start to it); else no claim."""
     seeds = [p for p in goal_seeds(goal, tol_position, tol_angle) if world.pose_free(*p)]
     if not seeds:
-        return "no free seed", 0
+        return Backward("no free seed", 0)
     world_, fam, *rest = _search_args(cs, world, turns, pushes)
     total, budget = 0, max_steps
     field = disc_field(world.bodies, world.grown, world.inner, start, size)  # towards the start
@@ -541,10 +553,41 @@ def backward(cs, world, turns, pushes, *, step: float, dt: float, start, goal,
                    steps=steps, field=field, connect=False)
         total += r.nodes
         if r.status != "exhausted":
-            return r.status, total
+            return Backward(r.status, total, r if r.found else None)
         if budget is not None:
             budget -= r.checks * steps
-    return "exhausted", total
+    return Backward("exhausted", total)
+
+
+def forward_of(path: LatticeResult, start, steer, size: float) -> tuple[list, list] | None:
+    """The plan a backward search found (:func:`backward`), forwards in time: its poses in
+    reverse order, each move run forwards (the reversed primitive negated: the same motion
+    the other way, over the same swept region), from the pose near the start to the goal seed;
+    then the exact ``start`` joined by the fastest free steering word (``steer(p, q)``:
+    :meth:`.steering.Steering.steer`) to the pose of that path within ``CONNECT_RADIUS``
+    sizes that makes the whole plan fastest. ``(waypoints, links)`` as :func:`search` gives
+    them, or None when no word joins."""
+    wps = [np.asarray(p, float) for p in path.wps][::-1]
+    links = [tuple((tuple(-float(c) for c in tw), float(d)) for tw, d in reversed(lk))
+             for lk in path.links][::-1]
+    s = np.asarray(start, float)
+    after = np.concatenate([np.cumsum([sum(d for _, d in lk) for lk in links][::-1])[::-1],
+                            [0.0]])  # the path's time from each waypoint on
+    best = None
+    for k, q in enumerate(wps):
+        if math.hypot(*(q[:2] - s[:2])) > CONNECT_RADIUS * size:
+            continue
+        if best is not None and after[k] >= best[0]:
+            continue  # the path from here alone is no faster than the best plan
+        word = steer(s, q, max_time=math.inf if best is None else best[0] - after[k])
+        if word is not None:
+            total = sum(d for _, d in word) + after[k]
+            if best is None or total < best[0]:
+                best = (total, k, word)
+    if best is None:
+        return None
+    _, k, word = best
+    return [s, *wps[k:]], [tuple(word), *links[k:]]
 
 
 def _trace(node_pose, node_parent, node_prim, prims, T, end, word):

@@ -42,10 +42,12 @@ LATTICE_CONFIRM, LATTICE_CONFIRM_MAX = 0.3, 3.0
 """When a lattice search is exhausted, the finer lattice that confirms it stops after this
 share of the limit, at most this many seconds (then no claim is made and SST rounds follow:
 on such a query the finer lattice is the better search, so it may take the lattice's share)."""
-BACKWARD, BACKWARD_MAX = 0.04, 0.4
+BACKWARD, BACKWARD_MAX = 0.08, 0.8
 """When the first look neither finds a path nor is exhausted, the backward lattice search from
 the goal region (:func:`.lattice.backward`) stops after this share of the limit, at most this
-many seconds: a goal that can be entered from a handful of poses only is found out at once."""
+many seconds: a goal that can be entered from a handful of poses only is found out at once,
+and a goal pose that is easier to leave than to enter gets its first path (stop 28: 0.08-0.30
+s on three random queries that nothing else solved in 60 s; 4 % and 0.4 s before)."""
 CONFIRM_LATTICE = (96, 0.125, 1)
 """The confirming lattice: heading bins, cell (assembly sizes), propagation steps per move:
 twice as fine in each as the first look's (48, 0.25, 2)."""
@@ -265,27 +267,55 @@ class Lattice(Strategy):
         return self.exhausted
 
     def _backward(self, ctx: Context) -> None:
-        """The lattice run backwards from the goal region (:func:`.lattice.backward`), then,
-        when it is exhausted, twice as fine (``CONFIRM_LATTICE``): both exhausted is the
-        resolution-limited no of :meth:`no_path` (a goal pose between obstacles that only a
-        few poses lead into, none of them reached from the start)."""
+        """The lattice run backwards from the goal region (:func:`.lattice.backward`). When it
+        reaches the start's region, that path run forwards, joined to the exact start by a
+        steering word (:func:`.lattice.forward_of`), is the first path (round 0), as a
+        forward search's would be: a goal pose that few poses lead into is easier to leave
+        than to enter (not under ``--steps``: the search ran under the clock, and the path must
+        not depend on it). When it is exhausted, it runs again twice as fine
+        (``CONFIRM_LATTICE``): both exhausted is the resolution-limited no of :meth:`no_path`
+        (a goal pose between obstacles that only a few poses lead into, none of them reached
+        from the start)."""
         from . import lattice  # noqa: PLC0415
 
+        t0 = time.perf_counter()
         args, kw = self._query(ctx, min(BACKWARD_MAX, BACKWARD * ctx.limit),
                                max_steps=ctx.steps)
-        coarse, n0 = lattice.backward(*args, **kw)
-        if coarse != "exhausted":
+        coarse = lattice.backward(*args, **kw)
+        if coarse.path is not None and ctx.steps is None:
+            self._adopt(ctx, coarse.path, t0)
+        if coarse.status != "exhausted":
             return
         headings, cell, steps = CONFIRM_LATTICE
         args, kw = self._query(ctx, self._confirm_seconds(ctx), max_steps=ctx.steps,
                                headings=headings, cell=cell, steps=steps)
-        fine, n1 = lattice.backward(*args, **kw)
-        if fine == "exhausted":
+        fine = lattice.backward(*args, **kw)
+        if fine.status == "exhausted":
             self.exhausted = (
-                f"the lattice of certified motions enters the goal region from only {n0} poses "
-                f"at {lattice.CELL:g} assembly sizes and {lattice.HEADINGS} heading bins, and "
-                f"{n1} at {cell:g} sizes, {headings} bins and half-length moves (searched "
-                "backwards from the goal region), none of them reached from the start")
+                f"the lattice of certified motions enters the goal region from only "
+                f"{coarse.poses} poses at {lattice.CELL:g} assembly sizes and "
+                f"{lattice.HEADINGS} heading bins, and {fine.poses} at {cell:g} sizes, "
+                f"{headings} bins and half-length moves (searched backwards from the goal "
+                "region), none of them reached from the start")
+
+    def _adopt(self, ctx: Context, path, t0: float) -> None:
+        """A backward search's path as the first path (:meth:`_backward`), when a steering
+        word joins the exact start to it."""
+        from . import lattice  # noqa: PLC0415
+        from .steering import Steering  # noqa: PLC0415
+
+        steer = Steering(ctx.turns, ctx.pushes, ctx.dt, world=ctx.world,
+                         control_set=ctx.control_set).steer
+        got = lattice.forward_of(path, ctx.start, steer, ctx.size)
+        if got is None:
+            return
+        wps, links = got
+        self.found = self.last = lattice.RoundSolution(
+            found=True, status="found", stopped_by="done",
+            propagations=path.checks * lattice.STEPS,
+            first_solution_time=time.perf_counter() - t0, graph_states=path.nodes,
+            graph_motions=max(0, path.nodes - 1), wps=wps, links=links, result=path,
+            t_start=t0, binding="lattice (hybrid A*, numba; backwards from the goal region)")
 
     def prepare(self, ctx: Context) -> tuple[str, ...]:
         self.ctx = ctx

@@ -378,13 +378,13 @@ def test_the_backward_search_finds_how_few_poses_lead_into_a_dead_end_goal(dead_
     args = (cs, world, turns, pushes)
     kw = dict(step=step, dt=dt, tol_position=spec.goal_tolerance_position,
               tol_angle=spec.goal_tolerance_angle, size=size)
-    status, poses = lattice.backward(*args, **kw, start=spec.start, goal=spec.goal)
-    assert status == "exhausted" and 0 < poses < 100
+    back = lattice.backward(*args, **kw, start=spec.start, goal=spec.goal)
+    assert back.status == "exhausted" and 0 < back.poses < 100 and back.path is None
     own = yaml.safe_load((ROOT / "benchmarks" / "maps" / "random_polygons.yaml").read_text())
     g = own["planning"]["goal"]
-    status, _ = lattice.backward(*args, **kw, start=spec.start,
-                                 goal=[g[0], g[1], math.radians(g[2])])
-    assert status == "found"
+    back = lattice.backward(*args, **kw, start=spec.start,
+                            goal=[g[0], g[1], math.radians(g[2])])
+    assert back.status == "found" and back.path is not None
     seeds = lattice.goal_seeds(spec.goal, spec.goal_tolerance_position,
                                spec.goal_tolerance_angle)
     g = np.asarray(spec.goal, float)
@@ -409,3 +409,82 @@ def test_a_dead_end_goal_is_answered_at_once_as_resolution_limited(dead_end_goal
     msg = str(info.value)
     assert "enters the goal region from only" in msg and "searched backwards" in msg
     assert "resolution-limited, not a proof" in msg
+
+
+def test_a_backward_path_run_forwards_is_a_plan_from_the_exact_start(dead_end_goal):
+    """:func:`lattice.forward_of`: the backward search from the map's own goal reached the
+    start's region; its moves reversed and negated, joined to the exact start by a steering
+    word, replay from the start through every waypoint into the goal region, every move
+    collision-free by the shapely reference check and every twist in the certified cone."""
+    import yaml
+
+    from stable_transport.planners.kinematics import se2_exp
+    from stable_transport.planners.steering import Steering
+
+    spec = dead_end_goal.planning
+    cs, world, turns, pushes, size, step, dt = _setup(dead_end_goal)
+    own = yaml.safe_load((ROOT / "benchmarks" / "maps" / "random_polygons.yaml").read_text())
+    g = own["planning"]["goal"]
+    goal = np.array([g[0], g[1], math.radians(g[2])])
+    back = lattice.backward(cs, world, turns, pushes, step=step, dt=dt, start=spec.start,
+                            goal=goal, tol_position=spec.goal_tolerance_position,
+                            tol_angle=spec.goal_tolerance_angle, size=size)
+    steer = Steering(turns, pushes, dt, world=world, control_set=cs).steer
+    wps, links = lattice.forward_of(back.path, spec.start, steer, size)
+    assert len(wps) == len(links) + 1
+    np.testing.assert_allclose(wps[0], spec.start)
+    pose = np.asarray(spec.start, float)
+    for k, link in enumerate(links):
+        for tw, d in link:
+            assert d > 0 and cs.contains(np.atleast_2d(tw))[0], (k, tw)
+            assert world.motion_free_shapely(pose, tw, d), (k, tw, d)
+            pose = se2_exp(pose, np.asarray(tw), d)[0]
+        assert np.hypot(*(pose[:2] - wps[k + 1][:2])) < 1e-6 * (1 + np.abs(pose[:2]).max()), k
+        assert abs((pose[2] - wps[k + 1][2] + math.pi) % (2 * math.pi) - math.pi) < 1e-7
+    err = np.hypot(*(pose[:2] - goal[:2]))
+    turn = abs((pose[2] - goal[2] + math.pi) % (2 * math.pi) - math.pi)
+    assert err <= spec.goal_tolerance_position and turn <= spec.goal_tolerance_angle
+
+
+@pytest.mark.slow
+def test_a_run_whose_forward_lattice_finds_nothing_plans_from_the_backward_path(monkeypatch):
+    """The wiring of :meth:`strategies.Lattice._backward`: with every forward lattice search
+    made to find nothing (its clock run out), the backward search from the goal region reaches
+    the start's region, and that path, run forwards from the exact start, is the run's first
+    path: the run plans, certifies and re-checks it as any other (before: SST rounds only)."""
+    from stable_transport.planners import strategies
+
+    def nothing(ctx, seconds, max_steps, **kw):  # a search the clock stopped: no claim
+        res = lattice.LatticeResult(wps=None, links=None, status="time", expansions=0,
+                                    nodes=1, checks=0, steer_tries=0, seconds=0.0,
+                                    first_solution_time=None)
+        return lattice.RoundSolution(found=False, status="lattice time",
+                                     stopped_by="lattice time", propagations=0,
+                                     first_solution_time=None, graph_states=1,
+                                     graph_motions=0, wps=None, links=None, result=res)
+
+    monkeypatch.setattr(strategies.Lattice, "_lattice", staticmethod(nothing))
+    adopted = []
+    real = strategies.Lattice._adopt
+
+    def spy(self, ctx, path, t0):
+        real(self, ctx, path, t0)
+        adopted.append(self.found)
+
+    monkeypatch.setattr(strategies.Lattice, "_adopt", spy)
+    answers = {}
+    solve = strategies.Lattice.solve
+
+    def first_answer(self, problem, rnd, last_states):
+        answers.setdefault(rnd, solve(self, problem, rnd, last_states))
+        return answers[rnd]
+
+    monkeypatch.setattr(strategies.Lattice, "solve", first_answer)
+    sc = load_scenario(ROOT / "benchmarks" / "maps" / "random_polygons.yaml")
+    result = plan_mod.plan(sc, time_limit=8, seed=1)
+    assert len(adopted) == 1 and adopted[0] is not None and answers[0] is adopted[0]
+    assert adopted[0].binding.endswith("backwards from the goal region)")
+    spec = sc.planning
+    end = result.trajectory.end
+    assert np.hypot(*(end[:2] - np.asarray(spec.goal[:2]))) <= spec.goal_tolerance_position
+    assert result.trajectory.duration >= result.lower_bound.duration
