@@ -9,6 +9,8 @@ tests as scalar loops over a packed geometry array (:func:`pack_world`), built o
   grown obstacle polygon (closed sets: touching counts), i.e. ``not World.poses_free`` of the
   shapely reference; polygons intersect iff two edges meet or a vertex of one lies inside the
   other;
+- :func:`flood_reaches`: the no-plan proof's connectivity in a window about the goal, a
+  depth-first search from the goal's free cells that stops at the window's border;
 - :func:`motion_free`: the swept motion of
 :meth:`stable_transport.planners.collision.World.motion_free`:
   the disk fast path (every body point stays within ``radius + |v| t`` of the start position of
@@ -263,6 +265,58 @@ def propagate(g, buffer2, x, y, th, vx, vy, w, duration):
 _WARM: list = []
 
 
+@nb.njit(cache=True)
+def flood_reaches(free, goal, sk, si, sj, open_border, cap):
+    """Depth-first search over the free cells ``free`` (nk, nx, ny) of the no-plan proof
+    (:mod:`stable_transport.planners.reachability`), 26-connected with the heading axis 0
+    periodic, from every free cell of ``goal``: 1 once it reaches the start cell ``(sk, si,
+    sj)`` (``sk < 0``: none) or, with ``open_border``, a cell on the floor's border; 0 when the
+    goal's free cells are used up without either (not connected); -1 after ``cap`` cells (no
+    answer: the caller labels the whole grid instead)."""
+    nk, nx, ny = free.shape
+    seen = np.zeros(free.shape, np.bool_)
+    stack = np.empty(cap, np.int64)
+    top = 0
+    count = 0
+    for k in range(nk):
+        for i in range(nx):
+            for j in range(ny):
+                if goal[k, i, j] and free[k, i, j]:
+                    if count >= cap:
+                        return -1
+                    seen[k, i, j] = True
+                    stack[top] = (k * nx + i) * ny + j
+                    top += 1
+                    count += 1
+    while top > 0:
+        top -= 1
+        idx = stack[top]
+        k = idx // (nx * ny)
+        i = (idx // ny) % nx
+        j = idx % ny
+        if k == sk and i == si and j == sj:
+            return 1
+        if open_border and (i == 0 or j == 0 or i == nx - 1 or j == ny - 1):
+            return 1
+        for dk in (-1, 0, 1):
+            kk = (k + dk) % nk
+            for di in (-1, 0, 1):
+                ii = i + di
+                if ii < 0 or ii >= nx:
+                    continue
+                for dj in (-1, 0, 1):
+                    jj = j + dj
+                    if jj < 0 or jj >= ny or seen[kk, ii, jj] or not free[kk, ii, jj]:
+                        continue
+                    if count >= cap:
+                        return -1
+                    seen[kk, ii, jj] = True
+                    stack[top] = (kk * nx + ii) * ny + jj
+                    top += 1
+                    count += 1
+    return 0
+
+
 def compiled_now() -> bool:
     """True when this process compiled a kernel instead of loading it from numba's cache."""
     return any(getattr(f, "stats", None) is not None and f.stats.cache_misses
@@ -305,6 +359,8 @@ def warm_up() -> float:
                               0.05, np.array([0.0, 0.0, 0.0]), np.array([2.0, 1.0, 0.5]),
                               math.inf, 4, 1e-6)),
         (gate_stage, lambda: gate_stage(x, x, x, x, x, x, x, 0.1, 0.1, 0.1, 1.0, 1.0)),
+        (flood_reaches, lambda: flood_reaches(np.ones((2, 2, 2), np.bool_),
+                                              np.ones((2, 2, 2), np.bool_), -1, 0, 0, True, 8)),
     ]
     pending = [k for k, _ in calls if not _cached(k)]
     log = logging.getLogger("stable_transport")

@@ -169,7 +169,9 @@ class _Correlator:
         self.single = occ.ndim == 2
         occs = occ[None] if self.single else occ
         self.shape, self.n = occs.shape[1:], reach
-        self.size = tuple(sfft.next_fast_len(m + 2 * reach + 1, real=True) for m in self.shape)
+        # offsets reach ``reach`` cells either way: a wrapped index of a cell of the map lands
+        # in the zero padding when the padded length is at least ``m + reach``
+        self.size = tuple(sfft.next_fast_len(m + reach, real=True) for m in self.shape)
         self.f_occ = sfft.rfft2(occs.astype(float), self.size)
 
     def spectrum(self, offsets):
@@ -234,6 +236,25 @@ def _connected(free, start_idx, goal_mask, open_border: bool = False) -> bool:
         roots |= {find(int(e)) for e in np.unique(edge) if e > 0}
     goals = np.unique(lab[goal_mask & free])
     return any(find(int(g)) in roots for g in goals if g > 0)
+
+
+FLOOD_CAP = 1_000_000
+"""A window's depth-first search (:func:`_joined`) gives up after this many cells."""
+
+
+def _joined(free, start_idx, goal_mask, open_border: bool) -> bool:
+    """:func:`_connected`; in a window (``open_border``) first the compiled depth-first search
+    from the goal's free cells (:func:`stable_transport.planners.fastgeom.flood_reaches`),
+    which visits only the goal's own component when that is enclosed (a pocket: the proof's
+    case) and soon meets the border when it is not; past ``FLOOD_CAP`` cells, the labelling."""
+    if open_border and (start_idx is None or free[start_idx]):
+        from .fastgeom import flood_reaches  # noqa: PLC0415
+
+        sk, si, sj = start_idx if start_idx is not None else (-1, 0, 0)
+        got = flood_reaches(free, goal_mask, int(sk), int(si), int(sj), True, FLOOD_CAP)
+        if got >= 0:
+            return bool(got)
+    return _connected(free, start_idx, goal_mask, open_border)
 
 
 def _free(fp, rmax, h, thetas, obstacles, ws, xs, ys, proof: bool, deadline=None):
@@ -332,7 +353,7 @@ def search(bodies, obstacles, workspace, start, goal, tol_position: float, tol_a
     dth = np.abs((thetas - g[2] + math.pi) % (2 * math.pi) - math.pi)
     ok_th = dth <= tol_angle + hw
     goal_mask = ok_th[:, None, None] & near[None]
-    reach = _connected(free, s, goal_mask, open_border=opened or s is None)
+    reach = _joined(free, s, goal_mask, open_border=opened or s is None)
     return Reach(reach, proof, h, headings, time.perf_counter() - t0)
 
 

@@ -143,3 +143,43 @@ def test_uneven_bins_are_not_quarter_turned():
     assert not rc._quarter_bins(np.linspace(-math.pi, math.pi, 10, endpoint=False))
     assert not rc._quarter_bins(np.array([0.0, 1.0, 2.0, 3.0]))
     assert rc._quarter_bins(np.linspace(-math.pi, math.pi, 12, endpoint=False) + 0.1)
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.integers(0, 2**31 - 1), st.sampled_from([0.08, 0.15, 0.3, 0.45, 0.6]),
+       st.sampled_from([(4, 9, 7), (6, 12, 12), (1, 5, 8), (3, 20, 3)]), st.booleans(),
+       st.sampled_from([5, 10**6]))
+def test_the_windows_depth_first_search_agrees_with_the_labelling(seed, density, shape,
+                                                                   with_start, cap):
+    """Two independent connectivity tests of the proof: the compiled depth-first search from
+    the goal's cells (``_joined``, a window's open border; past its cap, the labelling) and
+    ``scipy.ndimage.label`` with the heading wrap (``_connected``), on random free grids."""
+    rng = np.random.default_rng(seed)
+    free = rng.random(shape) < density
+    goal = np.zeros(shape, bool)
+    goal[tuple(rng.integers(0, n) for n in shape)] = True
+    goal[tuple(rng.integers(0, n) for n in shape)] = True
+    start = tuple(int(rng.integers(0, n)) for n in shape) if with_start else None
+    kept = rc.FLOOD_CAP
+    try:
+        rc.FLOOD_CAP = cap
+        for border in (True, False):
+            assert rc._joined(free, start, goal, border) == rc._connected(free, start, goal,
+                                                                          border)
+    finally:
+        rc.FLOOD_CAP = kept
+
+
+def test_the_windows_depth_first_search_wraps_the_heading():
+    """Free only in the first and the last heading bin: joined through the wrap; with a cell
+    between them blocked in a ring of the floor, a window's border is still reached only
+    when it is free."""
+    free = np.zeros((5, 5, 5), bool)
+    free[0, 2, 2] = free[4, 2, 2] = True
+    goal = np.zeros_like(free)
+    goal[0, 2, 2] = True
+    assert rc._joined(free, (4, 2, 2), goal, False)
+    assert rc._connected(free, (4, 2, 2), goal, False)
+    assert not rc._joined(free, None, goal, True)  # no free cell on the border
+    free[4, 2, 3:] = True  # a corridor from the last bin to the border
+    assert rc._joined(free, None, goal, True)
