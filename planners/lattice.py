@@ -580,7 +580,7 @@ def forward_of(path: LatticeResult, start, steer, size: float) -> tuple[list, li
         if best is not None and after[k] >= best[0]:
             continue  # the path from here alone is no faster than the best plan
         word = steer(s, q, max_time=math.inf if best is None else best[0] - after[k])
-        if word is not None:
+        if word:  # (None: no free word; an empty word would be a link without a motion)
             total = sum(d for _, d in word) + after[k]
             if best is None or total < best[0]:
                 best = (total, k, word)
