@@ -201,6 +201,7 @@ class Lattice(Strategy):
         self.found = None
         self.exhausted = None
         self.backward_done = False
+        self.back = None
 
     def warm_up(self) -> None:
         from . import lattice  # noqa: PLC0415
@@ -269,10 +270,10 @@ class Lattice(Strategy):
     def _backward(self, ctx: Context) -> None:
         """The lattice run backwards from the goal region (:func:`.lattice.backward`). When it
         reaches the start's region, that path run forwards, joined to the exact start by a
-        steering word (:func:`.lattice.forward_of`), is the first path (round 0), as a
-        forward search's would be: a goal pose that few poses lead into is easier to leave
-        than to enter (not under ``--steps``: the search ran under the clock, and the path must
-        not depend on it). When it is exhausted, it runs again twice as fine
+        steering word (:func:`.lattice.forward_of`), is a path of the run (:meth:`prepare`,
+        :meth:`solve`): a goal pose that few poses lead into is easier to leave than to enter
+        (not under ``--steps``: the search ran under the clock, and the path must not depend
+        on it). When it is exhausted, it runs again twice as fine
         (``CONFIRM_LATTICE``): both exhausted is the resolution-limited no of :meth:`no_path`
         (a goal pose between obstacles that only a few poses lead into, none of them reached
         from the start)."""
@@ -299,8 +300,8 @@ class Lattice(Strategy):
                 "region), none of them reached from the start")
 
     def _adopt(self, ctx: Context, path, t0: float) -> None:
-        """A backward search's path as the first path (:meth:`_backward`), when a steering
-        word joins the exact start to it."""
+        """A backward search's path (:meth:`_backward`), when a steering word joins the exact
+        start to it: ``self.back``."""
         from . import lattice  # noqa: PLC0415
         from .steering import Steering  # noqa: PLC0415
 
@@ -310,7 +311,7 @@ class Lattice(Strategy):
         if got is None:
             return
         wps, links = got
-        self.found = self.last = lattice.RoundSolution(
+        self.back = lattice.RoundSolution(
             found=True, status="found", stopped_by="done",
             propagations=path.checks * lattice.STEPS,
             first_solution_time=time.perf_counter() - t0, graph_states=path.nodes,
@@ -318,18 +319,29 @@ class Lattice(Strategy):
             t_start=t0, binding="lattice (hybrid A*, numba; backwards from the goal region)")
 
     def prepare(self, ctx: Context) -> tuple[str, ...]:
+        """The first look's search again, longer (it is deterministic), when it found
+        nothing; then the first path is its path, else the backward search's (which is
+        otherwise round 1: both are shortened and the faster is kept; on a random parking
+        query the forward path ended 6 % faster)."""
         self.ctx = ctx
-        if self.found is None:  # the same search again, longer (it is deterministic)
+        if self.found is None:
             self._search(ctx, LATTICE_SHARE * ctx.limit)
+        if self.found is None and self.back is not None:
+            self.found, self.back = self.back, None
         if self.found is None:
             return (f"lattice: no path ({self.last.status}): SST rounds",)
         return ()
 
     def solve(self, problem, rnd, last_states):
+        """Round 0: the first path; round 1: the backward search's path when there is one
+        besides it; then the lattice rounds (``LATTICE_ROUNDS``), then SST."""
         if rnd == 0 and self.found is not None:
             return self.found
-        if self.found is not None and rnd <= len(LATTICE_ROUNDS):
-            weight, headings, cell = LATTICE_ROUNDS[rnd - 1]
+        extra = int(self.back is not None)
+        if extra and rnd == 1:
+            return self.back
+        if self.found is not None and rnd - extra <= len(LATTICE_ROUNDS):
+            weight, headings, cell = LATTICE_ROUNDS[rnd - extra - 1]
             budget = problem.max_propagations
             seconds = problem.time_limit if budget is not None else min(
                 problem.time_limit, LATTICE_SHARE * self.ctx.limit)

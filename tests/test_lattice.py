@@ -469,7 +469,7 @@ def test_a_run_whose_forward_lattice_finds_nothing_plans_from_the_backward_path(
 
     def spy(self, ctx, path, t0):
         real(self, ctx, path, t0)
-        adopted.append(self.found)
+        adopted.append(self.back)
 
     monkeypatch.setattr(strategies.Lattice, "_adopt", spy)
     answers = {}
@@ -488,3 +488,36 @@ def test_a_run_whose_forward_lattice_finds_nothing_plans_from_the_backward_path(
     end = result.trajectory.end
     assert np.hypot(*(end[:2] - np.asarray(spec.goal[:2]))) <= spec.goal_tolerance_position
     assert result.trajectory.duration >= result.lower_bound.duration
+
+
+def test_a_backward_path_beside_a_forward_one_is_round_one():
+    """Both searches found a path: round 0 is the forward search's, round 1 the backward
+    search's (both are shortened; the faster is kept), then the lattice rounds in order; with
+    the backward path alone, it is round 0."""
+    import types
+
+    from stable_transport.planners import strategies
+
+    calls = []
+
+    def fake(ctx, seconds, max_steps, **kw):
+        calls.append(kw)
+        return types.SimpleNamespace(found=True, stopped_by="done", result=None, status="found")
+
+    s = strategies.Lattice()
+    s._lattice = staticmethod(fake)
+    ctx = types.SimpleNamespace(limit=10.0, steps=None, avoid_loops=False)
+    forward, back = object(), object()
+    s.found, s.back = forward, back
+    assert s.prepare(ctx) == () and calls == []
+    problem = types.SimpleNamespace(max_propagations=None, time_limit=5.0)
+    assert s.solve(problem, 0, None) is forward
+    assert s.solve(problem, 1, None) is back
+    s.solve(problem, 2, None)
+    weight, headings, cell = strategies.LATTICE_ROUNDS[0]
+    assert calls[-1] == dict(weight=weight, headings=headings, cell=cell, avoid_loops=False)
+    alone = strategies.Lattice()
+    alone._search = lambda ctx, seconds: None  # the forward search finds nothing
+    alone.back = back
+    assert alone.prepare(ctx) == () and alone.solve(problem, 0, None) is back
+    assert alone.back is None
