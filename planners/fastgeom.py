@@ -266,28 +266,22 @@ _WARM: list = []
 
 
 @nb.njit(cache=True)
-def flood_reaches(free, goal, sk, si, sj, open_border, cap):
+def flood_reaches(free, seeds, sk, si, sj, open_border, cap):
     """Depth-first search over the free cells ``free`` (nk, nx, ny) of the no-plan proof
     (:mod:`stable_transport.planners.reachability`), 26-connected with the heading axis 0
-    periodic, from every free cell of ``goal``: 1 once it reaches the start cell ``(sk, si,
-    sj)`` (``sk < 0``: none) or, with ``open_border``, a cell on the floor's border; 0 when the
-    goal's free cells are used up without either (not connected); -1 after ``cap`` cells (no
-    answer: the caller labels the whole grid instead)."""
+    periodic, from the free cells ``seeds`` (flat indices: the goal's): 1 once it reaches the
+    start cell ``(sk, si, sj)`` (``sk < 0``: none) or, with ``open_border``, a cell on the
+    floor's border; 0 when the seeds' components are used up without either (not connected);
+    -1 past ``cap`` cells (no answer: the caller labels the whole grid instead)."""
     nk, nx, ny = free.shape
-    seen = np.zeros(free.shape, np.bool_)
+    if len(seeds) > cap:
+        return -1
+    seen = np.zeros(nk * nx * ny, np.bool_)
     stack = np.empty(cap, np.int64)
-    top = 0
-    count = 0
-    for k in range(nk):
-        for i in range(nx):
-            for j in range(ny):
-                if goal[k, i, j] and free[k, i, j]:
-                    if count >= cap:
-                        return -1
-                    seen[k, i, j] = True
-                    stack[top] = (k * nx + i) * ny + j
-                    top += 1
-                    count += 1
+    top = len(seeds)
+    stack[:top] = seeds
+    seen[seeds] = True
+    count = top
     while top > 0:
         top -= 1
         idx = stack[top]
@@ -306,12 +300,13 @@ def flood_reaches(free, goal, sk, si, sj, open_border, cap):
                     continue
                 for dj in (-1, 0, 1):
                     jj = j + dj
-                    if jj < 0 or jj >= ny or seen[kk, ii, jj] or not free[kk, ii, jj]:
+                    n = (kk * nx + ii) * ny + jj
+                    if jj < 0 or jj >= ny or seen[n] or not free[kk, ii, jj]:
                         continue
                     if count >= cap:
                         return -1
-                    seen[kk, ii, jj] = True
-                    stack[top] = (kk * nx + ii) * ny + jj
+                    seen[n] = True
+                    stack[top] = n
                     top += 1
                     count += 1
     return 0
@@ -360,7 +355,7 @@ def warm_up() -> float:
                               math.inf, 4, 1e-6)),
         (gate_stage, lambda: gate_stage(x, x, x, x, x, x, x, 0.1, 0.1, 0.1, 1.0, 1.0)),
         (flood_reaches, lambda: flood_reaches(np.ones((2, 2, 2), np.bool_),
-                                              np.ones((2, 2, 2), np.bool_), -1, 0, 0, True, 8)),
+                                              np.array([0], np.int64), -1, 0, 0, True, 8)),
     ]
     pending = [k for k, _ in calls if not _cached(k)]
     log = logging.getLogger("stable_transport")

@@ -251,7 +251,8 @@ def _joined(free, start_idx, goal_mask, open_border: bool) -> bool:
         from .fastgeom import flood_reaches  # noqa: PLC0415
 
         sk, si, sj = start_idx if start_idx is not None else (-1, 0, 0)
-        got = flood_reaches(free, goal_mask, int(sk), int(si), int(sj), True, FLOOD_CAP)
+        seeds = np.flatnonzero(goal_mask & free).astype(np.int64)
+        got = flood_reaches(free, seeds, int(sk), int(si), int(sj), True, FLOOD_CAP)
         if got >= 0:
             return bool(got)
     return _connected(free, start_idx, goal_mask, open_border)

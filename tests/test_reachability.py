@@ -31,6 +31,21 @@ def _hits(fp, obstacles, ws, x, y, th) -> bool:
     return bool(placed.intersects(obstacles) or not inside.contains(placed))
 
 
+def _floor(boxes, size, h, headings):
+    """Box obstacles ``(x, y, w, d)`` on the floor ``[0, size]``, the fixture's footprint, and
+    the grid of :func:`rc._free` (heading bins and squares reaching the footprint's size past
+    the floor's edges)."""
+    obstacles = [np.array([[x, y], [x + w, y], [x + w, y + d], [x, y + d]])
+                 for x, y, w, d in boxes]
+    ws = np.array([[0.0, 0.0], size])
+    fp, rmax = rc._grid(BODIES, ws, h, 8)[1:3]
+    hw = math.pi / headings
+    thetas = -math.pi + hw + 2 * hw * np.arange(headings)
+    xs = np.arange(-rmax + h / 2, size[0] + rmax + h, h)
+    ys = np.arange(-rmax + h / 2, size[1] + rmax + h, h)
+    return obstacles, ws, fp, rmax, hw, thetas, xs, ys
+
+
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.lists(st.tuples(st.floats(0, 50), st.floats(0, 50), st.floats(0.5, 12),
                           st.floats(0.5, 12)), min_size=1, max_size=5),
@@ -38,14 +53,7 @@ def _hits(fp, obstacles, ws, x, y, th) -> bool:
 def test_every_blocked_cell_is_wholly_in_collision(boxes, h, headings, seed):
     """Soundness of both blocking tests (slack in the body, slack in the obstacles): random
     poses of blocked cells (their corners and headings at the bins' ends among them) collide."""
-    obstacles = [np.array([[x, y], [x + w, y], [x + w, y + d], [x, y + d]])
-                 for x, y, w, d in boxes]
-    ws = np.array([[0.0, 0.0], [60.0, 60.0]])
-    fp, rmax = rc._grid(BODIES, ws, h, 8)[1:3]
-    hw = math.pi / headings
-    thetas = -math.pi + hw + 2 * hw * np.arange(headings)
-    xs = np.arange(-rmax + h / 2, 60 + rmax + h, h)
-    ys = xs.copy()
+    obstacles, ws, fp, rmax, hw, thetas, xs, ys = _floor(boxes, (60.0, 60.0), h, headings)
     free = rc._free(fp, rmax, h, thetas, obstacles, ws, xs, ys, proof=True)
     k, i, j = np.nonzero(~free)
     assert len(k)  # the walls alone block cells
@@ -107,15 +115,8 @@ def test_quarter_turned_bins_equal_the_definition(boxes, h, headings, proof):
     equals the shift-and-or definition with that bin's own offsets (in proof mode, whose
     offsets keep a margin; the sampled mode's offsets on the body's boundary may differ by
     rounding, so there the turned offsets are the reference)."""
-    obstacles = [np.array([[x, y], [x + w, y], [x + w, y + d], [x, y + d]])
-                 for x, y, w, d in boxes]
-    ws = np.array([[0.0, 0.0], [70.0, 40.0]])
-    fp, rmax = rc._grid(BODIES, ws, h, 8)[1:3]
-    hw = math.pi / headings
-    thetas = -math.pi + hw + 2 * hw * np.arange(headings)
+    obstacles, ws, fp, rmax, hw, thetas, xs, ys = _floor(boxes, (70.0, 40.0), h, headings)
     assert rc._quarter_bins(thetas)
-    xs = np.arange(-rmax + h / 2, 70 + rmax + h, h)
-    ys = np.arange(-rmax + h / 2, 40 + rmax + h, h)
     free = rc._free(fp, rmax, h, thetas, obstacles, ws, xs, ys, proof=proof)
     occ = rc._occupied(obstacles, ws[0], ws[1], xs, ys, h, inner=proof)[None]
     radii = rmax * np.arange(1, rc.DEPTH_LEVELS + 1) / rc.DEPTH_LEVELS
