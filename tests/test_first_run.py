@@ -26,9 +26,9 @@ def test_kernel_compilation_is_announced_before_it_starts(tmp_path):
     env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")]))
     first = subprocess.run([sys.executable, "-c", CODE], capture_output=True, text=True,
                            env=env, timeout=1200, check=True).stdout.splitlines()
-    assert first[0].startswith("note: compiling 6 planning kernels with numba")
-    assert [line.split(":")[1].strip() for line in first[1:7]] == [
-        f"planning kernel {k}/6 compiled" for k in range(1, 7)]
+    assert first[0].startswith("note: compiling 7 planning kernels with numba")
+    assert [line.split(":")[1].strip() for line in first[1:8]] == [
+        f"planning kernel {k}/7 compiled" for k in range(1, 8)]
     assert first[-1] == "warm True"
     again = subprocess.run([sys.executable, "-c", CODE], capture_output=True, text=True,
                            env=env, timeout=1200, check=True).stdout.splitlines()
