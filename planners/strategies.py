@@ -19,7 +19,9 @@ same for every strategy (:mod:`.plan`).
   proof (:meth:`Strategy.early`, a short share of the limit): a path found then makes the
   proof moot, and a goal with no plan is still refused within about a second. When its
   lattice is exhausted from the start, or backwards from the goal region, and again twice as
-  fine, it says so (:meth:`Strategy.no_path`) and the run ends with that resolution-limited no.
+  fine, it says so (:meth:`Strategy.no_path`) and the run ends with that resolution-limited no;
+  a backward search that reaches the start's region gives a path instead (round 1 beside the
+  forward search's, or round 0 when that found nothing).
 """
 
 from __future__ import annotations
