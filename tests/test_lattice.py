@@ -464,6 +464,9 @@ def test_a_run_whose_forward_lattice_finds_nothing_plans_from_the_backward_path(
                                      graph_motions=0, wps=None, links=None, result=res)
 
     monkeypatch.setattr(strategies.Lattice, "_lattice", staticmethod(nothing))
+    # the wiring, not the share: a loaded machine must not run the backward search out of time
+    monkeypatch.setattr(strategies, "BACKWARD", 0.5)
+    monkeypatch.setattr(strategies, "BACKWARD_MAX", 60.0)
     adopted = []
     real = strategies.Lattice._adopt
 
