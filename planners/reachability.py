@@ -157,18 +157,16 @@ def _offsets(footprint, rmax, h, theta, hw, proof: bool) -> np.ndarray:
 
 class _Correlator:
     """``blocked[c] = any(occ_l[c + o] for l, o in offsets_l)`` (out of range: not occupied)
-    for one or several occupancy maps ``occ_l`` (``(nx, ny)`` or ``(L, nx, ny)``), each with its
-    own offset set per call, as FFT correlations of integer counts: the maps' transforms are
-    computed once, the offset sets' in one batched transform (:meth:`spectrum`, shared by every
-    correlator of the same padded size), and the counts summed before one inverse transform (a
-    sum of non-negative whole counts is positive when one is; exact after rounding: the counts
-    are far below the float's precision)."""
+    for the occupancy maps ``occ_l`` (``(L, nx, ny)``), each with its own offset set per call,
+    as FFT correlations of integer counts: the maps' transforms are computed once, the offset
+    sets' in one batched transform (:meth:`spectrum`, shared by every correlator of the same
+    padded size), and the counts summed before one inverse transform (:meth:`apply`; a sum of
+    non-negative whole counts is positive when one is; exact after rounding: the counts are
+    far below the float's precision)."""
 
     def __init__(self, occ, reach: int):
-        occ = np.asarray(occ)
-        self.single = occ.ndim == 2
-        occs = occ[None] if self.single else occ
-        self.shape, self.n = occs.shape[1:], reach
+        occs = np.asarray(occ)
+        self.shape = occs.shape[1:]
         # offsets reach ``reach`` cells either way: a wrapped index of a cell of the map lands
         # in the zero padding when the padded length is at least ``m + reach``
         self.size = tuple(sfft.next_fast_len(m + reach, real=True) for m in self.shape)
@@ -176,7 +174,7 @@ class _Correlator:
 
     def spectrum(self, offsets):
         """``(maps used, transforms of their offset sets)`` for :meth:`apply`."""
-        sets = [offsets] if self.single else list(offsets)
+        sets = list(offsets)
         use = [k for k, o in enumerate(sets) if len(o)]
         if not use:
             return use, None
@@ -195,9 +193,6 @@ class _Correlator:
         f = np.einsum("lij,lij->ij", f_occ, f_kern)
         count = sfft.irfft2(f, self.size)[:nx, :ny]
         return count > 0.5
-
-    def __call__(self, offsets) -> np.ndarray:
-        return self.apply(*self.spectrum(offsets))
 
 
 def _connected(free, start_idx, goal_mask, open_border: bool = False) -> bool:
@@ -433,15 +428,11 @@ def lead(bodies, obstacles, workspace, start, goal, tol_position: float, tol_ang
             shapely.union_all([shapely.Polygon(o) for o in obstacles])
         obs = u.buffer(margin, quad_segs=2) if not u.is_empty else u
         ws = np.array([ws[0] + margin, ws[1] - margin])
-    occ = _occupied(obs, ws[0], ws[1], xs, ys, h, inner=False)
     hw = math.pi / headings
     thetas = -math.pi + hw + 2 * hw * np.arange(headings)
-    free = np.empty((headings, len(xs), len(ys)), bool)
-    corr = _Correlator(occ, int(math.ceil(rmax / h)) + 1)
-    for k, th in enumerate(thetas):
-        if deadline is not None and time.perf_counter() > deadline:
-            return None
-        free[k] = ~corr(_offsets(fp, rmax, h, float(th), 0.0, False))
+    free = _free(fp, rmax, h, thetas, obs, ws, xs, ys, proof=False, deadline=deadline)
+    if free is None:
+        return None
     nk, nx, ny = free.shape
     ids = -np.ones(free.shape, np.int64)
     ids[free] = np.arange(int(free.sum()))
