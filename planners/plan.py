@@ -500,6 +500,15 @@ class _Run:
                            lower_bound=None, steps=cfg.steps, control_set_time=cs_time,
                            startup_time=stage.startup_time, notes=tuple(stage.notes))
 
+    STAGE_WORDS = {"early": "first look", "bound": "bound", "no_plan": "free-space search",
+                   "prepare": "preparation"}
+
+    def _spent(self, search_time: float) -> str:
+        """Where a failed run's time went: the stages before the rounds (:meth:`mark`), then
+        the rounds' search."""
+        parts = [f"{self.STAGE_WORDS.get(k, k)} {t:.2f} s" for k, t in self.stages]
+        return ", ".join([*parts, f"search {search_time:.2f} s"])
+
     def mark(self, stage: str) -> None:
         """The stage ``stage`` ended now (its seconds: since the last mark)."""
         now = time.perf_counter()
@@ -521,7 +530,8 @@ class _Run:
             bodies=self.stage.bodies, obstacles=self.spec.obstacles, start=self.start,
             goal=self.goal, tol_position=self.tol_p, tol_angle=self.tol_a,
             speed_linear=self.v, speed_angular=self.om, workspace=self.spec.workspace,
-            gates=False, deadline=time.perf_counter() + BOUND_SHARE * self.limit,
+            gates=False, deadline=min(time.perf_counter() + BOUND_SHARE * self.limit,
+                                        self.pre_round_end()),
             geometry=self.stage.geometry)
         self.mark("bound")
 
@@ -559,7 +569,7 @@ class _Run:
                      NOPLAN_WALL * self.limit)
         self.reach = no_plan(self.stage.bodies, self.world.grown, self.world.inner,
                              self.start, self.goal, self.tol_p, self.tol_a,
-                             deadline=time.perf_counter() + budget)
+                             deadline=min(time.perf_counter() + budget, self.pre_round_end()))
         if self.reach.reachable is False and self.reach.proof:
             raise PlanningFailed(f"no plan exists: {self.reach.describe(self.unit)}; answered "
                                  f"after {time.perf_counter() - self.t_begin:.2f} s",
@@ -624,7 +634,8 @@ class _Run:
             tol_angle=self.tol_a, speed_linear=self.v, speed_angular=self.om,
             directions=np.arctan2(fam[:, 1], fam[:, 0]), limit=self.limit, world=world,
             control_set=cs, turns=self.turns, pushes=self.pushes, step=self.step, dt=self.dt,
-            steps=self.steps, avoid_loops=self.max_turn is not None)
+            steps=self.steps, avoid_loops=self.max_turn is not None,
+            end=self.pre_round_end)
         if type(strategy).early is Strategy.early:
             return False
         found = strategy.early(self.ctx)
@@ -661,10 +672,21 @@ class _Run:
 
     def _guess(self, capped: bool = True) -> float:
         """The reserve kept back before a path exists (``GUESS_*``, at the machine's load
-        now), at most ``1 - MIN_SEARCH_SHARE`` of the limit (``capped``)."""
-        r = self.reserve_of([], GUESS_FACTOR * self.common["lower_bound"].duration,
-                            extra_turns=GUESS_TURNS)
+        now), at most ``1 - MIN_SEARCH_SHARE`` of the limit (``capped``). Before the bound is
+        known, that of a path of no duration (its certificate and fixed part)."""
+        lb = self.common["lower_bound"]
+        d = lb.duration if lb is not None and math.isfinite(lb.duration) else 0.0
+        r = self.reserve_of([], GUESS_FACTOR * d, extra_turns=GUESS_TURNS)
         return min((1 - MIN_SEARCH_SHARE) * self.limit, r) if capped else r
+
+    def pre_round_end(self) -> float:
+        """The time by which the work before the rounds (the strategy's first look, the bound,
+        the no-plan proof, the strategy's preparation) must have ended, whatever their own
+        shares: the run's deadline less the reserve kept back before a path exists
+        (:meth:`_guess`). Their shares add up to more than the limit on a map where each
+        runs to its cap (a random intel-lab query: 5.05 s of a 5 s limit before the first
+        round), so each stops here too."""
+        return self.deadline - self._guess()
 
     def _shorten(self, path, stall_moves, key):
         """Exact-steering shortening until ``stall_moves`` moves without gain, the budget or
@@ -829,8 +851,8 @@ class _Run:
             closest = sol.closest if sol is not None else math.inf
             raise PlanningFailed(
                 f"no path found by {self.cfg.name} within the time limit ({limit:g} s: "
-                f"{time.perf_counter() - self.t_begin:.2f} s used, {search_time:.2f} s of "
-                f"search after the bound and the free-space search, {reserve:.2f} s kept for "
+                f"{time.perf_counter() - self.t_begin:.2f} s used ({self._spent(search_time)}"
+                f"), {reserve:.2f} s kept for "
                 f"the certificate and files; {tot_props} propagation steps; closest approach "
                 f"{closest:.4g} against a tolerance of {self.tol_p:g}; "
                 f"{self.reach.describe(self.unit) if self.reach else 'no free-space search'});"

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -99,6 +100,15 @@ class Context:
     """``planning.loops: avoid``: the path must not make a full turn (the lattice rounds after
     the first search look for one in heading windows; the first search, under the clock, does
     not, so a step budget still gives the same path on any machine)."""
+    end: Callable[[], float] | None = None
+    """The ``perf_counter`` time by which the work before the rounds must end, whatever its
+    own shares (the run's deadline less the reserve for a first path: :meth:`until`)."""
+
+    def until(self, seconds: float) -> float:
+        """The deadline of a search that may take ``seconds`` from now, never past
+        :attr:`end`."""
+        t = time.perf_counter() + seconds
+        return t if self.end is None else min(t, self.end())
 
 
 class Strategy:
@@ -158,7 +168,7 @@ class _Led(Strategy):
         from .reachability import lead as reach_lead  # noqa: PLC0415
 
         self.size, self.cell = ctx.size, ctx.size / LEAD_CELLS_PER_SIZE
-        t_lead = time.perf_counter() + min(LEAD_MAX, LEAD_SHARE * ctx.limit)
+        t_lead = ctx.until(min(LEAD_MAX, LEAD_SHARE * ctx.limit))
         for margin in (LEAD_MARGIN * self.cell, 0.0):
             self.chain = reach_lead(ctx.bodies, ctx.obstacles, ctx.inner, ctx.start, ctx.goal,
                                     ctx.tol_position, ctx.tol_angle,
@@ -204,6 +214,8 @@ class Lattice(Strategy):
         self.exhausted = None
         self.backward_done = False
         self.back = None
+        self.coarse = None  # the first lattice, once exhausted
+        self.fine_share = 0.0  # the seconds the confirming lattice had
 
     def warm_up(self) -> None:
         from . import lattice  # noqa: PLC0415
@@ -211,49 +223,61 @@ class Lattice(Strategy):
         lattice.warm_up()
 
     @staticmethod
-    def _query(ctx: Context, seconds: float, **kw) -> tuple[tuple, dict]:
+    def _query(ctx: Context, seconds: float, before_rounds: bool = True,
+               **kw) -> tuple[tuple, dict]:
         """The positional and keyword arguments of the lattice's searches
         (:func:`.lattice.solve_round`, :func:`.lattice.backward`) for this query, stopping
-        ``seconds`` from now."""
+        ``seconds`` from now (and, ``before_rounds``, at the end of the work before the
+        rounds: :meth:`Context.until`)."""
+        deadline = ctx.until(seconds) if before_rounds else time.perf_counter() + seconds
         return (ctx.control_set, ctx.world, ctx.turns, ctx.pushes), dict(
             step=ctx.step, dt=ctx.dt, start=ctx.start, goal=ctx.goal,
             tol_position=ctx.tol_position, tol_angle=ctx.tol_angle, size=ctx.size,
-            deadline=time.perf_counter() + seconds, **kw)
+            deadline=deadline, **kw)
 
     @staticmethod
     def _confirm_seconds(ctx: Context) -> float:
         return min(LATTICE_CONFIRM_MAX, LATTICE_CONFIRM * ctx.limit)
 
     @staticmethod
-    def _lattice(ctx: Context, seconds: float, max_steps, **kw):
+    def _lattice(ctx: Context, seconds: float, max_steps, before_rounds: bool = True, **kw):
         from . import lattice  # noqa: PLC0415
 
-        args, kwargs = Lattice._query(ctx, seconds, max_steps=max_steps, **kw)
+        args, kwargs = Lattice._query(ctx, seconds, before_rounds, max_steps=max_steps, **kw)
         return lattice.solve_round(*args, **kwargs)
 
     def _search(self, ctx: Context, seconds: float) -> None:
         """The first lattice; when it is exhausted (every cell the certified moves reach from
         the start expanded, none in the goal region: a boxed-in start, as random queries on
         the public maps give), a lattice twice as fine in cell, heading and move length
-        searches again (``CONFIRM_LATTICE``): a path it finds is kept, and its exhaustion too
-        is the resolution-limited no of :meth:`no_path`."""
-        sol = self._lattice(ctx, seconds, ctx.steps)
-        self.found = sol if sol.found else None
-        self.last = sol
-        if sol.found or sol.result.status != "exhausted":
-            return
+        searches again (``CONFIRM_LATTICE``, for ``seconds`` or its confirming share, the
+        longer): a path it finds is kept, and its exhaustion too is the resolution-limited no
+        of :meth:`no_path`. Called again (:meth:`prepare`), it repeats only what can end
+        otherwise: the searches are deterministic, so an exhausted first lattice is not run
+        again, nor the finer one unless its share is now longer."""
+        if self.coarse is None:
+            sol = self._lattice(ctx, seconds, ctx.steps)
+            self.found = sol if sol.found else None
+            self.last = sol
+            if sol.found or sol.result.status != "exhausted":
+                return
+            self.coarse = sol
         headings, cell, steps = CONFIRM_LATTICE
-        fine = self._lattice(ctx, self._confirm_seconds(ctx), ctx.steps, headings=headings,
-                             cell=cell, steps=steps)
+        share = max(self._confirm_seconds(ctx), seconds)
+        if share <= self.fine_share:
+            return
+        self.fine_share = share
+        fine = self._lattice(ctx, share, ctx.steps, headings=headings, cell=cell, steps=steps)
+        self.last = fine
         if fine.found:
-            self.found = self.last = fine
+            self.found = fine
         elif fine.result.status == "exhausted":
             from .lattice import CELL, HEADINGS  # noqa: PLC0415
 
             self.exhausted = (
                 f"the lattice of certified motions is exhausted: from the start it reaches "
-                f"{sol.result.nodes} poses at {CELL:g} assembly sizes and {HEADINGS} heading "
-                f"bins, and {fine.result.nodes} at {cell:g} sizes, {headings} bins and "
+                f"{self.coarse.result.nodes} poses at {CELL:g} assembly sizes and {HEADINGS} "
+                f"heading bins, and {fine.result.nodes} at {cell:g} sizes, {headings} bins and "
                 "half-length moves, none in the goal region")
 
     def early(self, ctx: Context) -> bool:
@@ -347,8 +371,8 @@ class Lattice(Strategy):
             budget = problem.max_propagations
             seconds = problem.time_limit if budget is not None else min(
                 problem.time_limit, LATTICE_SHARE * self.ctx.limit)
-            sol = self._lattice(self.ctx, seconds, budget, weight=weight, headings=headings,
-                                cell=cell, avoid_loops=self.ctx.avoid_loops)
+            sol = self._lattice(self.ctx, seconds, budget, before_rounds=False, weight=weight,
+                                headings=headings, cell=cell, avoid_loops=self.ctx.avoid_loops)
             if budget is not None and sol.stopped_by == "lattice time":
                 sol = dataclasses.replace(sol, stopped_by="time")  # the limit's end
             return sol

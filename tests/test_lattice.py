@@ -518,9 +518,135 @@ def test_a_backward_path_beside_a_forward_one_is_round_one():
     assert s.solve(problem, 1, None) is back
     s.solve(problem, 2, None)
     weight, headings, cell = strategies.LATTICE_ROUNDS[0]
-    assert calls[-1] == dict(weight=weight, headings=headings, cell=cell, avoid_loops=False)
+    assert calls[-1] == dict(before_rounds=False, weight=weight, headings=headings, cell=cell,
+                             avoid_loops=False)  # a round's share is its own, not the stages'
     alone = strategies.Lattice()
     alone._search = lambda ctx, seconds: None  # the forward search finds nothing
     alone.back = back
     assert alone.prepare(ctx) == () and alone.solve(problem, 0, None) is back
     assert alone.back is None
+
+
+@pytest.mark.parametrize(("limit", "coarse", "again"), [
+    (10.0, "exhausted", []),  # the finer lattice had its whole share already
+    (30.0, "exhausted", ["fine 9"]),  # a longer share: the finer lattice only, longer
+    (10.0, "time", ["coarse 3"]),  # the first lattice stopped by its clock: again, longer
+])
+def test_a_second_look_repeats_only_what_can_end_otherwise(monkeypatch, limit, coarse, again):
+    """:meth:`strategies.Lattice.prepare` after a first look that found nothing: the searches
+    are deterministic, so an exhausted first lattice is not run again, and the finer lattice
+    only with a longer share than it had (a random intel-lab query ran both again for the
+    same 1.5 s, which could only end as before: 1.95 s of a 5 s limit)."""
+    import types
+
+    from stable_transport.planners import strategies
+
+    calls = []
+
+    def fake(ctx, seconds, max_steps, **kw):
+        calls.append(f"{'fine' if kw else 'coarse'} {seconds:g}")
+        status = "time" if kw else coarse
+        return types.SimpleNamespace(found=False, status=status,
+                                     result=types.SimpleNamespace(status=status, nodes=5))
+
+    monkeypatch.setattr(strategies.Lattice, "_lattice", staticmethod(fake))
+    s = strategies.Lattice()
+    ctx = types.SimpleNamespace(limit=limit, steps=None)
+    assert s.early(ctx) is False
+    first = [f"coarse {min(strategies.LATTICE_EARLY_MAX, strategies.LATTICE_EARLY * limit):g}"]
+    if coarse == "exhausted":
+        share = min(strategies.LATTICE_CONFIRM_MAX, strategies.LATTICE_CONFIRM * limit)
+        first.append(f"fine {share:g}")
+    assert calls == first
+    del calls[:]
+    s.backward_done = True  # (the backward check is another test's)
+    s.prepare(ctx)
+    assert calls == again
+    assert s.exhausted is None  # a search the clock stopped claims nothing
+
+
+def _context(end):
+    from stable_transport.planners import strategies
+
+    z = np.zeros(3)
+    return strategies.Context(bodies=(), size=1.0, obstacles=(), inner=None, start=z, goal=z,
+                              tol_position=1.0, tol_angle=0.1, speed_linear=1.0,
+                              speed_angular=1.0, directions=np.zeros(1), limit=10.0, end=end)
+
+
+def test_a_search_before_the_rounds_stops_at_the_end_of_their_share_of_the_limit():
+    """:meth:`strategies.Context.until`: a search before the rounds may take its own share,
+    but never past the end the run gives (its deadline less the reserve); a round's lattice
+    search is not held to it (its share is the round's)."""
+    import time
+
+    from stable_transport.planners import strategies
+
+    t_end = time.perf_counter() + 0.25
+    ctx = _context(lambda: t_end)
+    assert ctx.until(100.0) == t_end
+    assert ctx.until(0.0) <= t_end
+    assert strategies.Lattice._query(ctx, 100.0)[1]["deadline"] == t_end
+    assert strategies.Lattice._query(ctx, 100.0, False)[1]["deadline"] > t_end + 99.0
+    assert _context(None).until(2.0) > t_end  # library use: no end given
+
+
+def test_the_work_before_the_rounds_ends_inside_the_limit(monkeypatch):
+    """Each stage before the rounds has its own share of the limit (the lattice's first look
+    and its finer confirmation, the bound, the no-plan proof, the backward search, the
+    preparation); on a large map each may run to its cap, and the shares add up to more than
+    the limit (a random intel-lab query: 5.05-5.18 s used of a 5 s limit before the first
+    round). With every share made endless, every deadline the run hands out before the
+    rounds still ends inside the limit, and the run plans (SST rounds: the lattice searches
+    here report that the clock stopped them)."""
+    from stable_transport.planners import strategies
+
+    endless = 1e6
+    for name in ("LATTICE_EARLY", "LATTICE_EARLY_MAX", "LATTICE_CONFIRM", "LATTICE_CONFIRM_MAX",
+                 "BACKWARD", "BACKWARD_MAX", "LATTICE_SHARE"):
+        monkeypatch.setattr(strategies, name, endless)
+    for name in ("NOPLAN_SHARE", "NOPLAN_MAX", "NOPLAN_WALL", "BOUND_SHARE"):
+        monkeypatch.setattr(plan_mod, name, endless)
+    deadlines = []
+    res = lattice.LatticeResult(wps=None, links=None, status="time", expansions=0, nodes=1,
+                                checks=0, steer_tries=0, seconds=0.0, first_solution_time=None)
+
+    def stopped(*args, deadline, **kw):
+        deadlines.append(("lattice", deadline))
+        return lattice.RoundSolution(found=False, status="lattice time",
+                                     stopped_by="lattice time", propagations=0,
+                                     first_solution_time=None, graph_states=1,
+                                     graph_motions=0, wps=None, links=None, result=res)
+
+    def backward(*args, deadline, **kw):
+        deadlines.append(("backward", deadline))
+        return lattice.Backward(status="time", poses=1)
+
+    real_no_plan, real_bound = plan_mod.no_plan, plan_mod.lower_bound
+
+    def no_plan(*args, deadline, **kw):
+        deadlines.append(("no_plan", deadline))
+        return real_no_plan(*args, deadline=deadline, **kw)
+
+    def lower_bound(*args, deadline, **kw):
+        deadlines.append(("bound", deadline))
+        return real_bound(*args, deadline=deadline, **kw)
+
+    monkeypatch.setattr(lattice, "solve_round", stopped)
+    monkeypatch.setattr(lattice, "backward", backward)
+    monkeypatch.setattr(plan_mod, "no_plan", no_plan)
+    monkeypatch.setattr(plan_mod, "lower_bound", lower_bound)
+    runs = []
+    real_early = plan_mod._Run.early
+
+    def early(self, strategy, controls):
+        runs.append(self)
+        return real_early(self, strategy, controls)
+
+    monkeypatch.setattr(plan_mod._Run, "early", early)
+    sc = load_scenario(ROOT / "scenarios" / "open_floor.yaml")
+    result = plan_mod.plan(sc, planner="lattice", time_limit=3, seed=1)
+    assert result.trajectory.duration > 0
+    kinds = [k for k, _ in deadlines]
+    assert kinds[:2] == ["lattice", "bound"] and "no_plan" in kinds and "backward" in kinds
+    assert all(d < runs[0].deadline for _, d in deadlines), deadlines
