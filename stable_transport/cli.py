@@ -25,6 +25,7 @@ from typing import TYPE_CHECKING
 
 from . import limits
 from .errors import (
+    CtrlC,
     Interrupted,
     ScenarioError,
     StableTransportError,
@@ -936,7 +937,7 @@ def _printable_streams() -> None:
 def _as_interruption(signum: int) -> BaseException:
     import signal
 
-    return KeyboardInterrupt() if signum == signal.SIGINT else Interrupted(signum)
+    return CtrlC() if signum == signal.SIGINT else Interrupted(signum)
 
 
 def _report_interrupted(err: BaseException, prog: str = "stable-transport") -> int:

@@ -41,7 +41,7 @@ import threading
 from collections.abc import Iterable, Iterator
 from pathlib import Path
 
-from .errors import Interrupted, UsageError, quoted
+from .errors import CtrlC, Interrupted, UsageError, quoted
 
 _STAGE_PREFIX = ".staging-"
 _STAGE_MARK = ".stable-transport-stage"
@@ -274,7 +274,7 @@ _STATE = _Deferred()
 
 def _raise_for(signum: int):
     if signum == signal.SIGINT:
-        raise KeyboardInterrupt
+        raise CtrlC  # (not the built-in class: see its docstring)
     raise Interrupted(signum)
 
 

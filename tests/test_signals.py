@@ -432,3 +432,28 @@ def test_a_signal_in_the_last_moments_of_shutdown_is_ignored_not_a_silent_death(
     assert (run.returncode, run.stderr) == (0, ""), run
     lines = run.stdout.split()
     assert lines[0] in ("P", "I", "U") and "after the signal" in run.stdout
+
+
+def test_ctrl_c_inside_a_string_exec_still_exits_130(tmp_path):
+    """CPython marks a KeyboardInterrupt of exactly the built-in class that ends a string
+    ``exec``/``eval`` (``collections.namedtuple``'s, numba's while it loads kernels) as
+    unhandled even when it is caught, and under ``python -m`` then ends the process by SIGINT
+    after it reported (exit -2: ``test_plan_interrupted[2-planning]`` in 3 of 200 runs,
+    signalled 0.27-0.37 s after the control set was cached). The handlers of
+    :func:`stable_transport.outputs.signals_raise` raise their own subclass
+    (:class:`stable_transport.errors.CtrlC`), which CPython does not mark."""
+    (tmp_path / "ctrl_c_in_exec.py").write_text(
+        "import sys\n"
+        "from stable_transport.outputs import signals_raise\n"
+        "status = 0\n"
+        "with signals_raise():\n"
+        "    try:\n"
+        "        exec('import os, signal\\nos.kill(os.getpid(), signal.SIGINT)\\n'\n"
+        "             'for _ in range(10 ** 8):\\n    pass\\n')\n"
+        "    except KeyboardInterrupt:\n"
+        "        status = 130\n"
+        "sys.exit(status)\n")
+    env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    proc = subprocess.run([sys.executable, "-m", "ctrl_c_in_exec"], cwd=tmp_path, env=env,
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 130, (proc.returncode, proc.stderr)
