@@ -92,28 +92,30 @@ def run_one(scenario, limit: float, planner: str | None = None) -> dict:
             status = str(err.status)
             rec["answer"] = {"unreachable": "proof", "exhausted": "resolution-limited"}.get(
                 status, "nothing found")
-            rec.update(status=status, message=str(err))
+            rec.update(status=status, message=str(err),
+                       timed=getattr(err, "planning_time", None))  # the timed part (s)
     rec["seconds"] = time.perf_counter() - t0
     return rec
 
 
 def table(records: list[dict]) -> str:
     head = ("| map | queries | found | no plan, proof | no plan, resolution-limited | nothing "
-            "found | median ratio | timed / limit, max | no-plan answer, max s | loops | "
-            "checker failures | false no (SST found a path) |")
+            "found | median ratio | timed / limit, max (every answer) | no-plan answer, max s "
+            "| loops | checker failures | false no (SST found a path) |")
     lines = [head, "|" + "---|" * 12]
     for name in sorted({r["map"] for r in records}):
         rs = [r for r in records if r["map"] == name]
         found = [r for r in rs if r["answer"] == "found"]
         no = [r for r in rs if r["answer"] in ("proof", "resolution-limited")]
         ratios = [r["ratio"] for r in found if r.get("ratio")]
+        timed = [r["timed"] / r["limit"] for r in rs if r.get("timed") is not None]
         lines.append(
             f"| {name} | {len(rs)} | {len(found)} | "
             f"{sum(r['answer'] == 'proof' for r in rs)} | "
             f"{sum(r['answer'] == 'resolution-limited' for r in rs)} | "
             f"{sum(r['answer'] == 'nothing found' for r in rs)} | "
             + (f"{statistics.median(ratios):.3f}" if ratios else "–") + " | "
-            + (f"{max(r['timed'] / r['limit'] for r in found):.2f}" if found else "–") + " | "
+            + (f"{max(timed):.2f}" if timed else "–") + " | "
             + (f"{max(r['seconds'] for r in no):.2f}" if no else "–") + " | "
             f"{sum(r.get('loops', 0) for r in found)} | "
             f"{sum(not r.get('check_ok', True) for r in found)} | "
