@@ -92,22 +92,40 @@ def test_map_interrupted(sig, when, tmp_path):
     assert _assert_one_set(out, MAP_FILES, old, cache) == "old"
 
 
+def _cornered(tmp_path: Path) -> Path:
+    """A query SST cannot answer: the start faces a corner of the workspace (the footprint
+    could back out, so the free-space search finds the goal reachable; every certified motion
+    pushes into the walls), so ``--planner sst`` searches the whole limit."""
+    sys.path.insert(0, str(ROOT / "benchmarks" / "maps"))
+    import convert
+
+    path = tmp_path / "cornered.yaml"
+    path.write_text(convert.ASSEMBLY.format(name="cornered") + (
+        "planning:\n  workspace: [[0, 0], [240, 150]]\n  obstacles: []\n"
+        "  start: [18, 26, -131]\n  goal: [180, 100, 0]\n"
+        "  goal_tolerance: {position: 3, angle: 10}\n  speed: {linear: 7, angular: 20}\n"
+        "  time_limit: 60\n  seed: 1\n"))
+    return path
+
+
 @pytest.mark.parametrize(("sig", "when"), [(signal.SIGINT, "planning"),
                                            (signal.SIGTERM, "planning"),
                                            (signal.SIGTERM, "writing")])
 def test_plan_interrupted(sig, when, tmp_path):
+    """``planning``: signalled once the control set is cached, on a query the run would
+    search for the whole limit (it lands in the start-up or the search; the signal inside
+    OMPL's own loop is the next test's); ``writing``: while the output set is staged."""
     out, cache = tmp_path / "out", tmp_path / "cache"
     old = _old_set(out, PLAN_FILES)
-    if when == "planning":  # no path exists: plans for the whole time limit
-        argv = ["plan", SCENARIOS / "blocked_goal.yaml", "--out", out, "--time-limit", "30"]
+    if when == "planning":
+        argv = ["plan", _cornered(tmp_path), "--planner", "sst", "--out", out,
+                "--time-limit", "60"]
         ready = _cached(cache, "control_set-")
     else:
         argv = ["plan", SCENARIOS / "open_floor.yaml", "--out", out, "--time-limit", "0.3"]
         ready = _staging(out)
     proc = _start(argv, cache)
     assert _wait_for(ready, proc), proc.communicate()
-    if when == "planning":
-        time.sleep(0.2)  # inside OMPL's solve loop
     proc.send_signal(sig)
     rc, stdout, err = _finish(proc)
     assert rc == 128 + sig, (rc, err)
@@ -457,3 +475,46 @@ def test_ctrl_c_inside_a_string_exec_still_exits_130(tmp_path):
     proc = subprocess.run([sys.executable, "-m", "ctrl_c_in_exec"], cwd=tmp_path, env=env,
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 130, (proc.returncode, proc.stderr)
+
+
+OMPL_LOOP = """\
+import os, signal, sys, time, traceback
+from stable_transport.outputs import signals_raise
+from stable_transport.planners.plan import plan
+from stable_transport.scenario import load_scenario
+
+scenario = load_scenario(sys.argv[1])
+sent = []
+
+def progress(elapsed, limit, best, bound, steps):  # called from OMPL's termination check
+    if not sent:
+        sent.append(time.perf_counter())
+        os.kill(os.getpid(), signal.SIGINT)
+
+with signals_raise():
+    try:
+        plan(scenario, planner="sst", time_limit=60, seed=1, progress=progress)
+    except KeyboardInterrupt as err:
+        names = [f.name for f in traceback.extract_tb(err.__traceback__)]
+        print(type(err).__name__, time.perf_counter() - sent[0], *names)
+        sys.exit(130)
+sys.exit(1)
+"""
+
+
+def test_a_signal_inside_ompls_search_stops_it_and_is_raised_once_it_returned(tmp_path):
+    """SIGINT while OMPL's C++ loop runs (from its termination check, where the planner's
+    progress is reported): the handler only records it (``outputs.signals_deferred``), the
+    termination check stops the search at once, and the interruption is raised when OMPL has
+    returned (raising inside the loop unwinds through C++ and crashed the process)."""
+    script = tmp_path / "ompl_loop.py"
+    script.write_text(OMPL_LOOP)
+    env = dict(os.environ, STABLE_TRANSPORT_CACHE=str(tmp_path / "cache"), MPLBACKEND="Agg",
+               PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    proc = subprocess.run([sys.executable, str(script), str(_cornered(tmp_path))], env=env,
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 130, (proc.returncode, proc.stdout, proc.stderr)
+    kind, seconds, *frames = proc.stdout.split()
+    assert kind == "CtrlC" and frames[-1] == "_raise_for", frames
+    assert "signals_deferred" in frames and "solve" in frames, frames
+    assert float(seconds) < 30, seconds  # stopped by the signal, not by the 60 s limit
