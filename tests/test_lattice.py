@@ -650,3 +650,43 @@ def test_the_work_before_the_rounds_ends_inside_the_limit(monkeypatch):
     kinds = [k for k, _ in deadlines]
     assert kinds[:2] == ["lattice", "bound"] and "no_plan" in kinds and "backward" in kinds
     assert all(d < runs[0].deadline for _, d in deadlines), deadlines
+
+
+FAR = (1e6, -2.5e6)
+"""CAD-like coordinates: 10 km and 25 km from the origin in cm (the public maps moved there plan
+the same, stop 29: bounds equal to 1e-12, durations within the run-to-run spread)."""
+
+
+def _moved(spec: dict, off) -> dict:
+    def pt(p):
+        return [p[0] + off[0], p[1] + off[1], *p[2:]]
+
+    return dict(spec, workspace=[pt(p) for p in spec["workspace"]],
+                obstacles=[[pt(p) for p in o] for o in spec["obstacles"]],
+                start=pt(spec["start"]), goal=pt(spec["goal"]))
+
+
+@pytest.mark.parametrize("spec", [UTURN, TRAP, WALLED, CORNERED], ids=lambda s: s["name"])
+def test_the_same_query_far_from_the_origin_plans_the_same(spec, tmp_path_factory):
+    """Translation invariance under a step budget: the query moved by ``FAR`` gives the same
+    answer (a plan, walled in, or the lattice's resolution-limited no), the same bound, and
+    the same pushes (the twists are in the assembly frame, the same wherever it is)."""
+    from stable_transport.errors import PlanningFailed
+
+    answers = []
+    for off in ((0.0, 0.0), FAR):
+        sc = _scenario(tmp_path_factory, _moved(spec, off))
+        try:
+            r = plan_mod.plan(sc, seed=1, steps=60000)
+        except PlanningFailed as err:
+            answers.append(("no", str(err.status)))
+            continue
+        answers.append((r.trajectory.duration, r.lower_bound.duration, r.trajectory.twists,
+                        r.trajectory.start - np.array([*off, 0.0])))
+    (a, b) = answers
+    if a[0] == "no":
+        assert b == a
+        return
+    assert b[0] == pytest.approx(a[0], rel=1e-9) and b[1] == pytest.approx(a[1], rel=1e-9)
+    assert b[2].shape == a[2].shape and np.allclose(b[2], a[2], rtol=1e-7, atol=1e-9)
+    assert np.allclose(b[3], a[3], atol=1e-6)
