@@ -96,7 +96,9 @@ def _cornered(tmp_path: Path) -> Path:
     """A query SST cannot answer: the start faces a corner of the workspace (the footprint
     could back out, so the free-space search finds the goal reachable; every certified motion
     pushes into the walls), so ``--planner sst`` searches the whole limit."""
-    sys.path.insert(0, str(ROOT / "benchmarks" / "maps"))
+    maps = str(ROOT / "benchmarks" / "maps")
+    if maps not in sys.path:
+        sys.path.insert(0, maps)
     import convert
 
     path = tmp_path / "cornered.yaml"
