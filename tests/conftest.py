@@ -1,10 +1,23 @@
-"""Shared fixtures: paths of the shipped scenarios in ``scenarios/``."""
+"""Shared fixtures: paths of the shipped scenarios in ``scenarios/``; Ctrl-C given back to the
+tests when the runner ignores it (:func:`pytest_configure`)."""
 
 from __future__ import annotations
 
+import signal
 from pathlib import Path
 
 import pytest
+
+
+def pytest_configure(config) -> None:
+    """A runner that starts the tests with SIGINT ignored (a background job of a
+    non-interactive shell, ``nohup``) hands that on to every process the tests start, and the
+    command line keeps an ignored signal ignored, as it should (``docs/limits.md``). Then no
+    Ctrl-C the signal tests send arrives at all (7 of them failed so). The tests are about a
+    Ctrl-C that reaches the command, so this process takes SIGINT back (its children start with
+    the default action; pytest-xdist starts its workers after this)."""
+    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
 
 SCENARIO_DIR = Path(__file__).resolve().parents[1] / "scenarios"
 SHIPPED = tuple(sorted(p.stem for p in SCENARIO_DIR.glob("*.yaml")))
