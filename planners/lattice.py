@@ -54,7 +54,7 @@ import shapely
 
 from . import fastgeom
 from .fastgeom import motion_free, se2_step
-from .optimize import FULL_TURN, heading_span
+from .optimize import FULL_TURN, heading_span, link_time
 
 CELL = 0.25
 """Floor cell of the state lattice, in assembly sizes."""
@@ -571,7 +571,7 @@ def forward_of(path: LatticeResult, start, steer, size: float) -> tuple[list, li
     links = [tuple((tuple(-float(c) for c in tw), float(d)) for tw, d in reversed(lk))
              for lk in path.links][::-1]
     s = np.asarray(start, float)
-    after = np.concatenate([np.cumsum([sum(d for _, d in lk) for lk in links][::-1])[::-1],
+    after = np.concatenate([np.cumsum([link_time(lk) for lk in links][::-1])[::-1],
                             [0.0]])  # the path's time from each waypoint on
     best = None
     for k, q in enumerate(wps):
@@ -581,7 +581,7 @@ def forward_of(path: LatticeResult, start, steer, size: float) -> tuple[list, li
             continue  # the path from here alone is no faster than the best plan
         word = steer(s, q, max_time=math.inf if best is None else best[0] - after[k])
         if word:  # (None: no free word; an empty word would be a link without a motion)
-            total = sum(d for _, d in word) + after[k]
+            total = link_time(word) + after[k]
             if best is None or total < best[0]:
                 best = (total, k, word)
     if best is None:

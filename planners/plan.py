@@ -530,8 +530,7 @@ class _Run:
             bodies=self.stage.bodies, obstacles=self.spec.obstacles, start=self.start,
             goal=self.goal, tol_position=self.tol_p, tol_angle=self.tol_a,
             speed_linear=self.v, speed_angular=self.om, workspace=self.spec.workspace,
-            gates=False, deadline=min(time.perf_counter() + BOUND_SHARE * self.limit,
-                                        self.pre_round_end()),
+            gates=False, deadline=self.until(BOUND_SHARE * self.limit),
             geometry=self.stage.geometry)
         self.mark("bound")
 
@@ -569,7 +568,7 @@ class _Run:
                      NOPLAN_WALL * self.limit)
         self.reach = no_plan(self.stage.bodies, self.world.grown, self.world.inner,
                              self.start, self.goal, self.tol_p, self.tol_a,
-                             deadline=min(time.perf_counter() + budget, self.pre_round_end()))
+                             deadline=self.until(budget))
         if self.reach.reachable is False and self.reach.proof:
             raise PlanningFailed(f"no plan exists: {self.reach.describe(self.unit)}; answered "
                                  f"after {time.perf_counter() - self.t_begin:.2f} s",
@@ -635,7 +634,7 @@ class _Run:
             directions=np.arctan2(fam[:, 1], fam[:, 0]), limit=self.limit, world=world,
             control_set=cs, turns=self.turns, pushes=self.pushes, step=self.step, dt=self.dt,
             steps=self.steps, avoid_loops=self.max_turn is not None,
-            end=self.pre_round_end)
+            steer=self.steering.steer, end=self.pre_round_end)
         if type(strategy).early is Strategy.early:
             return False
         found = strategy.early(self.ctx)
@@ -687,6 +686,11 @@ class _Run:
         runs to its cap (a random intel-lab query: 5.05 s of a 5 s limit before the first
         round), so each stops here too."""
         return self.deadline - self._guess()
+
+    def until(self, seconds: float) -> float:
+        """The deadline of a stage before the rounds that may take ``seconds`` from now,
+        never past :meth:`pre_round_end` (as :meth:`.strategies.Context.until`)."""
+        return min(time.perf_counter() + seconds, self.pre_round_end())
 
     def _shorten(self, path, stall_moves, key):
         """Exact-steering shortening until ``stall_moves`` moves without gain, the budget or

@@ -100,6 +100,9 @@ class Context:
     """``planning.loops: avoid``: the path must not make a full turn (the lattice rounds after
     the first search look for one in heading windows; the first search, under the clock, does
     not, so a step budget still gives the same path on any machine)."""
+    steer: Callable | None = None
+    """The run's exact steering (:meth:`.steering.Steering.steer`), the one the shortening
+    uses."""
     end: Callable[[], float] | None = None
     """The ``perf_counter`` time by which the work before the rounds must end, whatever its
     own shares (the run's deadline less the reserve for a first path: :meth:`until`)."""
@@ -329,11 +332,8 @@ class Lattice(Strategy):
         """A backward search's path (:meth:`_backward`), when a steering word joins the exact
         start to it: ``self.back``."""
         from . import lattice  # noqa: PLC0415
-        from .steering import Steering  # noqa: PLC0415
 
-        steer = Steering(ctx.turns, ctx.pushes, ctx.dt, world=ctx.world,
-                         control_set=ctx.control_set).steer
-        got = lattice.forward_of(path, ctx.start, steer, ctx.size)
+        got = lattice.forward_of(path, ctx.start, ctx.steer, ctx.size)
         if got is None:
             return
         wps, links = got
