@@ -56,9 +56,9 @@ QUICK_SEEDS = "1-3"
 QUICK_LIMIT = 5.0
 
 
-def suite_maps() -> list[Path]:
-    """The suite's scenario files, sorted by name."""
-    return sorted(MAPS.glob("*.yaml"))
+def suite_maps(folder: Path = MAPS) -> list[Path]:
+    """The suite's scenario files (or another folder's), sorted by name."""
+    return sorted(folder.glob("*.yaml"))
 
 
 def expects_plan(path: Path) -> bool:
@@ -211,6 +211,9 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--maps", help="comma-separated map names (default: every "
                                    "benchmarks/maps/*.yaml)")
+    ap.add_argument("--dir", type=Path, default=MAPS,
+                    help="folder of map scenarios (default benchmarks/maps; the held-out maps: "
+                         "benchmarks/maps/holdout)")
     ap.add_argument("--planners", help="comma-separated planners (default: every --planner "
                                        "choice of the plan command)")
     ap.add_argument("--seeds", default=None, help="'1-20' (default), '1,4,7' or a count '5'")
@@ -233,14 +236,14 @@ def main(argv=None) -> int:
         return 0
     seeds = parse_seeds(args.seeds or (QUICK_SEEDS if args.quick else "1-20"))
     limit = args.time_limit or (QUICK_LIMIT if args.quick else 10.0)
-    maps = suite_maps()
+    maps = suite_maps(args.dir)
     if args.maps:
         want = args.maps.split(",")
         maps = [m for m in maps if m.stem in want]
         missing = set(want) - {m.stem for m in maps}
         if missing:
             ap.error(f"unknown maps {sorted(missing)}; the suite has "
-                     f"{', '.join(m.stem for m in suite_maps())}")
+                     f"{', '.join(m.stem for m in suite_maps(args.dir))}")
     planners = args.planners.split(",") if args.planners else list(cli_planners())
     start_load = os.getloadavg()
     started = dt.datetime.now(dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")

@@ -127,6 +127,8 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--maps", default="", help="comma-separated map names (default: all "
                     "solvable maps of benchmarks/maps)")
+    ap.add_argument("--dir", type=Path, default=MAPS,
+                    help="folder of map scenarios (default benchmarks/maps)")
     ap.add_argument("--queries", type=int, default=4, help="queries per map")
     ap.add_argument("--time-limit", type=float, default=5.0)
     ap.add_argument("--seed", type=int, default=12345, help="the queries' random seed")
@@ -141,12 +143,12 @@ def main(argv=None) -> int:
         print(table([json.loads(ln) for ln in args.report.read_text().splitlines() if ln]))
         return 0
     names = [n for n in args.maps.split(",") if n] or sorted(
-        p.stem for p in MAPS.glob("*.yaml") if "no_plan" not in p.stem)
+        p.stem for p in args.dir.glob("*.yaml") if "no_plan" not in p.stem)
     rng = np.random.default_rng(args.seed)
     records = []
     print(f"load average at start {os.getloadavg()[0]:.2f}", flush=True)
     for name in names:
-        path = MAPS / f"{name}.yaml"
+        path = args.dir / f"{name}.yaml"
         data = yaml.safe_load(path.read_text())
         poses = free_poses(scenario_from_dict(data, file=str(path)), rng, 2 * args.queries)
         for q in range(args.queries):

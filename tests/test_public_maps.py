@@ -33,12 +33,18 @@ import check_trajectory as ct  # noqa: E402
 import convert  # noqa: E402
 
 SUITE = sorted(p.stem for p in MAPS.glob("*.yaml"))
+HOLDOUT = sorted(p.stem for p in (MAPS / "holdout").glob("*.yaml"))
+"""Held-out maps (``convert.HOLDOUT``): checked the same way, never tuned against."""
 SOURCE = re.compile(r"^# Source: https://github\.com/(ompl/omplapp|robot-motion/bench-mr), "
                     r"file (\S+), commit ([0-9a-f]{40})$", re.M)
 
 
+def _file(name) -> Path:
+    return MAPS / f"{name}.yaml" if name in SUITE else MAPS / "holdout" / f"{name}.yaml"
+
+
 def _load(name):
-    return load_scenario(MAPS / f"{name}.yaml")
+    return load_scenario(_file(name))
 
 
 def _footprint(sc) -> shapely.Geometry:
@@ -72,15 +78,21 @@ def test_the_suite_has_every_kind_of_query():
         assert word in kinds, word
 
 
-@pytest.mark.parametrize("name", SUITE)
+def test_the_holdout_uses_no_source_file_of_the_suite():
+    assert len(HOLDOUT) == len(convert.HOLDOUT) >= 6
+    assert not {s.path for s in convert.SPECS} & {s.path for s in convert.HOLDOUT}
+    assert not set(SUITE) & set(HOLDOUT)
+
+
+@pytest.mark.parametrize("name", SUITE + HOLDOUT)
 def test_map_loads_cites_its_source_and_its_poses_are_free(name):
-    text = (MAPS / f"{name}.yaml").read_text()
+    text = _file(name).read_text()
     m = SOURCE.search(text)
     assert m, "the header must cite the source repository, file and commit"
     assert re.search(r"^# Licence of the source: .+", text, re.M)
     assert re.search(r"^# Expect: (plan|no plan)\.$", text, re.M)
     # the cited file is one the converter knows for this scenario
-    spec = next(s for s in convert.SPECS if s.name == name)
+    spec = next(s for s in convert.SPECS + convert.HOLDOUT if s.name == name)
     assert m.group(2) == spec.path
     sc = _load(name)
     spec = sc.planning
@@ -90,16 +102,29 @@ def test_map_loads_cites_its_source_and_its_poses_are_free(name):
     assert not ct.colliding(sc, poses).any()
 
 
-@pytest.mark.parametrize("name", [n for n in SUITE if n != "bugtrap_no_plan"])
+NARROWER_THAN_THE_DISC = {
+    "h_slot": "the slot is 21.9 cm wide, the enclosing disc 23.3 cm",
+    "freiburg": "the door into the room is narrower than the enclosing disc",
+}
+"""Held-out queries through a gap the footprint passes only heading along it (the disc test
+below cannot apply there)."""
+
+
+@pytest.mark.parametrize("name", [n for n in SUITE + HOLDOUT if n != "bugtrap_no_plan"])
 def test_solvable_maps_connect_start_and_goal_for_a_disc_that_holds_the_footprint(name):
     """A sanity check of each query (not a proof of a pushing plan): the free space eroded by
     the radius of the footprint's enclosing disc about its box centre connects the start's and
-    the goal's centres, so a robot that could turn in place would get through."""
+    the goal's centres, so a robot that could turn in place would get through. Through a gap
+    narrower than that disc (``NARROWER_THAN_THE_DISC``) a weaker check: eroded by half the
+    footprint's smallest width, the free space still connects them (the gap is at least that
+    wide; the plan that passes it is the benchmark's to find)."""
     sc = _load(name)
     spec = sc.planning
     fp = _footprint(sc)
     centre = np.array(convert.FOOTPRINT_CENTRE)
     r = float(np.max(np.linalg.norm(np.asarray(fp.exterior.coords) - centre, axis=1)))
+    if name in NARROWER_THAN_THE_DISC:
+        r = _min_width(fp) / 2 - 1e-6
     free = box(*spec.workspace[0], *spec.workspace[1]).difference(
         shapely.union_all([Polygon(o) for o in spec.obstacles])).buffer(-r)
 
@@ -298,3 +323,18 @@ def test_converter_grid_cells_are_where_the_rows_say():
     g = convert.grid_geometry(grid, 1.0)
     assert g.covers(Point(0.5, 1.5)) and g.covers(Point(2.5, 0.5))
     assert not g.covers(Point(0.5, 0.5)) and math.isclose(g.area, 2.0)
+
+
+def test_converter_cuts_holes_a_vertical_line_cannot_and_fills_only_slivers():
+    """A frame whose hole only touches the vertical cut through its representative point, and
+    a sliver hole (H_planar's mesh gaps, narrower than the 0.01 rounding): the pieces have no
+    holes, cover the frame, and a real hole (1 x 1) stays free."""
+    frame = box(0, 0, 10, 10).difference(box(2, 2, 3, 3))  # a real hole
+    sliver = Polygon([(5, 5), (8, 5.004), (8, 5.006), (5, 5.002)])
+    g = frame.difference(sliver)
+    assert len(g.interiors) == 2
+    rings = convert.obstacles_for(g, ((0.0, 0.0), (10.0, 10.0)), tol=0.0)
+    union = shapely.union_all([Polygon(r) for r in rings])
+    assert union.buffer(1e-7).covers(frame.difference(sliver))
+    assert not union.buffer(-1e-3).intersects(Point(2.5, 2.5))  # the real hole is kept
+    assert union.buffer(1e-7).covers(Point(6.5, 5.003))  # the sliver is filled

@@ -26,6 +26,8 @@ Run (paths to checkouts of the two repositories, at the commits cited in the hea
 
     python benchmarks/maps/convert.py --omplapp DIR --omplapp-commit SHA \
         --benchmr DIR --benchmr-commit SHA [--out benchmarks/maps] [--only NAME,...]
+
+The held-out maps (``HOLDOUT``) go to ``OUT/holdout``.
 """
 
 from __future__ import annotations
@@ -320,6 +322,13 @@ def simplify_outward(g, tol: float) -> shapely.Geometry:
     return shapely.union(grown.simplify(tol, preserve_topology=True), g).buffer(0)
 
 
+def _without_slivers(p: Polygon, width: float = 0.02) -> Polygon:
+    """``p`` with its holes narrower than ``width`` filled (slivers between a mesh's triangles:
+    below the 0.01 rounding, no footprint fits; filling only grows the obstacle)."""
+    keep = [r for r in p.interiors if not Polygon(r).buffer(-width / 2).is_empty]
+    return p if len(keep) == len(p.interiors) else Polygon(p.exterior, keep)
+
+
 def _without_holes(p: Polygon, depth: int = 0) -> list[Polygon]:
     """``p`` cut into polygons without holes (vertical cuts through a hole's centre)."""
     if not p.interiors:
@@ -327,11 +336,20 @@ def _without_holes(p: Polygon, depth: int = 0) -> list[Polygon]:
     if depth > 40:
         raise ValueError("could not cut a polygon's holes")
     hole = Polygon(p.interiors[0])
-    x = hole.representative_point().x
-    lo, hi = p.bounds[1] - 1, p.bounds[3] + 1
-    pieces = split(p, shapely.LineString([(x, lo), (x, hi)]))
+    rp = hole.representative_point()
+    hx0, hy0, hx1, hy1 = hole.bounds
+    x0, y0, x1, y1 = p.bounds
+    # a cut through a hole that only touches the piece's edge leaves one piece: try the next
+    cuts = [shapely.LineString([(x, y0 - 1), (x, y1 + 1)]) for x in (rp.x, (hx0 + hx1) / 2)]
+    cuts += [shapely.LineString([(x0 - 1, y), (x1 + 1, y)]) for y in (rp.y, (hy0 + hy1) / 2)]
+    for cut in cuts:
+        pieces = _polygons(split(p, cut))
+        if len(pieces) > 1:
+            break
+    else:
+        raise ValueError("could not cut a polygon's holes")
     out = []
-    for q in _polygons(pieces):
+    for q in pieces:
         out.extend(_without_holes(q, depth + 1))
     return out
 
@@ -386,7 +404,10 @@ def obstacles_for(g, workspace, *, tol: float, max_vertices: int = 200) -> list[
     g = shapely.intersection(g, ws.buffer(tol)).buffer(0)
     pieces = []
     for p in _polygons(g):
-        pieces.extend(_without_holes(p))
+        try:
+            pieces.extend(_without_holes(p))
+        except ValueError:  # a sliver hole that no straight cut removes (H_planar's mesh)
+            pieces.extend(_without_holes(_without_slivers(p)))
     out = []
     while pieces:
         p = pieces.pop()
@@ -668,6 +689,64 @@ SPECS: tuple[MapScenario, ...] = (
 )
 
 
+HOLDOUT: tuple[MapScenario, ...] = (
+    MapScenario(
+        name="barriers", title="OMPL.app Barriers_easy: across a hall of barriers",
+        source="omplapp", path=f"{OMPL2D}/Barriers_easy_env.dae", kind="dae", scale=1.0,
+        crop=(0, -440.23, 661.03, 0.49), start_centre=(34.81, -75.0, 0.0),
+        goal_centre=(620.0, -375.0, -math.pi),
+        query_note="Query: Barriers.cfg's start and goal, robot centre -> the footprint's "
+                   "centre; 1 cm per unit, so the\ngaps between the barriers are 40-80 cm; "
+                   "the goal faces back the way the assembly comes.",
+        tests="clutter (a hall of barriers; the goal heading reversed)"),
+    MapScenario(
+        name="h_slot", title="OMPL.app H_planar: through the H's slot",
+        source="omplapp", path=f"{OMPL2D}/H_planar_env.dae", kind="dae", scale=4.0,
+        crop=(-55, -55.03, 55, 55.03), start_centre=(-35.0, -35.0, _D(90)),
+        goal_centre=(30.0, 35.0, _D(90)),
+        query_note="Query (ours: the source has no .cfg): up the left column, through the "
+                   "22 cm slot between the H's\nblocks (100 cm long; the footprint's smallest "
+                   "width is 15.33 cm), then up the right column.",
+        tests="narrow passage (a long slot 1.4 times the footprint's smallest width)"),
+    MapScenario(
+        name="warehouse2", title="Bench-MR warehouse2: round a block of boxes",
+        source="benchmr", path="bin/polygon_mazes/warehouse2.svg", kind="svg", scale=6.7,
+        crop=(0, 0, 124.5, 81.3), start_centre=(20.0, 41.5, 0.0),
+        goal_centre=(100.0, 39.0, math.pi), simplify=0.5,
+        query_note="Query (ours): from an aisle of the west hall heading east, through the "
+                   "door of the middle wall,\ninto the aisle between two rows of boxes "
+                   "heading west (entered from its east end: a U-turn).",
+        tests="U-turn (round a block of boxes into an aisle)"),
+    MapScenario(
+        name="parking3", title="Bench-MR parking3: from one slot to another",
+        source="benchmr", path="bin/polygon_mazes/parking3.svg", kind="svg", scale=10.0,
+        crop=(0, 0, 36.7, 26.7), start_centre=(28.5, 10.8, _D(90)),
+        goal_centre=(13.8, 18.0, math.pi),
+        query_note="Query (ours): out of a gap in the lower row of cars (nose up), west along "
+                   "the lane, into a gap\nof the upper row heading west.",
+        tests="slot to slot across a lane"),
+    MapScenario(
+        name="denver", title="MovingAI Denver_1_256 (via Bench-MR): a street crop",
+        source="benchmr", path="bin/moving_ai_scenarios/Denver_1_256.map", kind="movingai",
+        scale=5.0, crop=(150, 160, 246, 256), start_centre=(155, 246, _D(90)),
+        goal_centre=(230, 176, 0.0), simplify=2.5,
+        query_note="Query (ours): a 96 x 96 cell crop of the street map (5 cm per cell), from "
+                   "its south-west corner\nto the north-east between building blocks.",
+        tests="street map (grid cells, building blocks)"),
+    MapScenario(
+        name="freiburg", title="Bench-MR freiburg: from the corridor into a room",
+        source="benchmr", path="bin/image_mazes/freiburg.png", kind="image", scale=1.5,
+        crop=(380, 28, 780, 308), start_centre=(400, 195, 0.0),
+        goal_centre=(660, 254.7, _D(-90)), simplify=1.5,
+        query_note="Query (ours): a crop of the Freiburg occupancy image (1.5 cm per pixel): "
+                   "from the west end of the\ncorridor through a door into a cluttered room, "
+                   "heading south. Cells: grey <= 50% is occupied.",
+        tests="indoor map from an occupancy image (noisy walls, door, clutter)"),
+)
+"""Held-out maps (``benchmarks/maps/holdout``): converted after the suite's planner work, from
+source files the suite does not use, and never tuned against: a check on maps nobody drew."""
+
+
 
 def plot(spec_name: str, text: str, out: Path) -> None:
     """A picture of a converted scenario with the footprint at its start and goal (for review)."""
@@ -711,12 +790,14 @@ def main(argv=None) -> int:
     roots = {"omplapp": (args.omplapp, args.omplapp_commit),
              "benchmr": (args.benchmr, args.benchmr_commit)}
     only = set(args.only.split(",")) if args.only else None
-    for spec in SPECS:
+    for spec in SPECS + HOLDOUT:
         if only and spec.name not in only:
             continue
         root, commit = roots[spec.source]
         text, info = convert(spec, root, commit)
-        (args.out / f"{spec.name}.yaml").write_text(text)
+        folder = args.out / "holdout" if spec in HOLDOUT else args.out
+        folder.mkdir(parents=True, exist_ok=True)
+        (folder / f"{spec.name}.yaml").write_text(text)
         if args.plot:
             args.plot.mkdir(parents=True, exist_ok=True)
             plot(spec.name, text, args.plot / f"{spec.name}.png")
