@@ -102,6 +102,9 @@ class LowerBound:
     waypoints: np.ndarray  # (k, 2): the origin's shortest path, start to goal
     gate_time: float = 0.0
     """The gate bound (footprint and heading at obstacle crossings); 0 when none applies."""
+    free_time: float = 0.0
+    """The free-space certificate bound (:mod:`.free_bound`: what turning costs, obstacles
+    aside); 0 when none was computed."""
 
     def ratio(self, duration: float) -> float:
         """``duration / lower bound`` (inf when the bound is 0 and the duration is not)."""

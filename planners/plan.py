@@ -57,6 +57,7 @@ from . import fastgeom
 from .bounds import LowerBound, bound_geometry, gate_bound, lower_bound
 from .certificate import Certifier, certify
 from .collision import World, assembly_bodies
+from .free_bound import free_bound, origin_box
 from .kinematics import se2_exp, wrap_angle
 from .optimize import FULL_TURN, heading_range
 from .reachability import no_plan
@@ -535,19 +536,27 @@ class _Run:
         self.mark("bound")
 
     def with_gates(self) -> None:
-        """The bound's gate part, once a first path exists, under its share of the limit and
-        never past the time the end of the run needs (no gate then: the bound stays one)."""
+        """The bound's gate part and its free-space certificate (:mod:`.free_bound`), once a
+        first path exists, each under its share of the limit and never past the time the end
+        of the run needs (none then: the bound stays one)."""
         lb, spec = self.common["lower_bound"], self.spec
-        t_g = min(time.perf_counter() + BOUND_SHARE * self.limit,
-                  self.deadline - self.reserve_of([], GUESS_FACTOR * lb.duration,
-                                                  extra_turns=GUESS_TURNS, safety=1.0))
+
+        def share_end() -> float:
+            return min(time.perf_counter() + BOUND_SHARE * self.limit,
+                       self.deadline - self.reserve_of([], GUESS_FACTOR * lb.duration,
+                                                       extra_turns=GUESS_TURNS, safety=1.0))
+
+        t_g = share_end()
         g = max(gate_bound(bodies=self.stage.bodies, obstacles=spec.obstacles,
                            workspace=spec.workspace, start=self.start, goal=self.goal,
                            tol_position=self.tol_p, tol_angle=self.tol_a,
                            speed_linear=self.v, speed_angular=self.om, axis=ax, deadline=t_g)
                 for ax in (0, 1)) if len(spec.obstacles) else 0.0
-        self.common["lower_bound"] = dataclasses.replace(lb, gate_time=g,
-                                                         duration=max(lb.duration, g))
+        free = free_bound(self.cs, origin_box(spec.workspace, lb.inscribed_radius),
+                          self.start, self.goal, tol_position=self.tol_p,
+                          tol_angle=self.tol_a, deadline=share_end()).duration
+        self.common["lower_bound"] = dataclasses.replace(
+            lb, gate_time=g, free_time=free, duration=max(lb.duration, g, free))
 
     def at_goal(self) -> bool:
         ep0, ea0 = pose_error(self.start, self.goal)
