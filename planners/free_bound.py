@@ -34,7 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 from scipy.optimize import linprog
-from scipy.spatial import HalfspaceIntersection
+from scipy.spatial import HalfspaceIntersection, QhullError
 
 KNOTS = (24, 48)
 """Heading intervals tried in turn under a deadline (each result a proven bound; the largest
@@ -215,7 +215,7 @@ def free_bound(cs, box, start, goal, *, tol_position: float, tol_angle: float,
     start, goal = np.asarray(start, float), np.asarray(goal, float)
     try:
         U = control_polytope(cs)
-    except Exception:  # noqa: BLE001 - a degenerate cone (qhull): no certificate, no claim
+    except (QhullError, ValueError):  # a degenerate cone: no certificate, no claim
         return FreeBound(0.0)
     best = FreeBound(0.0)
     for n in knots:

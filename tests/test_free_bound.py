@@ -13,6 +13,7 @@ import math
 
 import numpy as np
 import pytest
+from conftest import shipped_path
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from scipy.spatial import ConvexHull
@@ -28,9 +29,7 @@ from stable_transport.scenario import load_scenario
 
 
 @pytest.fixture(scope="module")
-def floor(request):
-    from conftest import shipped_path
-
+def floor():
     sc = load_scenario(shipped_path("open_floor"))
     spec = sc.planning
     cs = plan_mod.cached_control_set(sc.assembly, spec.speed_linear, spec.speed_angular,
