@@ -207,3 +207,38 @@ def test_plans_are_not_shorter_than_the_bound_with_its_free_part(floor):
     assert lb.free_time > lb.path_time
     assert lb.duration == max(lb.path_time, lb.heading_time, lb.gate_time, lb.free_time)
     assert res.trajectory.duration >= lb.duration - 1e-9
+
+
+def test_reverse_pushes_and_a_line_are_held_and_not_exceeded(floor, block_frictionless_path):
+    """With reverse pushes allowed (the cone and its negation) every control is in the
+    polytope and a goal straight behind costs no more than backing up to it; a line control
+    set (straight pushes only) is not exceeded along its line either."""
+    import dataclasses
+
+    sc, cs, _, box = floor
+    rev = dataclasses.replace(cs, reverse=True)
+    verts = fb.control_polytope(rev)
+    u = np.random.default_rng(8).uniform(0, 1, (3000, 3))
+    tw = rev.control(u)
+    assert (tw[:, 0] < 0).any() and _inside(tw, verts).all()
+    d = cs.translations(1)[0][:2]
+    d = d / np.linalg.norm(d)
+    (x0, y0), (x1, y1) = box
+    start = np.array([(x0 + x1) / 2, (y0 + y1) / 2, 0.0])
+    goal = np.array([*(start[:2] - 40 * d), 0.0])
+    got = fb.free_bound(rev, box, start, goal, tol_position=1.0, tol_angle=0.05)
+    assert 0 < got.duration <= (40 - 1.0) / cs.speed_linear + 1e-9
+    line_sc = load_scenario(block_frictionless_path)
+    spec = line_sc.planning
+    line = plan_mod.cached_control_set(line_sc.assembly, spec.speed_linear, spec.speed_angular,
+                                       line_sc.content_hash, min_margin=spec.min_margin)
+    assert line.kind == "line"
+    lv = fb.control_polytope(line)
+    assert np.allclose(np.linalg.norm(lv[:, :2], axis=1), line.speed_linear)
+    lbox = fb.origin_box(spec.workspace, inscribed_radius(assembly_bodies(line_sc.assembly)))
+    p0 = np.array([(lbox[0][0] + lbox[1][0]) / 2, (lbox[0][1] + lbox[1][1]) / 2, 0.0])
+    dl = lv[0, :2] / np.linalg.norm(lv[0, :2])
+    for dist in (2.0, 10.0):
+        g = np.array([*(p0[:2] + dist * dl), 0.0])
+        b = fb.free_bound(line, lbox, p0, g, tol_position=0.5, tol_angle=0.05).duration
+        assert b <= (dist - 0.5) / line.speed_linear + 1e-9
