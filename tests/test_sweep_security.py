@@ -28,12 +28,30 @@ def _wrote(path) -> None:
         fh.write("ran as the sweep's user\n")
 
 
+def _loop_did_not_start(exc: AssertionError) -> bool:
+    """Distributed's own ``LoopRunner`` gave up waiting 10 s for the client's IO-loop thread
+    (seen once in a CI run, load about 2.6): the client never started, so it proves nothing
+    either way."""
+    tb = exc.__traceback__
+    while tb is not None and tb.tb_next is not None:
+        tb = tb.tb_next
+    return tb is not None and tb.tb_frame.f_code.co_name == "_start_unlocked"
+
+
 def _try_to_run(address: str, security, path) -> str:
-    """Connect as another user would and try to run code on the workers: what happened."""
-    try:
-        client = distributed.Client(address, security=security, timeout=3)
-    except REFUSED as exc:
-        return f"refused ({type(exc).__name__})"
+    """Connect as another user would and try to run code on the workers: what happened. A
+    client whose own IO loop did not start is made again (three tries)."""
+    for _ in range(3):
+        try:
+            client = distributed.Client(address, security=security, timeout=3)
+            break
+        except REFUSED as exc:
+            return f"refused ({type(exc).__name__})"
+        except AssertionError as exc:
+            if not _loop_did_not_start(exc):
+                raise
+    else:
+        return "the client's IO loop never started"
     with contextlib.closing(client):
         try:
             client.run(_wrote, str(path))
