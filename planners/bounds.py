@@ -219,6 +219,30 @@ def bound_geometry(bodies, obstacles, workspace=None, start=None, goal=None):
     return r, pieces, union
 
 
+def walled_in(geometry, start, goal) -> bool:
+    """True when no path of the origin around the grown obstacles joins ``start`` and ``goal``
+    (the path part of the bound is infinite): they lie in different pieces of the plane
+    outside ``union`` (``geometry`` of :func:`bound_geometry`). Exact and cheap (one shapely
+    difference, no visibility graph); the union is shrunk by a relative 1e-9 first, as in the
+    visibility graph's segment test, so a pinch never separates. False (no claim) when either
+    point is not in a free piece."""
+    _, _, union = geometry
+    s, g = np.asarray(start, float)[:2], np.asarray(goal, float)[:2]
+    if union.is_empty:
+        return False
+    x0, y0, x1, y1 = union.bounds
+    lo = np.minimum([x0, y0], np.minimum(s, g)) - 1.0
+    hi = np.maximum([x1, y1], np.maximum(s, g)) + 1.0
+    scale = 1.0 + float(np.max(np.abs(np.concatenate([lo, hi]))))
+    free = shapely.box(*lo, *hi).difference(union.buffer(-1e-9 * scale))
+    ps, pg = shapely.Point(s), shapely.Point(g)
+    for piece in getattr(free, "geoms", [free]):
+        if piece.covers(ps):
+            return not piece.covers(pg) and any(q.covers(pg) for q in
+                                                 getattr(free, "geoms", [free]))
+    return False
+
+
 def _path_length(union, start, goal, deadline):
     if deadline is None:
         return shortest_path(union, start, goal)

@@ -54,7 +54,7 @@ from stable_transport.scenario import LOOPS
 from stable_transport.trajectory import Trajectory, pose_error
 
 from . import fastgeom
-from .bounds import LowerBound, bound_geometry, gate_bound, lower_bound
+from .bounds import LowerBound, bound_geometry, gate_bound, lower_bound, walled_in
 from .certificate import Certifier, certify
 from .collision import World, assembly_bodies
 from .free_bound import free_bound, origin_box
@@ -453,10 +453,10 @@ def _plan(scenario, *, planner, time_limit, seed, steps, out_dir, progress, anim
             result = write_outputs(result, scenario, out, animate=animate, t_begin=run.t_begin)
         return _finish(result, run.t_begin, cpu0)
     found = strategy is not None and run.early(strategy, controls)
-    run.bound()
     run.no_plan(skip=found)
     if strategy is not None and not found:
         run.exhausted(strategy)
+    run.bound()  # only for a run that will search: a "no" above does not wait for it
     if strategy is None:
         twists, durations, stats = run.straight_push()
     else:
@@ -526,14 +526,22 @@ class _Run:
                     file=self.cfg.file, key=f"planning.{which}")
 
     def bound(self) -> None:
-        """The lower bound without its gates (:mod:`.bounds`), under its share of the limit."""
-        self.common["lower_bound"] = lower_bound(
+        """The lower bound without its gates (:mod:`.bounds`), under its share of the limit
+        (after the no-plan answers: a run that ends in a "no" never waits for it)."""
+        self.common["lower_bound"] = lb = lower_bound(
             bodies=self.stage.bodies, obstacles=self.spec.obstacles, start=self.start,
             goal=self.goal, tol_position=self.tol_p, tol_angle=self.tol_a,
             speed_linear=self.v, speed_angular=self.om, workspace=self.spec.workspace,
             gates=False, deadline=self.until(BOUND_SHARE * self.limit),
             geometry=self.stage.geometry)
         self.mark("bound")
+        if not math.isfinite(lb.duration):  # (the exact test of no_plan saw it first)
+            self._walled_in()
+
+    def _walled_in(self):
+        raise PlanningFailed("no path found: no path of the assembly frame's origin around "
+                             "the obstacles reaches the goal (the goal is walled in), so "
+                             "no plan exists", status="unreachable")
 
     def with_gates(self) -> None:
         """The bound's gate part and its free-space certificate (:mod:`.free_bound`), once a
@@ -569,10 +577,8 @@ class _Run:
         self.reach = None
         if skip:
             return
-        if not math.isfinite(self.common["lower_bound"].duration):
-            raise PlanningFailed("no path found: no path of the assembly frame's origin around "
-                                 "the obstacles reaches the goal (the goal is walled in), so "
-                                 "no plan exists", status="unreachable")
+        if walled_in(self.stage.geometry, self.start, self.goal):
+            self._walled_in()
         budget = min(min(NOPLAN_MAX, NOPLAN_SHARE * self.limit) * self.reserve_of.slowdown(),
                      NOPLAN_WALL * self.limit)
         self.reach = no_plan(self.stage.bodies, self.world.grown, self.world.inner,
@@ -681,11 +687,18 @@ class _Run:
     def _guess(self, capped: bool = True) -> float:
         """The reserve kept back before a path exists (``GUESS_*``, at the machine's load
         now), at most ``1 - MIN_SEARCH_SHARE`` of the limit (``capped``). Before the bound is
-        known, that of a path of no duration (its certificate and fixed part)."""
+        known, that of a path as long as the straight-line and heading terms
+        (:meth:`_distance`)."""
         lb = self.common["lower_bound"]
-        d = lb.duration if lb is not None and math.isfinite(lb.duration) else 0.0
+        d = lb.duration if lb is not None and math.isfinite(lb.duration) else self._distance()
         r = self.reserve_of([], GUESS_FACTOR * d, extra_turns=GUESS_TURNS)
         return min((1 - MIN_SEARCH_SHARE) * self.limit, r) if capped else r
+
+    def _distance(self) -> float:
+        """Before the bound: the straight-line and heading terms (a bound of the duration too,
+        of no cost)."""
+        ep, ea = pose_error(self.start, self.goal)
+        return max(max(0.0, ep - self.tol_p) / self.v, max(0.0, ea - self.tol_a) / self.om)
 
     def pre_round_end(self) -> float:
         """The time by which the work before the rounds (the strategy's first look, the bound,

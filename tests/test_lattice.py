@@ -648,7 +648,8 @@ def test_the_work_before_the_rounds_ends_inside_the_limit(monkeypatch):
     result = plan_mod.plan(sc, planner="lattice", time_limit=3, seed=1)
     assert result.trajectory.duration > 0
     kinds = [k for k, _ in deadlines]
-    assert kinds[:2] == ["lattice", "bound"] and "no_plan" in kinds and "backward" in kinds
+    assert kinds[0] == "lattice" and "backward" in kinds
+    assert kinds.index("no_plan") < kinds.index("bound")  # a "no" does not wait for the bound
     assert all(d < runs[0].deadline for _, d in deadlines), deadlines
 
 

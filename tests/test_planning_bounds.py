@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import shapely
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
@@ -62,6 +63,38 @@ def test_walled_in_goal_is_unreachable():
                             tol_angle=spec.goal_tolerance_angle,
                             speed_linear=spec.speed_linear, speed_angular=spec.speed_angular)
     assert math.isinf(lb.duration)
+    geometry = bounds.bound_geometry(assembly_bodies(sc.assembly), spec.obstacles,
+                                     spec.workspace, spec.start, spec.goal)
+    assert bounds.walled_in(geometry, spec.start, spec.goal)  # the exact test sees it too
+
+
+def _rect(x, y, w, h):
+    return np.array([[x, y], [x + w, y], [x + w, y + h], [x, y + h]])
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.floats(32, 62), st.floats(0, 4), st.lists(st.tuples(
+    st.floats(0, 90), st.floats(0, 90), st.floats(1, 30), st.floats(1, 30)), max_size=4),
+    st.floats(2, 98), st.floats(2, 20))
+def test_walled_in_agrees_with_the_visibility_graph(gap_x, gap, boxes, gx, gy):
+    """The exact, cheap walled-in test (one shapely difference) and the shortest path on the
+    visibility graph agree: walled in exactly when the path is infinite. The start is inside a
+    ring of walls (30..70, 3 thick) whose top wall has a gap ``gap`` wide (the grown walls close
+    it below 2, the inscribed diameter), with random boxes about; the goal is below the
+    ring."""
+    ring = [_rect(30, 30, 40, 3), _rect(30, 30, 3, 40), _rect(67, 30, 3, 40),
+            _rect(30, 67, gap_x - 30, 3), _rect(gap_x + gap, 67, 70 - gap_x - gap, 3)]
+    obstacles = tuple(ring) + tuple(_rect(*b) for b in boxes)
+    sx, sy = 50.0, 50.0
+    ws = ((0.0, 0.0), (100.0, 100.0))
+    start, goal = np.array([sx, sy, 0.0]), np.array([gx, gy, 0.0])
+    geometry = bounds.bound_geometry(SQUARE, obstacles, ws, start, goal)
+    _, _, union = geometry
+    pts = [shapely.Point(p[:2]) for p in (start, goal)]
+    assume(not any(union.buffer(1e-6).covers(p) for p in pts))
+    got = bounds.shortest_path(union, start, goal, max_nodes=10_000)
+    assert got is not None
+    assert bounds.walled_in(geometry, start, goal) == math.isinf(got[0])
 
 
 def test_gate_bound_tightens_the_s_bend():

@@ -341,7 +341,7 @@ def test_graph_size_progress_samples_and_units(tmp_path):
     assert list(j["stage_times"]) == ["early", "bound", "prepare", "rounds", "polish",
                                       "certificate", "check"]
     sst = plan_mod.plan(sc, planner="sst", seed=3, steps=3000, time_limit=60)
-    assert [k for k, _ in sst.stage_times] == ["bound", "no_plan", "prepare", "rounds",
+    assert [k for k, _ in sst.stage_times] == ["no_plan", "bound", "prepare", "rounds",
                                                "polish", "certificate", "check"]
     assert j["units"]["stage_times"] == "s"
     assert all(v >= 0 for v in j["stage_times"].values())
