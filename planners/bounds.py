@@ -235,12 +235,10 @@ def walled_in(geometry, start, goal) -> bool:
     hi = np.maximum([x1, y1], np.maximum(s, g)) + 1.0
     scale = 1.0 + float(np.max(np.abs(np.concatenate([lo, hi]))))
     free = shapely.box(*lo, *hi).difference(union.buffer(-1e-9 * scale))
+    pieces = list(getattr(free, "geoms", [free]))
     ps, pg = shapely.Point(s), shapely.Point(g)
-    for piece in getattr(free, "geoms", [free]):
-        if piece.covers(ps):
-            return not piece.covers(pg) and any(q.covers(pg) for q in
-                                                 getattr(free, "geoms", [free]))
-    return False
+    home = next((p for p in pieces if p.covers(ps)), None)
+    return home is not None and not home.covers(pg) and any(p.covers(pg) for p in pieces)
 
 
 def _path_length(union, start, goal, deadline):

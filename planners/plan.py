@@ -43,6 +43,7 @@ import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import NoReturn
 
 import numpy as np
 
@@ -538,7 +539,8 @@ class _Run:
         if not math.isfinite(lb.duration):  # (the exact test of no_plan saw it first)
             self._walled_in()
 
-    def _walled_in(self):
+    def _walled_in(self) -> NoReturn:
+        """The proof that no plan exists when the goal is walled in (the origin's path)."""
         raise PlanningFailed("no path found: no path of the assembly frame's origin around "
                              "the obstacles reaches the goal (the goal is walled in), so "
                              "no plan exists", status="unreachable")
