@@ -104,17 +104,23 @@ def test_straight_push_is_not_exceeded(floor):
         assert got.duration >= 0.9 * exact
 
 
+def _behind(cs, box, dist):
+    """A start at the box's centre (heading 0) and a goal ``dist`` straight behind it, against
+    the cone's first translation, same heading."""
+    d = cs.translations(1)[0][:2]
+    d = d / np.linalg.norm(d)
+    (x0, y0), (x1, y1) = box
+    start = np.array([(x0 + x1) / 2, (y0 + y1) / 2, 0.0])
+    return start, np.array([*(start[:2] - dist * d), 0.0])
+
+
 def test_a_goal_behind_costs_the_turn_round(floor):
     """The goal 40 cm straight behind, same heading: the distance bound is 40 / v, but a
     forward-only assembly must turn round and back; the certificate sees part of it (7.37 s
     against 5.57 s on this floor: an affine-in-position certificate cannot see it all)."""
     sc, cs, _, box = floor
     assert not cs.reverse
-    d = cs.translations(1)[0][:2]
-    d = d / np.linalg.norm(d)
-    (x0, y0), (x1, y1) = box
-    start = np.array([(x0 + x1) / 2, (y0 + y1) / 2, 0.0])
-    goal = np.array([*(start[:2] - 40 * d), 0.0])
+    start, goal = _behind(cs, box, 40.0)
     got = fb.free_bound(cs, box, start, goal, tol_position=1.0, tol_angle=0.05)
     assert got.duration > 1.25 * (40 - 1.0) / cs.speed_linear
     assert got.knots == fb.KNOTS[-1]
@@ -221,11 +227,7 @@ def test_reverse_pushes_and_a_line_are_held_and_not_exceeded(floor, block_fricti
     u = np.random.default_rng(8).uniform(0, 1, (3000, 3))
     tw = rev.control(u)
     assert (tw[:, 0] < 0).any() and _inside(tw, verts).all()
-    d = cs.translations(1)[0][:2]
-    d = d / np.linalg.norm(d)
-    (x0, y0), (x1, y1) = box
-    start = np.array([(x0 + x1) / 2, (y0 + y1) / 2, 0.0])
-    goal = np.array([*(start[:2] - 40 * d), 0.0])
+    start, goal = _behind(cs, box, 40.0)
     got = fb.free_bound(rev, box, start, goal, tol_position=1.0, tol_angle=0.05)
     assert 0 < got.duration <= (40 - 1.0) / cs.speed_linear + 1e-9
     line_sc = load_scenario(block_frictionless_path)
