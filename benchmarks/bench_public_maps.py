@@ -213,7 +213,8 @@ def main(argv=None) -> int:
                                    "benchmarks/maps/*.yaml)")
     ap.add_argument("--dir", type=Path, default=MAPS,
                     help="folder of map scenarios (default benchmarks/maps; the held-out maps: "
-                         "benchmarks/maps/holdout)")
+                         "benchmarks/maps/holdout; the sources' other queries: "
+                         "benchmarks/maps/cfg)")
     ap.add_argument("--planners", help="comma-separated planners (default: every --planner "
                                        "choice of the plan command)")
     ap.add_argument("--seeds", default=None, help="'1-20' (default), '1,4,7' or a count '5'")

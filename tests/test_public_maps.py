@@ -35,12 +35,16 @@ import convert  # noqa: E402
 SUITE = sorted(p.stem for p in MAPS.glob("*.yaml"))
 HOLDOUT = sorted(p.stem for p in (MAPS / "holdout").glob("*.yaml"))
 """Held-out maps (``convert.HOLDOUT``): checked the same way, never tuned against."""
+CFG = sorted(p.stem for p in (MAPS / "cfg").glob("*.yaml"))
+"""The sources' other ``.cfg`` queries on the suite's maps (``convert.CFG_QUERIES``)."""
 SOURCE = re.compile(r"^# Source: https://github\.com/(ompl/omplapp|robot-motion/bench-mr), "
                     r"file (\S+), commit ([0-9a-f]{40})$", re.M)
 
 
 def _file(name) -> Path:
-    return MAPS / f"{name}.yaml" if name in SUITE else MAPS / "holdout" / f"{name}.yaml"
+    if name in SUITE:
+        return MAPS / f"{name}.yaml"
+    return MAPS / ("cfg" if name in CFG else "holdout") / f"{name}.yaml"
 
 
 def _load(name):
@@ -84,7 +88,23 @@ def test_the_holdout_uses_no_source_file_of_the_suite():
     assert not set(SUITE) & set(HOLDOUT)
 
 
-@pytest.mark.parametrize("name", SUITE + HOLDOUT)
+def test_the_cfg_queries_are_the_sources_own_on_the_suites_maps():
+    """Each ``cfg`` scenario is a query of a source ``.cfg`` file on a map the suite converts
+    the same way (same file, crop and scale: the obstacles are the suite's), with poses of its
+    own."""
+    assert len(CFG) == len(convert.CFG_QUERIES) >= 2
+    assert not set(CFG) & set(SUITE + HOLDOUT)
+    for q in convert.CFG_QUERIES:
+        twin = next(s for s in convert.SPECS if s.path == q.path and s.crop == q.crop)
+        assert (twin.scale, twin.simplify) == (q.scale, q.simplify)
+        mine, theirs = _load(q.name).planning, _load(twin.name).planning
+        assert [np.asarray(o).tolist() for o in mine.obstacles] == \
+            [np.asarray(o).tolist() for o in theirs.obstacles]
+        assert np.asarray(mine.workspace).tolist() == np.asarray(theirs.workspace).tolist()
+        assert (q.start_centre, q.goal_centre) != (twin.start_centre, twin.goal_centre)
+
+
+@pytest.mark.parametrize("name", SUITE + HOLDOUT + CFG)
 def test_map_loads_cites_its_source_and_its_poses_are_free(name):
     text = _file(name).read_text()
     m = SOURCE.search(text)
@@ -92,7 +112,7 @@ def test_map_loads_cites_its_source_and_its_poses_are_free(name):
     assert re.search(r"^# Licence of the source: .+", text, re.M)
     assert re.search(r"^# Expect: (plan|no plan)\.$", text, re.M)
     # the cited file is one the converter knows for this scenario
-    spec = next(s for s in convert.SPECS + convert.HOLDOUT if s.name == name)
+    spec = next(s for s in convert.SPECS + convert.HOLDOUT + convert.CFG_QUERIES if s.name == name)
     assert m.group(2) == spec.path
     sc = _load(name)
     spec = sc.planning
@@ -110,7 +130,7 @@ NARROWER_THAN_THE_DISC = {
 below cannot apply there)."""
 
 
-@pytest.mark.parametrize("name", [n for n in SUITE + HOLDOUT if n != "bugtrap_no_plan"])
+@pytest.mark.parametrize("name", [n for n in SUITE + HOLDOUT + CFG if n != "bugtrap_no_plan"])
 def test_solvable_maps_connect_start_and_goal_for_a_disc_that_holds_the_footprint(name):
     """A sanity check of each query (not a proof of a pushing plan): the free space eroded by
     the radius of the footprint's enclosing disc about its box centre connects the start's and

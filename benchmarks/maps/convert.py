@@ -27,7 +27,8 @@ Run (paths to checkouts of the two repositories, at the commits cited in the hea
     python benchmarks/maps/convert.py --omplapp DIR --omplapp-commit SHA \
         --benchmr DIR --benchmr-commit SHA [--out benchmarks/maps] [--only NAME,...]
 
-The held-out maps (``HOLDOUT``) go to ``OUT/holdout``.
+The held-out maps (``HOLDOUT``) go to ``OUT/holdout``, the sources' other queries
+(``CFG_QUERIES``) to ``OUT/cfg``.
 """
 
 from __future__ import annotations
@@ -746,6 +747,28 @@ HOLDOUT: tuple[MapScenario, ...] = (
 """Held-out maps (``benchmarks/maps/holdout``): converted after the suite's planner work, from
 source files the suite does not use, and never tuned against: a check on maps nobody drew."""
 
+CFG_QUERIES: tuple[MapScenario, ...] = (
+    MapScenario(
+        name="bugtrap_dcar", title="OMPL.app BugTrap_dcar: the dynamic car's bug-trap query",
+        source="omplapp", path=f"{OMPL2D}/BugTrap_planar_env.dae", kind="dae", scale=5.0,
+        crop=(-50, -50, 50, 50), start_centre=(6.0, 12.0, 0.0), goal_centre=(-39.0, 0.0, 0.0),
+        query_note="Query: BugTrap_dcar.cfg's start (inside the trap, in its upper pocket, "
+                   "facing the pocket's\nclosed end) and goal (outside, to the left), robot "
+                   "centre -> the footprint's centre.",
+        tests="bug trap (turn round inside the trap, then out through the channel)"),
+    MapScenario(
+        name="maze_kcar", title="OMPL.app Maze_kcar: the kinematic car's maze query",
+        source="omplapp", path=f"{OMPL2D}/Maze_planar_env.dae", kind="dae", scale=6.0,
+        crop=(-50, -50, 50, 50), start_centre=(0.01, -0.15, 0.0),
+        goal_centre=(45.01, -0.15, 0.0),
+        query_note="Query: Maze_kcar.cfg's start and goal, robot centre -> the footprint's "
+                   "centre.",
+        tests="maze"),
+)
+"""The sources' other queries (their ``.cfg`` files for car robots) on the suite's maps
+(``benchmarks/maps/cfg``): public queries nobody here drew, measured once the planner work was
+done (stop 31), never tuned against."""
+
 
 
 def plot(spec_name: str, text: str, out: Path) -> None:
@@ -790,12 +813,13 @@ def main(argv=None) -> int:
     roots = {"omplapp": (args.omplapp, args.omplapp_commit),
              "benchmr": (args.benchmr, args.benchmr_commit)}
     only = set(args.only.split(",")) if args.only else None
-    for spec in SPECS + HOLDOUT:
+    for spec in SPECS + HOLDOUT + CFG_QUERIES:
         if only and spec.name not in only:
             continue
         root, commit = roots[spec.source]
         text, info = convert(spec, root, commit)
-        folder = args.out / "holdout" if spec in HOLDOUT else args.out
+        folder = (args.out / "holdout" if spec in HOLDOUT
+                  else args.out / "cfg" if spec in CFG_QUERIES else args.out)
         folder.mkdir(parents=True, exist_ok=True)
         (folder / f"{spec.name}.yaml").write_text(text)
         if args.plot:
