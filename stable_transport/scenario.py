@@ -907,10 +907,18 @@ def _planning(rd: _Reader, value, assembly: Assembly) -> PlanningSpec:
     floor = box(*ws[0], *ws[1])
     for which, pose in (("start", start), ("goal", goal)):
         k = f"{key}.{which}"
+        shape = geometry.footprint(bodies, pose)
         if not floor.covers(Point(pose[:2])):
+            if floor.covers(shape):  # CAD-like polygons far from the assembly frame's origin
+                far = float(shape.distance(Point(pose[:2])))
+                raise rd.error(k, f"position {_pt(pose[:2])} (the assembly frame's origin) is "
+                                  f"outside the workspace {_pt(ws[0])}-{_pt(ws[1])}, though "
+                                  f"the pusher and parts are inside: the planner keeps the "
+                                  f"origin in the workspace, and the polygons are {far:.6g} "
+                                  f"from it; give the pusher and part polygons in a frame "
+                                  f"whose origin is on or near the pusher")
             raise rd.error(k, f"position {_pt(pose[:2])} is outside the workspace "
                               f"{_pt(ws[0])}-{_pt(ws[1])}")
-        shape = geometry.footprint(bodies, pose)
         if not floor.covers(shape):
             raise rd.error(k, "the pusher and parts at this pose stick out of the workspace; "
                               "move the pose inwards")

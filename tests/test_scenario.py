@@ -357,6 +357,17 @@ def _plan(**over):
     return _set(("planning",), planning_dict(**over))
 
 
+def _cad_far(dx):
+    """Mutator: the polygons given in CAD coordinates ``dx`` from the assembly frame's origin,
+    the poses moved so that the pusher and parts stay where they were."""
+    def mutate(d):
+        for poly in [d["pusher"]["polygon"]] + [q["polygon"] for q in d["parts"]]:
+            for pt in poly:
+                pt[0] += dx
+        d["planning"] = planning_dict(start=[500 - dx, 500, 0], goal=[4500 - dx, 3000, 0])
+    return mutate
+
+
 SQUARE_FAR = [[1000, 1000], [1100, 1000], [1100, 1100], [1000, 1100]]
 
 BAD = [
@@ -440,6 +451,10 @@ BAD = [
     ("start-in-obstacle", _plan(obstacles=[[[400, 400], [600, 400], [600, 600], [400, 600]]]),
      "planning.start", r"hit planning.obstacles\[0\]"),
     ("goal-outside", _plan(goal=[7000, 3000, 0]), "planning.goal", "outside the workspace"),
+    ("origin-off-cad", _cad_far(20000.0), "planning.start",
+     r"\(the assembly frame's origin\) is outside the workspace .* though the pusher and "
+     r"parts are inside: .* polygons are 19950 from it; give the pusher and part "
+     r"polygons in a frame whose origin is on or near the pusher"),
     ("goal-sticks-out", _plan(goal=[5800, 3000, 0]), "planning.goal", "stick out"),
     ("start-sticks-out", _plan(start=[10, 500, 0]), "planning.start", "stick out"),
     ("speed-zero", _plan(speed={"linear": 0, "angular": 20}), "planning.speed.linear",
