@@ -1,5 +1,5 @@
-"""Shared fixtures: paths of the shipped scenarios in ``scenarios/``; Ctrl-C given back to the
-tests when the runner ignores it (:func:`pytest_configure`)."""
+"""Shared fixtures: paths of the shipped scenarios in ``scenarios/``; Ctrl-C, hang-up and
+SIGTERM given back to the tests when the runner ignores them (:func:`pytest_configure`)."""
 
 from __future__ import annotations
 
@@ -18,6 +18,13 @@ def pytest_configure(config) -> None:
     the default action; pytest-xdist starts its workers after this)."""
     if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
         signal.signal(signal.SIGINT, signal.default_int_handler)
+    # the same for a hang-up: under ``nohup`` SIGHUP is ignored and every command the tests
+    # start kept it ignored, so 5 SIGHUP tests saw a run finish instead (clean-clone CI under
+    # nohup, stop 31); SIGTERM likewise, should a runner ignore it
+    for name in ("SIGHUP", "SIGTERM"):
+        sig = getattr(signal, name, None)
+        if sig is not None and signal.getsignal(sig) is signal.SIG_IGN:
+            signal.signal(sig, signal.SIG_DFL)
 
 SCENARIO_DIR = Path(__file__).resolve().parents[1] / "scenarios"
 SHIPPED = tuple(sorted(p.stem for p in SCENARIO_DIR.glob("*.yaml")))
