@@ -16,6 +16,11 @@ duration drops:
 - **split**: put a new waypoint where one segment of a link meets the next (no change in the
   path; it gives later moves more freedom).
 
+Before the random moves, :func:`into_goal` tries one certified twist from every waypoint into
+the goal *region* (:meth:`stable_transport.planners.steering.Steering.into`) and keeps the
+largest saving: a short manoeuvre that the search made long (the heading turned the long way
+round, because no word reaches the exact goal pose) becomes one arc.
+
 Every link is collision-checked segment by segment with the planner's swept check while it is
 built, and every twist comes from the certified control set, so the shortened path keeps the
 certificate (re-checked by :func:`stable_transport.planners.certificate.certify` and the
@@ -76,6 +81,38 @@ class Path:
         return [seg for lk in self.links for seg in lk]
 
 
+INTO_CHECKS = 4
+"""Candidate twists :func:`into_goal` collision-checks per waypoint (the fastest ones)."""
+
+
+def into_goal(path: Path, steering, *, goal, tol_position: float, tol_angle: float,
+              max_turn: float | None = None, stop: Callable[[], bool] | None = None) -> bool:
+    """Replace the path's tail after waypoint ``i`` by one certified twist into the goal region
+    (:meth:`.steering.Steering.into`, its ``INTO_CHECKS`` fastest candidates) for the ``i``
+    that saves most; True when the path changed. With ``max_turn`` a tail whose path would
+    span ``max_turn`` of heading is not taken; ``stop()`` is asked before each waypoint (the
+    last waypoints first: the savings are near the goal)."""
+    n = len(path.links)
+    rest = np.cumsum(path.cost[::-1])[::-1]  # duration from waypoint i to the end
+    found = []
+    for i in range(n - 1, -1, -1):
+        if stop is not None and stop():
+            break
+        lk = steering.into(path.w[i], goal, tol_position, tol_angle, max_time=rest[i] - 1e-9,
+                           max_checks=INTO_CHECKS)
+        if lk is not None:
+            found.append((float(rest[i]) - link_time(lk), i, lk))
+    for _saving, i, lk in sorted(found, key=lambda f: (-f[0], f[1])):
+        links = [*path.links[:i], lk]
+        if max_turn is not None and heading_span(path.w[0][2], links) >= max_turn:
+            continue
+        path.w[i + 1:] = [end_pose(path.w[i], lk)]
+        path.links[i:] = [lk]
+        path.cost[i:] = [link_time(lk)]
+        return True
+    return False
+
+
 def shorten(path: Path, steering, *, goal, tol_position: float, tol_angle: float,
             size: float, rng: np.random.Generator, stop: Callable[[int], bool],
             pose_free: Callable, on_improve: Callable | None = None,
@@ -88,6 +125,14 @@ def shorten(path: Path, steering, *, goal, tol_position: float, tol_angle: float
     probs = probs / probs.sum()
     moves = 0
     ang_per_len = 1.0 / size  # radians of heading perturbation per unit of position
+    if not stop(moves):  # the goal region in one twist, from the waypoint that saves most
+        moves += 1
+        before = path.duration
+        changed = into_goal(path, steering, goal=goal, tol_position=tol_position,
+                            tol_angle=tol_angle, max_turn=max_turn,
+                            stop=lambda: stop(moves))
+        if changed and on_improve is not None and path.duration < before - 1e-12:
+            on_improve(path.duration)
     while not stop(moves):
         moves += 1
         n = len(path.links)

@@ -15,6 +15,11 @@ whose every segment passes the swept collision check:
   linear system (a sideways move without turning twice);
 - **one twist**: the constant twist ``log(start^-1 goal)`` when the control set contains it.
 
+:meth:`Steering.into` aims one certified twist at the goal *region* instead of the goal pose
+(``log(start^-1 g)`` for end poses ``g`` spread over the position disc and the heading window):
+a short manoeuvre whose exact goal no single twist reaches (the twist it needs points just
+outside the cone) is often one arc to a pose a little off the goal, inside its tolerances.
+
 Durations are rounded up to the trajectory's time step and each twist slowed by the same
 factor (a positive multiple of a certified twist is the same motion, so still P, and within
 the speed limits), so the end pose stays exact. Turning twists run at the fastest speed the
@@ -36,6 +41,15 @@ from .kinematics import se2_exp
 TAU = 2 * math.pi
 MAX_CHECKS = 24
 """Fastest candidate words collision-checked per steering call."""
+INTO_HEADINGS = 21
+"""End headings sampled across the goal's angle window by :meth:`Steering.into`."""
+INTO_RINGS = (0.0, 0.25, 0.5, 0.75, 0.97)
+INTO_SPOKES = 16
+"""End positions of :meth:`Steering.into`: rings at these fractions of the position tolerance,
+``INTO_SPOKES`` points on each (the centre once)."""
+INTO_MARGIN = 1e-6
+"""A twist of :meth:`Steering.into` lies this far inside the cone's chart (``contains`` with a
+negative tolerance): never on its boundary."""
 
 
 def _cor(turn) -> np.ndarray:
@@ -229,6 +243,55 @@ class Steering:
             f = int(np.searchsorted(offs, n, side="right") - 1)
             out.append((float(allt[n]), fams[f][1](int(n - offs[f]))))
         return out
+
+    def into(self, start, goal, tol_position: float, tol_angle: float, *,
+             max_time: float = math.inf, max_checks: int = MAX_CHECKS):
+        """The fastest collision-free single certified twist from ``start`` to a pose inside
+        the goal region (position within ``tol_position`` of the goal's, heading within
+        ``tol_angle``), on the time grid and shorter than ``max_time``: ``((twist, duration),)``
+        or None. End poses ``g`` (0.999 of the tolerances at most, so a written trajectory's
+        rounding stays inside): ``INTO_HEADINGS`` x the ``INTO_RINGS`` points; the twist held
+        for unit time is ``log(start^-1 g)`` (``exp`` of ``(v, a)``: body displacement
+        ``[[S, -C], [C, S]] v`` with ``S = sin(a)/a``, ``C = (1 - cos a)/a``), kept when the
+        control set holds it ``INTO_MARGIN`` inside; held for ``t = max(|v| / speed_linear,
+        |a| / speed_angular)`` rounded up to the grid (slowed to match, so the end is exact)."""
+        if self.contains is None or self.scale is None or self.motion_free is None:
+            return None
+        p0, pg = np.asarray(start, float), np.asarray(goal, float)
+        phi = float((pg[2] - p0[2] + math.pi) % TAU - math.pi)
+        shrink = 0.999  # a part in a thousand inside, as the backward search's goal seeds
+        a = phi + np.linspace(-1.0, 1.0, INTO_HEADINGS) * min(tol_angle, math.pi) * shrink
+        rings = [np.zeros((1, 2))] + [
+            r * np.column_stack([np.cos(q), np.sin(q)])
+            for r in INTO_RINGS if r > 0
+            for q in [2 * math.pi * (np.arange(INTO_SPOKES) + 0.5 * (r * 4 % 2)) / INTO_SPOKES]]
+        ends = pg[:2] + np.vstack(rings) * tol_position * shrink  # (P, 2)
+        d = (ends - p0[:2]) @ _rot(p0[2])  # body-frame displacements (P, 2)
+        S, C = sc(a)  # (H,)
+        k = (S * S + C * C)[:, None]
+        vx = (S[:, None] * d[None, :, 0] + C[:, None] * d[None, :, 1]) / k
+        vy = (-C[:, None] * d[None, :, 0] + S[:, None] * d[None, :, 1]) / k
+        xi = np.stack([vx, vy, np.broadcast_to(a[:, None], vx.shape)], axis=-1).reshape(-1, 3)
+        keep = np.flatnonzero(np.any(np.abs(xi) > 0, axis=1))
+        if not len(keep):
+            return None
+        xi = xi[keep]
+        xi = xi[self.contains(xi, tol=0.0)]
+        xi = xi[self.contains(xi, tol=-INTO_MARGIN)] if len(xi) else xi
+        if not len(xi):
+            return None
+        full = self.scale(xi)
+        t = self._quantize(np.linalg.norm(xi, axis=1) / np.linalg.norm(full, axis=1))
+        order = np.argsort(t, kind="stable")
+        order = order[t[order] < max_time][:max_checks]
+        for n in order:
+            tw = xi[n] / t[n]
+            if self.motion_free(p0, tw, float(t[n])):
+                end = se2_exp(p0, tw, float(t[n]))[0]
+                ep, ea = pose_error(end, pg)
+                if ep <= tol_position and ea <= tol_angle:
+                    return ((tuple(map(float, tw)), float(t[n])),)
+        return None
 
     def steer(self, start, goal, *, max_time: float = math.inf, tol: float | None = None):
         """The fastest collision-free word from ``start`` to ``goal`` (exact, on the time grid)
