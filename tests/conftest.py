@@ -194,3 +194,34 @@ def pytest_collection_modifyitems(config, items):
         key = f"{path.name}::{getattr(item, 'originalname', None) or item.name}"
         if path.parent.name == "tests" and (path.name in SLOW_MODULES or key in SLOW_TESTS):
             item.add_marker(pytest.mark.slow)
+
+
+def planning_floor(name: str = "open_floor"):
+    """``(scenario, certified control set, bodies)`` of a shipped planning scenario (the control
+    set from the run's cache, as ``plan`` builds it)."""
+    from stable_transport.planners import plan as plan_mod  # noqa: PLC0415
+    from stable_transport.planners.collision import assembly_bodies  # noqa: PLC0415
+    from stable_transport.scenario import load_scenario  # noqa: PLC0415
+
+    sc = load_scenario(shipped_path(name))
+    spec = sc.planning
+    cs = plan_mod.cached_control_set(sc.assembly, spec.speed_linear, spec.speed_angular,
+                                     sc.content_hash, min_margin=spec.min_margin)
+    return sc, cs, assembly_bodies(sc.assembly)
+
+
+def floor_steering(sc, cs, bodies, dt: float = 0.05):
+    """The planner's exact steering (numpy reference, no compiled kernel) on the workspace box
+    alone (no obstacles), and its collision world: ``(Steering, World)``."""
+    from stable_transport import control_set as csm  # noqa: PLC0415
+    from stable_transport.planners import plan as plan_mod  # noqa: PLC0415
+    from stable_transport.planners.collision import World  # noqa: PLC0415
+    from stable_transport.planners.steering import Steering  # noqa: PLC0415
+
+    spec = sc.planning
+    world = World(spec.workspace, (), bodies,
+                  plan_mod.CLEARANCE_FRACTION * plan_mod._size(bodies))
+    turns, pushes = plan_mod._turns_and_pushes(cs)
+    return Steering(turns, pushes, dt, world.motion_free, contains=cs.contains,
+                    scale=lambda t: csm.scale_to_speed(t, spec.speed_linear,
+                                                       spec.speed_angular)), world

@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 import pytest
-from conftest import shipped_path
+from conftest import floor_steering, planning_floor
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from scipy.spatial import ConvexHull
@@ -22,20 +22,15 @@ from stable_transport import control_set as csm
 from stable_transport.planners import free_bound as fb
 from stable_transport.planners import plan as plan_mod
 from stable_transport.planners.bounds import inscribed_radius
-from stable_transport.planners.collision import World, assembly_bodies
+from stable_transport.planners.collision import assembly_bodies
 from stable_transport.planners.kinematics import se2_exp
-from stable_transport.planners.steering import Steering
 from stable_transport.scenario import load_scenario
 
 
 @pytest.fixture(scope="module")
 def floor():
-    sc = load_scenario(shipped_path("open_floor"))
-    spec = sc.planning
-    cs = plan_mod.cached_control_set(sc.assembly, spec.speed_linear, spec.speed_angular,
-                                     sc.content_hash, min_margin=spec.min_margin)
-    bodies = assembly_bodies(sc.assembly)
-    box = fb.origin_box(spec.workspace, inscribed_radius(bodies))
+    sc, cs, bodies = planning_floor()
+    box = fb.origin_box(sc.planning.workspace, inscribed_radius(bodies))
     return sc, cs, bodies, box
 
 
@@ -134,13 +129,7 @@ def test_a_deadline_in_the_past_claims_nothing(floor):
 
 
 def _steering(cs, sc, bodies):
-    spec = sc.planning
-    world = World(spec.workspace, (), bodies,  # the box only: what the bound assumes
-                  plan_mod.CLEARANCE_FRACTION * plan_mod._size(bodies))
-    turns, pushes = plan_mod._turns_and_pushes(cs)
-    return Steering(turns, pushes, 0.05, world.motion_free, contains=cs.contains,
-                    scale=lambda t: csm.scale_to_speed(t, spec.speed_linear,
-                                                       spec.speed_angular)), world
+    return floor_steering(sc, cs, bodies)  # the box only: what the bound assumes
 
 
 def _word_vs_bound(floor, start, goal, knots=(24,)):

@@ -17,7 +17,7 @@ import math
 import numpy as np
 import pytest
 import yaml
-from conftest import shipped_path
+from conftest import floor_steering, planning_floor, shipped_path
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -27,9 +27,7 @@ from stable_transport.planners import free_bound as fb
 from stable_transport.planners import optimize
 from stable_transport.planners import plan as plan_mod
 from stable_transport.planners.bounds import inscribed_radius
-from stable_transport.planners.collision import World, assembly_bodies
-from stable_transport.planners.steering import Steering
-from stable_transport.scenario import load_scenario, scenario_from_dict
+from stable_transport.scenario import scenario_from_dict
 from stable_transport.trajectory import pose_error
 
 TOL_P, TOL_A = 3.0, math.radians(10)
@@ -41,18 +39,9 @@ OFFSET = (-8.3916, 7.7416, math.radians(35.4751))
 
 @pytest.fixture(scope="module")
 def floor():
-    sc = load_scenario(shipped_path("open_floor"))
-    spec = sc.planning
-    cs = plan_mod.cached_control_set(sc.assembly, spec.speed_linear, spec.speed_angular,
-                                     sc.content_hash, min_margin=spec.min_margin)
-    bodies = assembly_bodies(sc.assembly)
-    world = World(spec.workspace, (), bodies,
-                  plan_mod.CLEARANCE_FRACTION * plan_mod._size(bodies))
-    turns, pushes = plan_mod._turns_and_pushes(cs)
-    steering = Steering(turns, pushes, 0.05, world.motion_free, contains=cs.contains,
-                        scale=lambda t: csm.scale_to_speed(t, spec.speed_linear,
-                                                           spec.speed_angular))
-    box = fb.origin_box(spec.workspace, inscribed_radius(bodies))
+    sc, cs, bodies = planning_floor()
+    steering, _ = floor_steering(sc, cs, bodies)
+    box = fb.origin_box(sc.planning.workspace, inscribed_radius(bodies))
     return sc, cs, steering, box
 
 
