@@ -261,10 +261,10 @@ class Steering:
         phi = float((pg[2] - p0[2] + math.pi) % TAU - math.pi)
         shrink = 0.999  # a part in a thousand inside, as the backward search's goal seeds
         a = phi + np.linspace(-1.0, 1.0, INTO_HEADINGS) * min(tol_angle, math.pi) * shrink
-        rings = [np.zeros((1, 2))] + [
+        rings = [np.zeros((1, 2))] + [  # every other ring turned by half a spoke
             r * np.column_stack([np.cos(q), np.sin(q)])
-            for r in INTO_RINGS if r > 0
-            for q in [2 * math.pi * (np.arange(INTO_SPOKES) + 0.5 * (r * 4 % 2)) / INTO_SPOKES]]
+            for k, r in enumerate(INTO_RINGS) if r > 0
+            for q in [2 * math.pi * (np.arange(INTO_SPOKES) + 0.5 * (k % 2)) / INTO_SPOKES]]
         ends = pg[:2] + np.vstack(rings) * tol_position * shrink  # (P, 2)
         d = (ends - p0[:2]) @ _rot(p0[2])  # body-frame displacements (P, 2)
         S, C = sc(a)  # (H,)
@@ -283,7 +283,7 @@ class Steering:
         full = self.scale(xi)
         t = self._quantize(np.linalg.norm(xi, axis=1) / np.linalg.norm(full, axis=1))
         order = np.argsort(t, kind="stable")
-        order = order[t[order] < max_time][:max_checks]
+        order = order[(t[order] > 0) & (t[order] < max_time)][:max_checks]
         for n in order:
             tw = xi[n] / t[n]
             if self.motion_free(p0, tw, float(t[n])):
