@@ -167,15 +167,45 @@ def _import_for_drawing(module_name: str):
             artist.kwdoc = kwdoc
 
 
+_MADE_DIRS: list[str] = []
+"""Temporary ``matplotlib-*`` directories made in this (figure) process
+(:func:`_record_matplotlib_temporary_dirs`)."""
+
+
+def _record_matplotlib_temporary_dirs() -> None:
+    """In the figure process, before matplotlib is imported: remember every directory that
+    ``tempfile.mkdtemp(prefix="matplotlib-")`` makes (matplotlib's configuration directory when
+    the user's is not writable), with the stop signals held back from the ``mkdir`` to the
+    note. A stop that lands inside matplotlib's own ``__init__``, after the directory was made
+    and before the module could say where it is, then still finds it (one such run in a
+    clean-clone CI at load 2.4 left one behind, stop 31)."""
+    import tempfile
+
+    made = tempfile.mkdtemp
+
+    def mkdtemp(*args, **kwargs):
+        signal.pthread_sigmask(signal.SIG_BLOCK, _CHILD_STOPS)
+        try:
+            path = made(*args, **kwargs)
+            if os.path.basename(str(path)).startswith("matplotlib-"):
+                _MADE_DIRS.append(os.fspath(path))
+            return path
+        finally:
+            signal.pthread_sigmask(signal.SIG_UNBLOCK, _CHILD_STOPS)
+
+    tempfile.mkdtemp = mkdtemp
+
+
 def _remove_matplotlib_temporary_dir() -> None:
     """Remove the configuration directory matplotlib made with ``mkdtemp`` (it found no
-    writable one, and would remove it at exit, which ``os._exit`` skips), if it made one.
-    A stop that lands inside matplotlib's own ``__init__``, after that directory was made
-    and before the module was complete, leaves it (a run that failed early, with an
-    unwritable home)."""
+    writable one, and would remove it at exit, which ``os._exit`` skips), if it made one:
+    the ones :func:`_record_matplotlib_temporary_dirs` saw made, and the one matplotlib
+    reports."""
     import shutil
     import tempfile
 
+    for path in _MADE_DIRS:
+        shutil.rmtree(path, ignore_errors=True)
     mpl = sys.modules.get("matplotlib")
     try:
         path = mpl.get_configdir() if hasattr(mpl, "get_configdir") else None
@@ -272,6 +302,7 @@ def _child_main(jobs_fd: int, reply_fd: int, module_name: str) -> int:
     signal.signal(_STOP, _stopped)  # until the jobs arrive: abandon the import, clean up
     for sig in _HANGUP:
         _keep_ignored(sig, signal.SIG_DFL)
+    _record_matplotlib_temporary_dirs()  # before the import below can make one
     signal.pthread_sigmask(signal.SIG_UNBLOCK, _SIGNALS)  # blocked by the parent for the fork
     with contextlib.suppress(OSError):
         os.setpgid(0, 0)  # a group of its own, so that the parent can stop it all at once

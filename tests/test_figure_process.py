@@ -358,3 +358,24 @@ def test_uniqueness_stays_the_function_after_its_submodule_is_imported():
             "from stable_transport.uniqueness import Uniqueness, uniqueness as f; "
             "print(st.uniqueness is f is uniqueness, callable(f), Uniqueness.__name__)")
     assert _python(code).split() == ["True", "True", "Uniqueness"]
+
+
+def test_a_configuration_directory_made_before_matplotlib_says_where_is_removed(tmp_path):
+    """A stop inside matplotlib's ``__init__``, after its ``mkdtemp`` and before it could say
+    where the directory is, left it behind (once, in a clean-clone CI at load 2.4). The
+    figure process now notes every ``matplotlib-*`` directory as it is made, and removes what
+    it noted, whether or not matplotlib got as far as ``get_configdir``."""
+    code = (
+        "import os, sys, tempfile\n"
+        "from stable_transport import figure_process as fp\n"
+        "fp._record_matplotlib_temporary_dirs()\n"
+        "made = tempfile.mkdtemp(prefix='matplotlib-')\n"
+        "other = tempfile.mkdtemp(prefix='someone-else-')\n"
+        "assert 'matplotlib' not in sys.modules\n"
+        "fp._remove_matplotlib_temporary_dir()\n"
+        "print(os.path.exists(made), os.path.exists(other))\n")
+    env = _env(dict(os.environ), TMPDIR=str(tmp_path))
+    got = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         env=env, timeout=120, check=True)
+    assert got.stdout.split() == ["False", "True"], got.stderr
+    assert [p.name for p in tmp_path.iterdir()][0].startswith("someone-else-")
