@@ -747,20 +747,24 @@ HOLDOUT: tuple[MapScenario, ...] = (
 """Held-out maps (``benchmarks/maps/holdout``): converted after the suite's planner work, from
 source files the suite does not use, and never tuned against: a check on maps nobody drew."""
 
+def _query_on(suite_map: str, **query) -> MapScenario:
+    """The suite's map ``suite_map`` (its source file, crop, scale and simplification) with
+    another query: the fields given (name, title, poses, notes)."""
+    return dataclasses_replace(next(s for s in SPECS if s.name == suite_map), **query)
+
+
 CFG_QUERIES: tuple[MapScenario, ...] = (
-    MapScenario(
-        name="bugtrap_dcar", title="OMPL.app BugTrap_dcar: the dynamic car's bug-trap query",
-        source="omplapp", path=f"{OMPL2D}/BugTrap_planar_env.dae", kind="dae", scale=5.0,
-        crop=(-50, -50, 50, 50), start_centre=(6.0, 12.0, 0.0), goal_centre=(-39.0, 0.0, 0.0),
+    _query_on(
+        "bugtrap", name="bugtrap_dcar",
+        title="OMPL.app BugTrap_dcar: the dynamic car's bug-trap query",
+        start_centre=(6.0, 12.0, 0.0), goal_centre=(-39.0, 0.0, 0.0),
         query_note="Query: BugTrap_dcar.cfg's start (inside the trap, in its upper pocket, "
                    "facing the pocket's\nclosed end) and goal (outside, to the left), robot "
                    "centre -> the footprint's centre.",
         tests="bug trap (turn round inside the trap, then out through the channel)"),
-    MapScenario(
-        name="maze_kcar", title="OMPL.app Maze_kcar: the kinematic car's maze query",
-        source="omplapp", path=f"{OMPL2D}/Maze_planar_env.dae", kind="dae", scale=6.0,
-        crop=(-50, -50, 50, 50), start_centre=(0.01, -0.15, 0.0),
-        goal_centre=(45.01, -0.15, 0.0),
+    _query_on(
+        "maze", name="maze_kcar", title="OMPL.app Maze_kcar: the kinematic car's maze query",
+        start_centre=(0.01, -0.15, 0.0), goal_centre=(45.01, -0.15, 0.0),
         query_note="Query: Maze_kcar.cfg's start and goal, robot centre -> the footprint's "
                    "centre.",
         tests="maze"),
