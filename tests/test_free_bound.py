@@ -22,9 +22,7 @@ from stable_transport import control_set as csm
 from stable_transport.planners import free_bound as fb
 from stable_transport.planners import plan as plan_mod
 from stable_transport.planners.bounds import inscribed_radius
-from stable_transport.planners.collision import assembly_bodies
 from stable_transport.planners.kinematics import se2_exp
-from stable_transport.scenario import load_scenario
 
 
 @pytest.fixture(scope="module")
@@ -219,14 +217,11 @@ def test_reverse_pushes_and_a_line_are_held_and_not_exceeded(floor, block_fricti
     start, goal = _behind(cs, box, 40.0)
     got = fb.free_bound(rev, box, start, goal, tol_position=1.0, tol_angle=0.05)
     assert 0 < got.duration <= (40 - 1.0) / cs.speed_linear + 1e-9
-    line_sc = load_scenario(block_frictionless_path)
-    spec = line_sc.planning
-    line = plan_mod.cached_control_set(line_sc.assembly, spec.speed_linear, spec.speed_angular,
-                                       line_sc.content_hash, min_margin=spec.min_margin)
+    line_sc, line, line_bodies = planning_floor(block_frictionless_path.stem)
     assert line.kind == "line"
     lv = fb.control_polytope(line)
     assert np.allclose(np.linalg.norm(lv[:, :2], axis=1), line.speed_linear)
-    lbox = fb.origin_box(spec.workspace, inscribed_radius(assembly_bodies(line_sc.assembly)))
+    lbox = fb.origin_box(line_sc.planning.workspace, inscribed_radius(line_bodies))
     p0 = np.array([(lbox[0][0] + lbox[1][0]) / 2, (lbox[0][1] + lbox[1][1]) / 2, 0.0])
     dl = lv[0, :2] / np.linalg.norm(lv[0, :2])
     for dist in (2.0, 10.0):
