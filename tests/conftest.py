@@ -1,12 +1,24 @@
 """Shared fixtures: paths of the shipped scenarios in ``scenarios/``; Ctrl-C, hang-up and
-SIGTERM given back to the tests when the runner ignores them (:func:`pytest_configure`)."""
+SIGTERM given back to the tests when the runner ignores them (:func:`pytest_configure`); a
+hung test ends as a failure that says where it hung (:func:`pytest_timeout_set_timer`)."""
 
 from __future__ import annotations
 
+import os
 import signal
+import sys
+import threading
 from pathlib import Path
 
 import pytest
+
+CHILD_GRACE_S = 60.0
+"""A test that still runs ``CHILD_GRACE_S`` before its pytest-timeout (``timeout`` in
+``pyproject.toml``: 600 s) first stops every process below this one with SIGABRT, which makes
+a Python child print its stack (``PYTHONFAULTHANDLER``) where the test shows what it said; at
+the timeout the test fails with this process's stacks and the run goes on. The slowest test
+takes 32 s quiet (``pytest --durations=30``, 2026-12-24); one CI run hung at 99 % until its
+5400 s ran out (stop 31)."""
 
 
 def pytest_configure(config) -> None:
@@ -25,6 +37,56 @@ def pytest_configure(config) -> None:
         sig = getattr(signal, name, None)
         if sig is not None and signal.getsignal(sig) is signal.SIG_IGN:
             signal.signal(sig, signal.SIG_DFL)
+    # every Python the tests start prints its stack on SIGABRT (the watchdog below)
+    os.environ.setdefault("PYTHONFAULTHANDLER", "1")
+
+
+def _abort_descendants(nodeid: str) -> None:
+    """SIGABRT every process below this one, and say so on this process's standard error."""
+    import psutil  # noqa: PLC0415 - dask's dependency; needed only once a test hangs
+
+    try:
+        kids = psutil.Process().children(recursive=True)
+    except psutil.Error:
+        return
+    for kid in kids:
+        try:
+            what = " ".join(kid.cmdline())[:300]
+            kid.send_signal(signal.SIGABRT)
+        except psutil.Error:
+            continue
+        print(f"conftest: {nodeid} was still running {CHILD_GRACE_S:.0f} s before its "
+              f"timeout: SIGABRT to pid {kid.pid}: {what}", file=sys.__stderr__, flush=True)
+
+
+@pytest.hookimpl(tryfirst=True, optionalhook=True)
+def pytest_timeout_set_timer(item, settings):
+    """pytest-timeout's signal timer in two steps: ``CHILD_GRACE_S`` before the timeout the
+    test's hung processes are stopped with their stacks (:func:`_abort_descendants`), then at
+    the timeout pytest-timeout fails the test as it would. Other methods: pytest-timeout's."""
+    if (settings.method != "signal" or settings.timeout <= CHILD_GRACE_S
+            or threading.current_thread() is not threading.main_thread()):
+        return None
+    import pytest_timeout  # noqa: PLC0415
+
+    def last(signum, frame):
+        __tracebackhide__ = True
+        pytest_timeout.timeout_sigalrm(item, settings)
+
+    def first(signum, frame):
+        _abort_descendants(item.nodeid)
+        signal.signal(signal.SIGALRM, last)
+        signal.setitimer(signal.ITIMER_REAL, CHILD_GRACE_S)
+
+    def cancel():
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, signal.SIG_DFL)
+
+    item.cancel_timeout = cancel
+    signal.signal(signal.SIGALRM, first)
+    signal.setitimer(signal.ITIMER_REAL, settings.timeout - CHILD_GRACE_S)
+    return True
+
 
 SCENARIO_DIR = Path(__file__).resolve().parents[1] / "scenarios"
 SHIPPED = tuple(sorted(p.stem for p in SCENARIO_DIR.glob("*.yaml")))
