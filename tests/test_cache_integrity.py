@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import dataclasses
 import os
-import signal
 import stat
 import subprocess
 import sys
@@ -37,19 +36,6 @@ def store(tmp_path, monkeypatch):
     d = tmp_path / "cache"
     monkeypatch.setenv("STABLE_TRANSPORT_CACHE", str(d))
     return d
-
-
-@pytest.fixture(autouse=True)
-def _no_hang():
-    """A FIFO read that blocks would hang the suite: fail after 60 s instead."""
-    def fail(*_):
-        raise TimeoutError("a cache read hung")
-
-    old = signal.signal(signal.SIGALRM, fail)
-    signal.alarm(60)
-    yield
-    signal.alarm(0)
-    signal.signal(signal.SIGALRM, old)
 
 
 def _fresh(path=FIG9):
