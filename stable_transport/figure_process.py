@@ -69,6 +69,29 @@ _STOP = getattr(signal, "SIGUSR1", signal.SIGTERM)
 user chose to ignore)."""
 _CHILD_STOPS = (_STOP, *_HANGUP)
 
+_LIVE: dict[int, FigureProcess] = {}
+"""This process's figure processes still running, by ``id`` (:func:`_forget_in_child`)."""
+
+
+def _forget_in_child() -> None:
+    """In any child forked from this process (``os.register_at_fork``): close this process's
+    ends of its figure processes' pipes and forget them. A child that kept the write end of a
+    jobs pipe (a second ``FigureProcess``, a fork-context ``multiprocessing`` pool) left that
+    figure process waiting for the end of its jobs, and its parent waiting for the reply,
+    forever; one that kept a figure process would also stop it when done."""
+    for figures in list(_LIVE.values()):
+        for fd in (figures._jobs_fd, figures._reply_fd):
+            if fd >= 0:
+                with contextlib.suppress(OSError):
+                    os.close(fd)
+        figures._jobs_fd = figures._reply_fd = -1
+        figures.pid = None
+    _LIVE.clear()
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_forget_in_child)
+
 
 def parallel_figures_available() -> bool:
     """Whether figures can be drawn in forked processes here (see the module docstring)."""
@@ -87,8 +110,9 @@ def parallel_figures_available() -> bool:
 def _signals_held() -> Iterator[None]:
     """SIGINT, SIGTERM and SIGHUP held back by the kernel (delivered, and their handlers'
     exceptions raised, when the block ends)."""
-    old = signal.pthread_sigmask(signal.SIG_BLOCK, _SIGNALS)
-    try:
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, ())  # as it is (a handler's exception
+    try:  # right after the block would otherwise leave it blocked)
+        signal.pthread_sigmask(signal.SIG_BLOCK, _SIGNALS)
         yield
     finally:
         signal.pthread_sigmask(signal.SIG_SETMASK, old)
@@ -184,14 +208,15 @@ def _record_matplotlib_temporary_dirs() -> None:
     made = tempfile.mkdtemp
 
     def mkdtemp(*args, **kwargs):
-        signal.pthread_sigmask(signal.SIG_BLOCK, _CHILD_STOPS)
+        old = signal.pthread_sigmask(signal.SIG_BLOCK, ())  # as it is: restored after
         try:
+            signal.pthread_sigmask(signal.SIG_BLOCK, _CHILD_STOPS)
             path = made(*args, **kwargs)
             if os.path.basename(str(path)).startswith("matplotlib-"):
                 _MADE_DIRS.append(os.fspath(path))
             return path
         finally:
-            signal.pthread_sigmask(signal.SIG_UNBLOCK, _CHILD_STOPS)
+            signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
     tempfile.mkdtemp = mkdtemp
 
@@ -414,6 +439,7 @@ class FigureProcess:
             os.close(jobs_r)
             os.close(reply_w)
             self.pid, self._jobs_fd, self._reply_fd = pid, jobs_w, reply_r
+            _LIVE[id(self)] = self
 
     @property
     def active(self) -> bool:
@@ -479,6 +505,7 @@ class FigureProcess:
         reaped."""
         self._close_fd("_jobs_fd")
         self._close_fd("_reply_fd")
+        _LIVE.pop(id(self), None)
         pid = self.pid
         if pid is None:
             return

@@ -379,3 +379,32 @@ def test_a_configuration_directory_made_before_matplotlib_says_where_is_removed(
                          env=env, timeout=120, check=True)
     assert got.stdout.split() == ["False", "True"], got.stderr
     assert [p.name for p in tmp_path.iterdir()][0].startswith("someone-else-")
+
+
+def test_a_fork_while_a_figure_process_waits_does_not_hold_its_pipes(tmp_path):
+    """A second figure process, or a fork-context pool, forked while the first waited for its
+    jobs kept the write end of the first's jobs pipe: the first never saw the end of its jobs
+    and ``draw`` waited for its reply forever. Every forked child now closes this process's
+    ends of the live figure processes' pipes (``os.register_at_fork``)."""
+    code = (
+        "import multiprocessing as mp, sys\n"
+        "from stable_transport.figure_process import FigureProcess\n"
+        "a = FigureProcess('figure_jobs')\n"
+        "if not a.active:\n"
+        "    print('in-process'); sys.exit()\n"
+        "b = FigureProcess('figure_jobs')\n"
+        "pool = mp.get_context('fork').Pool(1)\n"
+        f"ok = a.draw([('pid_figure', ('first',), {{}}, {str(tmp_path / 'a.txt')!r})])\n"
+        f"ok_b = b.draw([('pid_figure', ('second',), {{}}, {str(tmp_path / 'b.txt')!r})])\n"
+        "pool.terminate(); pool.join()\n"
+        "print(ok, ok_b, a.error, b.error)\n")
+    env = _env(dict(os.environ))
+    env["PYTHONPATH"] = os.pathsep.join([str(ROOT / "tests"), env["PYTHONPATH"]])
+    got = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         env=env, timeout=120)
+    assert got.returncode == 0, got.stderr
+    if got.stdout.strip() == "in-process":
+        pytest.skip("figures are drawn in process here")
+    assert got.stdout.split() == ["True", "True", "None", "None"], got.stderr
+    assert (tmp_path / "a.txt").read_text().endswith("first")
+    assert (tmp_path / "b.txt").read_text().endswith("second")
