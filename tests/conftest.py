@@ -4,6 +4,7 @@ hung test ends as a failure that says where it hung (:func:`pytest_timeout_set_t
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import sys
@@ -86,6 +87,52 @@ def pytest_timeout_set_timer(item, settings):
     signal.signal(signal.SIGALRM, first)
     signal.setitimer(signal.ITIMER_REAL, settings.timeout - CHILD_GRACE_S)
     return True
+
+
+def said(proc, timeout: float = 30.0):
+    """``(stdout, stderr)`` of a test's ``subprocess.Popen`` for a failure message, without
+    waiting forever: a process still running is killed first, with everything it started, and
+    the pipes are read for at most ``timeout`` s (a process it started in a session of its
+    own, such as a dask worker, may hold them open after it ended)."""
+    import subprocess  # noqa: PLC0415
+
+    import psutil  # noqa: PLC0415
+
+    if proc.poll() is None:
+        try:
+            kids = psutil.Process(proc.pid).children(recursive=True)
+        except psutil.Error:
+            kids = []
+        for kid in kids:
+            with contextlib.suppress(psutil.Error):
+                kid.kill()
+        with contextlib.suppress(OSError):
+            proc.kill()
+    try:
+        return proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        for pipe in (proc.stdout, proc.stderr):
+            with contextlib.suppress(OSError, AttributeError):
+                pipe.close()
+        return (f"(its output pipes were still held open {timeout:g} s after it ended)", "")
+
+
+def read_to_eof(pipe, timeout: float) -> bytes:
+    """Read a binary pipe to its end, failing the test if that takes longer than ``timeout``
+    s (``pipe.read()`` waits forever when some process keeps the write end open)."""
+    import select  # noqa: PLC0415
+    import time  # noqa: PLC0415
+
+    fd, chunks = pipe.fileno(), []
+    end = time.monotonic() + timeout
+    while True:
+        left = end - time.monotonic()
+        if left <= 0 or not select.select([fd], [], [], left)[0]:
+            pytest.fail(f"the pipe did not reach its end within {timeout:g} s")
+        chunk = os.read(fd, 65536)
+        if not chunk:
+            return b"".join(chunks)
+        chunks.append(chunk)
 
 
 SCENARIO_DIR = Path(__file__).resolve().parents[1] / "scenarios"

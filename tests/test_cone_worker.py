@@ -11,6 +11,8 @@ import subprocess
 import sys
 import time
 
+from conftest import read_to_eof
+
 from stable_transport.cone import _INPROCESS_DIM, wrench_cone
 from stable_transport.examples import block_row
 
@@ -37,7 +39,7 @@ def test_facets_inside_a_daemonic_pool_worker():
     may not fork multiprocessing children (the old engine failed there)."""
     assert wrench_cone(block_row(6), facets=False).dim > _INPROCESS_DIM
     with mp.get_context("fork").Pool(1) as pool:
-        dim, facets, ok, daemon = pool.apply(_facets_in_worker, (6,))
+        dim, facets, ok, daemon = pool.apply_async(_facets_in_worker, (6,)).get(timeout=300)
     assert daemon and ok and (dim, facets) == (18, 2009)
 
 
@@ -85,7 +87,7 @@ def test_sigterm_kills_the_facet_worker(tmp_path):
         time.sleep(0.5)
         proc.send_signal(signal.SIGTERM)
         t0 = time.monotonic()
-        out = proc.stdout.read()  # EOF: nothing else holds the pipe open
+        out = read_to_eof(proc.stdout, 30.0)  # EOF: nothing else holds the pipe open
         assert time.monotonic() - t0 < 3.0
         assert out == b""
         proc.wait(timeout=5)

@@ -13,6 +13,7 @@ import time
 from pathlib import Path
 
 import pytest
+from conftest import said
 
 from stable_transport import figure_process
 from stable_transport.figure_process import FigureProcess, parallel_figures_available
@@ -51,7 +52,7 @@ def _env(base=None, **extra) -> dict:
 
 def _python(code: str) -> str:
     return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                          env=_env(), check=True).stdout
+                          env=_env(), check=True, timeout=300).stdout
 
 
 def _gone(pid: int) -> bool:
@@ -308,7 +309,7 @@ def test_sigterm_while_drawing_leaves_no_process_of_the_run(tmp_path):
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
     end = time.monotonic() + 60
     while not (out.exists() and any(p.name.startswith(".staging-") for p in out.iterdir())):
-        assert proc.poll() is None and time.monotonic() < end, proc.communicate()
+        assert proc.poll() is None and time.monotonic() < end, said(proc)
         time.sleep(0.001)
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=60)

@@ -15,6 +15,7 @@ import time
 from pathlib import Path
 
 import pytest
+from conftest import said
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ROOT / "scenarios"
@@ -84,7 +85,7 @@ def test_map_interrupted(sig, when, tmp_path):
     old = _old_set(out, MAP_FILES)
     proc = _start(["map", SCENARIOS / "paper_fig9.yaml", "--out", out], cache)
     ready = _cached(cache, "cone-") if when == "computing" else _staging(out)
-    assert _wait_for(ready, proc), proc.communicate()
+    assert _wait_for(ready, proc), said(proc)
     proc.send_signal(sig)
     rc, stdout, err = _finish(proc)
     assert rc == 128 + sig, (rc, err)
@@ -124,10 +125,13 @@ def test_plan_interrupted(sig, when, tmp_path):
                 "--time-limit", "60"]
         ready = _cached(cache, "control_set-")
     else:
-        argv = ["plan", SCENARIOS / "open_floor.yaml", "--out", out, "--time-limit", "0.3"]
+        # a step budget, not a short limit: at load 8 a 0.3 s run sometimes found nothing,
+        # and the signal then landed in its own (empty) set, rightly moved in whole
+        argv = ["plan", SCENARIOS / "open_floor.yaml", "--out", out, "--seed", "1",
+                "--steps", "2000"]
         ready = _staging(out)
     proc = _start(argv, cache)
-    assert _wait_for(ready, proc), proc.communicate()
+    assert _wait_for(ready, proc), said(proc)
     proc.send_signal(sig)
     rc, stdout, err = _finish(proc)
     assert rc == 128 + sig, (rc, err)
@@ -159,7 +163,7 @@ def test_second_plan_into_the_same_out_is_refused_at_once(tmp_path):
         return False
 
     try:
-        assert _wait_for(locked, first), first.communicate()
+        assert _wait_for(locked, first), said(first)
         t0 = time.monotonic()
         second = _start(["plan", SCENARIOS / "open_floor.yaml", "--out", out], cache)
         rc, stdout, err = _finish(second)
@@ -288,8 +292,10 @@ LINUX = pytest.mark.skipif(not Path("/proc/self/status").exists(), reason="needs
 def _until_handlers(proc: subprocess.Popen, check_order: bool = False) -> bool:
     """Poll until the process handles SIGTERM and SIGHUP (True) or ends (False). With
     ``check_order``: fail if numpy's extension was mapped while they were not handled yet (the
-    maps are read before the mask, so a numpy seen there was loaded before the handlers)."""
-    while proc.poll() is None:
+    maps are read before the mask, so a numpy seen there was loaded before the handlers).
+    False too after 120 s (a runner that started the tests with these signals blocked)."""
+    end = time.monotonic() + 120
+    while proc.poll() is None and time.monotonic() < end:
         maps = _maps(proc.pid) if check_order else ""
         mask = _caught(proc.pid)
         if mask & _HANDLED == _HANDLED:
@@ -310,7 +316,7 @@ def test_handlers_are_installed_before_heavy_imports(tmp_path):
         proc = _console(["classify", SCENARIOS / "paper_fig9.yaml", "--translate", "90"],
                         tmp_path / "cache")
         try:
-            assert _until_handlers(proc, check_order=True), proc.communicate()
+            assert _until_handlers(proc, check_order=True), said(proc)
             proc.send_signal(sig)
         finally:
             rc, out, err = _finish(proc)

@@ -15,6 +15,7 @@ import sys
 import time
 
 import pytest
+from conftest import said
 from sweep_helpers import BLOCK_PLAN, TWO_PARTS, direct_rows, read_csv, without_time, write_scenario
 
 from stable_transport import cli
@@ -169,7 +170,7 @@ def test_ctrl_c_leaves_a_valid_csv_and_closes_the_cluster(tmp_path):
             if (out / "sweep.csv").exists() and len(read_csv(out / "sweep.csv")) >= 2:
                 break
             time.sleep(0.05)
-        assert proc.poll() is None, proc.communicate()
+        assert proc.poll() is None, said(proc)
         os.killpg(proc.pid, signal.SIGINT)  # what a Ctrl-C in the terminal does
         stdout, stderr = proc.communicate(timeout=60)
     finally:

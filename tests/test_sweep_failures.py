@@ -19,6 +19,7 @@ import time
 from pathlib import Path
 
 import pytest
+from conftest import said
 from sweep_helpers import TWO_PARTS, read_csv, write_scenario
 
 pytest.importorskip("distributed")
@@ -49,7 +50,7 @@ def _wait_for(pred, proc: subprocess.Popen, what: str, timeout: float = LONG) ->
     end = time.monotonic() + timeout
     while not pred():
         if proc.poll() is not None:
-            raise AssertionError(f"the sweep ended before {what}: {proc.communicate()}")
+            raise AssertionError(f"the sweep ended before {what}: {said(proc)}")
         if time.monotonic() > end:
             raise AssertionError(f"timed out waiting for {what}")
         time.sleep(0.01)
@@ -68,7 +69,7 @@ def _finish(proc: subprocess.Popen, timeout: float = LONG) -> tuple[int, str, st
     except subprocess.TimeoutExpired:
         with contextlib.suppress(ProcessLookupError):
             os.killpg(proc.pid, signal.SIGKILL)
-        out, err = proc.communicate()
+        out, err = said(proc)
         raise AssertionError(f"the sweep did not end: {out} {err}") from None
     return proc.returncode, out, err
 
