@@ -108,6 +108,10 @@ PAYOFF_MOVES = 150
 shortening moves (until one stalls) before paying them off (:func:`_stop_rule`)."""
 MIN_SEARCH_SHARE = 0.5
 """The search's share of the limit when the measured reserve would leave it less."""
+ROUNDS_MIN_SHARE = 0.25
+"""The share of the limit less the reserve kept back before a path exists that the work
+before the rounds leaves to the rounds, however long its stages may run
+(:meth:`_Run.pre_round_end`)."""
 GUESS_TURNS, GUESS_FACTOR = 1, 3.0
 """Before a path exists the search keeps back the reserve of a path of this many distinct
 turning twists and this many times the lower bound's duration (shortening then cuts them)."""
@@ -708,8 +712,11 @@ class _Run:
         shares: the run's deadline less the reserve kept back before a path exists
         (:meth:`_guess`). Their shares add up to more than the limit on a map where each
         runs to its cap (a random intel-lab query: 5.05 s of a 5 s limit before the first
-        round), so each stops here too."""
-        return self.deadline - self._guess()
+        round), so each stops here too; and ``ROUNDS_MIN_SHARE`` of what the guess leaves is
+        the rounds' (at load 5 a random unique-maze query's free-space search ran 3.79 s of
+        a 10 s limit beside a 5 s guess, and its search got 0.00 s)."""
+        guess = self._guess()
+        return self.deadline - guess - ROUNDS_MIN_SHARE * max(0.0, self.limit - guess)
 
     def until(self, seconds: float) -> float:
         """The deadline of a stage before the rounds that may take ``seconds`` from now,

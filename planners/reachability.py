@@ -372,6 +372,12 @@ def no_plan(bodies, obstacles, workspace, start, goal, tol_position, tol_angle, 
     span = ws[1] - ws[0] + 2 * float(np.max(np.hypot(pts[:, 0], pts[:, 1])))
     floor = math.sqrt(span[0] * span[1] / MAX_CELLS)
     last, tried = None, set()
+    rate = 0.0  # seconds per cell and heading bin, the slowest rung so far
+
+    def work(h, headings, win):  # cells x heading bins of a rung
+        side = span if win is None else np.minimum(span, 2 * win * size)
+        return float(side[0] * side[1]) / (h * h) * headings
+
     for per_size, headings, win in LADDER:
         h = size / per_size if win is not None else max(size / per_size, floor)
         if (h, headings, win) in tried:
@@ -379,9 +385,15 @@ def no_plan(bodies, obstacles, workspace, start, goal, tol_position, tol_angle, 
         tried.add((h, headings, win))
         if deadline is not None and time.perf_counter() >= deadline:
             break
+        if deadline is not None and time.perf_counter() + rate * work(h, headings, win) \
+                >= deadline:
+            continue  # it would not end in time (checked only between heading bins, a fine
+            # rung at load ran 1.3 s past the deadline); a later, smaller one may
         got = search(bodies, obstacles, workspace, start, goal, tol_position, tol_angle,
                      proof=True, headings=headings, cell=h, deadline=deadline,
                      window=None if win is None else win * size)
+        if got.reachable is not None:
+            rate = max(rate, got.seconds / work(h, headings, win))
         if got.reachable is False:
             return got
         if got.reachable is True and win is None:

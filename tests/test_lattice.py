@@ -645,7 +645,9 @@ def test_the_work_before_the_rounds_ends_inside_the_limit(monkeypatch):
 
     monkeypatch.setattr(plan_mod._Run, "early", early)
     sc = load_scenario(ROOT / "scenarios" / "open_floor.yaml")
-    result = plan_mod.plan(sc, planner="lattice", time_limit=3, seed=1)
+    # 6 s, not 3: with every share endless the work before the rounds runs to its end, and
+    # at load 8.5 a 3 s run left its SST rounds 0.02 s (2.13 s of free-space search)
+    result = plan_mod.plan(sc, planner="lattice", time_limit=6, seed=1)
     assert result.trajectory.duration > 0
     kinds = [k for k, _ in deadlines]
     assert kinds[0] == "lattice" and "backward" in kinds
