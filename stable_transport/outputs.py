@@ -54,7 +54,14 @@ def _stage_owner(stage: Path) -> int | None:
     try:
         if stage.is_symlink() or not stage.is_dir():
             return None
-        words = (stage / _STAGE_MARK).read_text(encoding="ascii").split()
+        fd = os.open(stage / _STAGE_MARK, os.O_RDONLY | os.O_NONBLOCK | os.O_NOFOLLOW
+                     | getattr(os, "O_CLOEXEC", 0))  # a FIFO there is not waited on
+        try:
+            if not stat.S_ISREG(os.fstat(fd).st_mode):
+                return None
+            words = os.read(fd, 256).decode("ascii").split()
+        finally:
+            os.close(fd)
         if len(words) != 4 or words[:2] != ["stable-transport", "staging"]:
             return None
         pid, uid = int(words[2]), int(words[3])

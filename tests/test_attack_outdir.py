@@ -101,3 +101,34 @@ def test_plan_animate_with_path_gif_a_directory_leaves_the_old_set(tmp_path, cap
     assert len(err.splitlines()) == 1 and "path.gif is a directory" in err, err
     assert sorted(p.name for p in out.iterdir()) == ["path.gif", "path.html", "trajectory.csv"]
     assert (out / "trajectory.csv").read_text() == "old csv\n"
+
+
+@pytest.mark.parametrize("kind", ["fifo", "symlink"])
+def test_a_staging_marker_that_is_not_a_file_is_never_waited_on(tmp_path, kind):
+    """A ``.staging-*`` directory whose marker is a FIFO made the next run's clean-up of stale
+    stages wait for a writer forever (the marker was read like a file); one whose marker is a
+    symbolic link was followed. Neither is a stage of ours: it stays, and the set moves in."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    out = tmp_path / "out"
+    odd = out / ".staging-999999-x"
+    odd.mkdir(parents=True)
+    mark = odd / ".stable-transport-stage"
+    if kind == "fifo":
+        os.mkfifo(mark)
+    else:
+        (tmp_path / "elsewhere").write_text("stable-transport staging 999999 0\n")
+        mark.symlink_to(tmp_path / "elsewhere")
+    code = ("import sys\nfrom stable_transport.outputs import output_set\n"
+            "with output_set(sys.argv[1], ('a.txt',)) as stage:\n"
+            "    (stage / 'a.txt').write_text('new')\n")
+    root = Path(__file__).resolve().parents[1]
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [
+        str(root), os.environ.get("PYTHONPATH")])))
+    run = subprocess.run([sys.executable, "-c", code, str(out)], capture_output=True,
+                         text=True, env=env, timeout=120)
+    assert run.returncode == 0, run.stderr
+    assert (out / "a.txt").read_text() == "new"
+    assert odd.is_dir()  # the user's, not ours: left alone
