@@ -360,14 +360,17 @@ def signals_blocked() -> Iterator[None]:
     of :func:`signals_raise` (which run in the main thread even when another thread, e.g. a
     progress bar's, received the signal) respect it."""
     main = threading.current_thread() is threading.main_thread()
-    if main:
-        _STATE.depth += 1
-    old = signal.pthread_sigmask(signal.SIG_BLOCK, SIGNALS)
-    try:
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, ())  # the mask as it is, restored after
+    counted = False
+    try:  # (a handler's exception right after the block must not leave it blocked)
+        if main:
+            _STATE.depth += 1
+            counted = True
+        signal.pthread_sigmask(signal.SIG_BLOCK, SIGNALS)
         yield
     finally:
         signal.pthread_sigmask(signal.SIG_SETMASK, old)
-        if main:
+        if counted:
             _STATE.depth -= 1
             if not _STATE.depth and _STATE.pending is not None:
                 signum, _STATE.pending = _STATE.pending, None

@@ -284,8 +284,9 @@ def _tracker_ignoring_sighup() -> None:
 
     # blocked, not ignored: the tracker inherits the mask (and unblocks only SIGINT and
     # SIGTERM, which it ignores); a SIGHUP for this process meanwhile is delivered after
-    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGHUP})
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, ())  # the mask as it is, restored after
     try:
+        signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGHUP})
         resource_tracker.ensure_running()
     except Exception:  # noqa: BLE001, S110 - the workers will start it, as before
         pass

@@ -102,8 +102,10 @@ class Appender:
         """One row, written and flushed with SIGINT held off (a Ctrl-C cannot tear it)."""
         line = _line(cells)
         main = threading.current_thread() is threading.main_thread()
-        old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT}) if main else None
+        old = signal.pthread_sigmask(signal.SIG_BLOCK, ()) if main else None  # as it is
         try:
+            if main:
+                signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
             self._fh.write(line)
             self._fh.flush()
         finally:
