@@ -240,6 +240,7 @@ def _start_embedded(n: int, metrics, dashboard: bool):
     (:class:`WorkerSetup`); up to ``STARTS`` attempts (each with new credentials)."""
     import dask
     from distributed import Client, LocalCluster
+    from distributed.deploy.spec import SpecCluster
 
     config = dict(EMBEDDED_CONFIG)
     if not dashboard:  # the HTTP server Dask always starts serves nothing
@@ -247,6 +248,7 @@ def _start_embedded(n: int, metrics, dashboard: bool):
     _tracker_ignoring_sighup()
     for attempt in range(1, STARTS + 1):
         cluster = client = None
+        before = set(SpecCluster._instances)  # (a cluster cut short in its constructor)
         try:
             credentials = embedded_security()
             with dask.config.set(config):  # the nannies hand it on
@@ -269,6 +271,13 @@ def _start_embedded(n: int, metrics, dashboard: bool):
                     f"{STARTS} attempts ({type(exc).__name__}: {' '.join(str(exc).split())}); "
                     "a script that starts a sweep needs an 'if __name__ == \"__main__\":' "
                     "guard (worker processes are spawned)") from None
+        except BaseException:  # an interruption while it starts: none of it is left running
+            with _sigint_ignored():
+                half = [c for c in set(SpecCluster._instances) - before if c is not cluster]
+                _close(client, cluster)
+                for c in half:
+                    _close(None, c)
+            raise
     raise AssertionError("unreachable")  # pragma: no cover
 
 
