@@ -56,6 +56,8 @@ import warnings
 from collections.abc import Iterator, Sequence
 from typing import Any
 
+from ._signal_mask import held_back
+
 Job = tuple[str, tuple, dict, str]
 """``(function name in the plotting module, args, kwargs, PNG path)``."""
 
@@ -110,12 +112,8 @@ def parallel_figures_available() -> bool:
 def _signals_held() -> Iterator[None]:
     """SIGINT, SIGTERM and SIGHUP held back by the kernel (delivered, and their handlers'
     exceptions raised, when the block ends)."""
-    old = signal.pthread_sigmask(signal.SIG_BLOCK, ())  # as it is (a handler's exception
-    try:  # right after the block would otherwise leave it blocked)
-        signal.pthread_sigmask(signal.SIG_BLOCK, _SIGNALS)
+    with held_back(_SIGNALS):
         yield
-    finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
 
 def _write_all(fd: int, data: bytes) -> None:
@@ -208,15 +206,11 @@ def _record_matplotlib_temporary_dirs() -> None:
     made = tempfile.mkdtemp
 
     def mkdtemp(*args, **kwargs):
-        old = signal.pthread_sigmask(signal.SIG_BLOCK, ())  # as it is: restored after
-        try:
-            signal.pthread_sigmask(signal.SIG_BLOCK, _CHILD_STOPS)
+        with held_back(_CHILD_STOPS):
             path = made(*args, **kwargs)
             if os.path.basename(str(path)).startswith("matplotlib-"):
                 _MADE_DIRS.append(os.fspath(path))
             return path
-        finally:
-            signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
     tempfile.mkdtemp = mkdtemp
 

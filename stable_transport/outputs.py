@@ -41,6 +41,7 @@ import threading
 from collections.abc import Iterable, Iterator
 from pathlib import Path
 
+from ._signal_mask import held_back
 from .errors import CtrlC, Interrupted, UsageError, quoted
 
 _STAGE_PREFIX = ".staging-"
@@ -360,16 +361,14 @@ def signals_blocked() -> Iterator[None]:
     of :func:`signals_raise` (which run in the main thread even when another thread, e.g. a
     progress bar's, received the signal) respect it."""
     main = threading.current_thread() is threading.main_thread()
-    old = signal.pthread_sigmask(signal.SIG_BLOCK, ())  # the mask as it is, restored after
     counted = False
-    try:  # (a handler's exception right after the block must not leave it blocked)
+    try:
         if main:
             _STATE.depth += 1
             counted = True
-        signal.pthread_sigmask(signal.SIG_BLOCK, SIGNALS)
-        yield
+        with held_back(SIGNALS):
+            yield
     finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, old)
         if counted:
             _STATE.depth -= 1
             if not _STATE.depth and _STATE.pending is not None:

@@ -291,16 +291,15 @@ def _tracker_ignoring_sighup() -> None:
         return
     from multiprocessing import resource_tracker
 
+    from .._signal_mask import held_back
+
     # blocked, not ignored: the tracker inherits the mask (and unblocks only SIGINT and
     # SIGTERM, which it ignores); a SIGHUP for this process meanwhile is delivered after
-    old = signal.pthread_sigmask(signal.SIG_BLOCK, ())  # the mask as it is, restored after
     try:
-        signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGHUP})
-        resource_tracker.ensure_running()
+        with held_back({signal.SIGHUP}):
+            resource_tracker.ensure_running()
     except Exception:  # noqa: BLE001, S110 - the workers will start it, as before
         pass
-    finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
 
 def _close(client, cluster) -> None:

@@ -24,6 +24,7 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
+from .._signal_mask import held_back
 from ..errors import UsageError
 from ..scenario import SWEEP_OBJECTIVES, SweepSpec
 from .metrics import metric_columns, objective_value
@@ -102,15 +103,9 @@ class Appender:
         """One row, written and flushed with SIGINT held off (a Ctrl-C cannot tear it)."""
         line = _line(cells)
         main = threading.current_thread() is threading.main_thread()
-        old = signal.pthread_sigmask(signal.SIG_BLOCK, ()) if main else None  # as it is
-        try:
-            if main:
-                signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+        with held_back({signal.SIGINT} if main else ()):
             self._fh.write(line)
             self._fh.flush()
-        finally:
-            if old is not None:
-                signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
     def close(self) -> None:
         self._fh.close()
