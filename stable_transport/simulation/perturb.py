@@ -258,13 +258,13 @@ def perturbation_study(assembly: Assembly, units: dict | None, spec: MotionSpec,
         rows = run_chunk(assembly, units, config, spec, starts, engine)
         w = 0
     else:
-        from ..sweep.engine import dask_client
+        from ..sweep.engine import dask_client, gather
 
         chunks = np.array_split(np.arange(n), min(n, 4 * w))
         with dask_client(scheduler, None if scheduler else w, metrics=()) as client:
             futures = [client.submit(run_chunk, assembly, units, config, spec, starts[idx],
                                      engine, pure=False) for idx in chunks if len(idx)]
-            rows = [row for f in futures for row in f.result()]
+            rows = [row for chunk in gather(client, futures) for row in chunk]
     return PerturbationStudy(starts=starts, rows=tuple(rows), length=float(length),
                              angle=float(angle), seed=int(seed), workers=int(w),
                              wall_time=time.perf_counter() - t0, size=assembly_size(assembly))
@@ -303,13 +303,13 @@ def twist_rows(assembly: Assembly, units: dict | None, twists, n: int = 8, *,
     w = choose_workers(est, workers) if scheduler is None else max(1, workers or 1)
     if w <= 1 and scheduler is None:
         return _run_twists(assembly, units, config, tw, starts, engine, RETURN_RATIO), 0
-    from ..sweep.engine import dask_client
+    from ..sweep.engine import dask_client, gather
 
     groups = [g for g in np.array_split(np.arange(len(tw)), min(len(tw), 4 * w)) if len(g)]
     with dask_client(scheduler, None if scheduler else w, metrics=()) as client:
         futures = [client.submit(_run_twists, assembly, units, config, tw[g], starts,
                                  engine, RETURN_RATIO, pure=False) for g in groups]
-        rows = [r for f in futures for r in f.result()]
+        rows = [r for group in gather(client, futures) for r in group]
     return rows, int(w)
 
 

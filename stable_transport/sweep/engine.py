@@ -394,6 +394,65 @@ def _client_gone(client) -> bool:
     return getattr(client, "status", "running") not in ("running", "connecting", "newly-created")
 
 
+class _WorkerWatch:
+    """The scheduler, looked at while no result arrives: a scheduler that is gone raises
+    :class:`SchedulerLost`; with no worker left ``note`` says so once, and after ``timeout``
+    seconds without one (None: for ever) :class:`NoWorkers` is raised (its message names
+    ``flag`` and ends with ``then``); a worker that joins again resets the clock."""
+
+    def __init__(self, client, timeout: float | None, note: Callable[[str], None] | None,
+                 waiting: str, then: str, flag: str = ""):
+        self.client, self.timeout, self.note = client, timeout, note
+        self.waiting, self.then, self.flag = waiting, then, flag
+        self.since: float | None = None  # when the scheduler was first seen without workers
+
+    def idle(self, n_waiting: int) -> None:
+        if _client_gone(self.client):
+            raise _lost(self.client, None)
+        workers = _count_workers(self.client)
+        if workers == 0:
+            now = time.monotonic()
+            if self.since is None:
+                self.since = now
+                if self.note is not None:
+                    wait_for = ("for ever" if self.timeout is None
+                                else f"up to {self.timeout:g} s{self.flag}")
+                    self.note(f"the Dask scheduler has no workers left ({n_waiting} "
+                              f"{self.waiting} waiting); waiting {wait_for} for one to join")
+            elif self.timeout is not None and now - self.since >= self.timeout:
+                raise NoWorkers(f"the Dask scheduler had no workers for {self.timeout:g} s"
+                                f"{self.flag}; {self.then}")
+        elif workers and self.since is not None:
+            self.since = None
+            if self.note is not None:
+                self.note(f"{workers} Dask worker{'s' if workers > 1 else ''} joined; going on")
+
+
+def gather(client, futures: list, *, worker_timeout: float | None = WORKER_LOSS_TIMEOUT,
+           then: str = "start some with 'dask worker ADDRESS' and run again") -> list:
+    """The results of ``futures`` in order, waiting as :func:`run_tasks` does: a scheduler
+    that is gone raises :class:`SchedulerLost`, one with no worker for ``worker_timeout``
+    seconds :class:`NoWorkers` (``future.result()`` alone waits for ever then). A task's own
+    exception is raised as it is."""
+    from distributed import wait
+
+    watch = _WorkerWatch(client, worker_timeout, None, "tasks", then)
+    pending = set(futures)
+    while pending:
+        try:
+            done = wait(list(pending), timeout=POLL, return_when="FIRST_COMPLETED").done
+        except TimeoutError:
+            done = ()
+        except Exception as exc:  # noqa: BLE001 - the scheduler went away
+            if _disconnected(client, exc):
+                raise _lost(client, exc) from None
+            raise
+        if not done:
+            watch.idle(len(pending))
+        pending -= set(done)
+    return [f.result() for f in futures]
+
+
 def run_tasks(client, tasks: Iterable[Task], on_result: Callable[[Task, dict], None], *,
               worker_timeout: float | None = WORKER_LOSS_TIMEOUT,
               note: Callable[[str], None] | None = None) -> None:
@@ -415,7 +474,9 @@ def run_tasks(client, tasks: Iterable[Task], on_result: Callable[[Task, dict], N
     futures: dict = {}
     tries: dict = {}
     limit = in_flight_limit(client)
-    since: float | None = None  # when the scheduler was first seen without workers
+    watch = _WorkerWatch(client, worker_timeout, note, "variants",
+                         "start some with 'dask worker ADDRESS' and run again with --resume",
+                         flag=" (--worker-timeout)")
 
     def submit(task: Task) -> None:
         try:
@@ -443,26 +504,7 @@ def run_tasks(client, tasks: Iterable[Task], on_result: Callable[[Task, dict], N
                 raise _lost(client, exc) from None
             raise
         if not done:
-            if _client_gone(client):
-                raise _lost(client, None)
-            workers = _count_workers(client)
-            if workers == 0:
-                now = time.monotonic()
-                if since is None:
-                    since = now
-                    if note is not None:
-                        wait_for = ("for ever" if worker_timeout is None
-                                    else f"up to {worker_timeout:g} s (--worker-timeout)")
-                        note(f"the Dask scheduler has no workers left ({len(futures)} variants "
-                             f"waiting); waiting {wait_for} for one to join")
-                elif worker_timeout is not None and now - since >= worker_timeout:
-                    raise NoWorkers(f"the Dask scheduler had no workers for "
-                                    f"{worker_timeout:g} s (--worker-timeout); start some with "
-                                    "'dask worker ADDRESS' and run again with --resume")
-            elif workers and since is not None:
-                since = None
-                if note is not None:
-                    note(f"{workers} Dask worker{'s' if workers > 1 else ''} joined; going on")
+            watch.idle(len(futures))
             continue
         for future in [f for f in futures if f in done]:
             task = futures.pop(future)
