@@ -76,7 +76,9 @@ class Reach:
         if self.reachable is None:
             return f"free-space search not finished in time ({res})"
         if self.reachable:
-            return f"goal reachable in the free configuration space ({res})"
+            return (f"goal reachable in the free configuration space ({res}; by any motion: "
+                    "the turning radius of a stable push is not counted, so a path may "
+                    "still not exist)")
         if self.proof:
             return ("proof: no motion of the assembly that keeps the planning clearance "
                     f"reaches the goal region (free configuration space searched at {res}, "
