@@ -406,6 +406,23 @@ class _WorkerWatch:
         self.waiting, self.then, self.flag = waiting, then, flag
         self.since: float | None = None  # when the scheduler was first seen without workers
 
+    def wait(self, futures) -> set:
+        """Those of ``futures`` done within ``POLL`` seconds; none after a look at the
+        scheduler (:meth:`idle`)."""
+        from distributed import wait
+
+        try:
+            done = set(wait(list(futures), timeout=POLL, return_when="FIRST_COMPLETED").done)
+        except TimeoutError:
+            done = set()
+        except Exception as exc:  # noqa: BLE001 - the scheduler went away
+            if _disconnected(self.client, exc):
+                raise _lost(self.client, exc) from None
+            raise
+        if not done:
+            self.idle(len(futures))
+        return done
+
     def idle(self, n_waiting: int) -> None:
         if _client_gone(self.client):
             raise _lost(self.client, None)
@@ -434,22 +451,10 @@ def gather(client, futures: list, *, worker_timeout: float | None = WORKER_LOSS_
     that is gone raises :class:`SchedulerLost`, one with no worker for ``worker_timeout``
     seconds :class:`NoWorkers` (``future.result()`` alone waits for ever then). A task's own
     exception is raised as it is."""
-    from distributed import wait
-
     watch = _WorkerWatch(client, worker_timeout, None, "tasks", then)
     pending = set(futures)
     while pending:
-        try:
-            done = wait(list(pending), timeout=POLL, return_when="FIRST_COMPLETED").done
-        except TimeoutError:
-            done = ()
-        except Exception as exc:  # noqa: BLE001 - the scheduler went away
-            if _disconnected(client, exc):
-                raise _lost(client, exc) from None
-            raise
-        if not done:
-            watch.idle(len(pending))
-        pending -= set(done)
+        pending -= watch.wait(pending)
     return [f.result() for f in futures]
 
 
@@ -467,7 +472,6 @@ def run_tasks(client, tasks: Iterable[Task], on_result: Callable[[Task, dict], N
     left, ``note`` (a callable taking one line) says so once, and after ``worker_timeout``
     seconds without one (None: for ever) :class:`NoWorkers` is raised; a scheduler that is
     gone raises :class:`SchedulerLost`."""
-    from distributed import wait
     from distributed.scheduler import KilledWorker
 
     it = iter(tasks)
@@ -495,16 +499,8 @@ def run_tasks(client, tasks: Iterable[Task], on_result: Callable[[Task, dict], N
 
     fill()
     while futures:
-        try:
-            done = wait(list(futures), timeout=POLL, return_when="FIRST_COMPLETED").done
-        except TimeoutError:
-            done = ()
-        except Exception as exc:  # noqa: BLE001 - the scheduler went away
-            if _disconnected(client, exc):
-                raise _lost(client, exc) from None
-            raise
+        done = watch.wait(futures)
         if not done:
-            watch.idle(len(futures))
             continue
         for future in [f for f in futures if f in done]:
             task = futures.pop(future)
