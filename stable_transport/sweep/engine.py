@@ -445,13 +445,14 @@ class _WorkerWatch:
                 self.note(f"{workers} Dask worker{'s' if workers > 1 else ''} joined; going on")
 
 
-def gather(client, futures: list, *, worker_timeout: float | None = WORKER_LOSS_TIMEOUT,
-           then: str = "start some with 'dask worker ADDRESS' and run again") -> list:
+def gather(client, futures: list, *,
+           worker_timeout: float | None = WORKER_LOSS_TIMEOUT) -> list:
     """The results of ``futures`` in order, waiting as :func:`run_tasks` does: a scheduler
     that is gone raises :class:`SchedulerLost`, one with no worker for ``worker_timeout``
     seconds :class:`NoWorkers` (``future.result()`` alone waits for ever then). A task's own
     exception is raised as it is."""
-    watch = _WorkerWatch(client, worker_timeout, None, "tasks", then)
+    watch = _WorkerWatch(client, worker_timeout, None, "tasks",
+                         "start some with 'dask worker ADDRESS' and run again")
     pending = set(futures)
     while pending:
         pending -= watch.wait(pending)
