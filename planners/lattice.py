@@ -402,105 +402,144 @@ def warm_up() -> None:
 # the Python side
 
 
-def search(world, prims, turns, pushes, poly, basis, ell: float, reverse: bool, v: float,
-           om: float, *, step: float, dt: float, start, goal, tol_position: float,
-           tol_angle: float, size: float, deadline: float | None = None,
-           max_steps: int | None = None, weight: float = WEIGHT, cell: float = CELL,
-           headings: int = HEADINGS, steps: int = STEPS, field: DiscField | None = None,
-           window: tuple | None = None, connect: bool = True) -> LatticeResult:
-    """Hybrid-A* from ``start`` to the goal region (module docstring). ``prims`` (P, 3): the
-    moves' twists; ``turns``, ``pushes``, ``poly``, ``basis``, ``ell``, ``reverse``: the
-    steering words' twists and the control set's chart (:class:`Steering`'s kernel arguments);
-    ``step``: the propagation step (s), ``dt`` the time grid; ``max_steps``: a budget of
-    propagation steps (each move check counts ``steps``); ``deadline``: ``perf_counter`` time;
-    ``window``: ``(lo, hi)``, the unwrapped heading is kept in ``[lo, hi)`` (``hi - lo < 2 pi``:
-    no full turn), else headings wrap round. ``connect=False``: no steering words to the goal
-    (the backward search, :func:`backward`, whose moves are the reversed primitives).
-    """
-    t0 = time.perf_counter()
-    prims = np.array(prims, float, order="C").reshape(-1, 3)
-    start, goal = np.array(start, float), np.array(goal, float)
-    T = steps * step
-    if field is None:
-        field = disc_field(world.bodies, world.grown, world.inner, goal, size)
+class Search:
+    """A hybrid-A* search from ``start`` to the goal region (module docstring) that can be
+    continued: each :meth:`run` goes on from where the last one stopped (the open list, the
+    closed cells and the counters are kept), so a search stopped by a deadline loses none of
+    its work. ``prims`` (P, 3): the moves' twists; ``turns``, ``pushes``, ``poly``, ``basis``,
+    ``ell``, ``reverse``: the steering words' twists and the control set's chart
+    (:class:`Steering`'s kernel arguments); ``step``: the propagation step (s), ``dt`` the time
+    grid; ``window``: ``(lo, hi)``, the unwrapped heading is kept in ``[lo, hi)``
+    (``hi - lo < 2 pi``: no full turn), else headings wrap round. ``connect=False``: no
+    steering words to the goal (the backward search, :func:`backward`, whose moves are the
+    reversed primitives). The kernel's order of expansion does not depend on where the runs
+    stop: a search run on in several calls under one step budget ends as one call would."""
 
-    def result(status, wps=None, links=None, counters=None):
-        c = counters if counters is not None else np.zeros(8, np.int64)
+    def __init__(self, world, prims, turns, pushes, poly, basis, ell: float, reverse: bool,
+                 v: float, om: float, *, step: float, dt: float, start, goal,
+                 tol_position: float, tol_angle: float, size: float, weight: float = WEIGHT,
+                 cell: float = CELL, headings: int = HEADINGS, steps: int = STEPS,
+                 field: DiscField | None = None, window: tuple | None = None,
+                 connect: bool = True):
+        self.t0 = time.perf_counter()
+        prims = np.array(prims, float, order="C").reshape(-1, 3)
+        start, goal = np.array(start, float), np.array(goal, float)
+        self.n_prims, self.steps = len(prims), int(steps)
+        T = steps * step
+        self.T, self.prims = float(T), prims
+        self.done: LatticeResult | None = None
+        self.chunk = 64
+        if field is None:
+            field = disc_field(world.bodies, world.grown, world.inner, goal, size)
+        self.counters = np.zeros(8, np.int64)
+        if not math.isfinite(field.at(start)):
+            self.done = self._result("unreachable")
+            return
+        lo, hi = world.inner
+        h = cell * size
+        nx, ny = int(math.ceil((hi[0] - lo[0]) / h)), int(math.ceil((hi[1] - lo[1]) / h))
+        nk = int(headings)
+        wlo, whi, gw = 0.0, 0.0, math.nan
+        if window is not None:
+            wlo, whi = float(window[0]), float(window[1])
+            nk = max(1, int(math.ceil(headings * (whi - wlo) / (2 * math.pi) - 1e-9)))
+            gw = min(whi, max(wlo, wlo + (goal[2] - wlo) % (2 * math.pi)))
+        ncell = nk * nx * ny
+        cap = int(min(MAX_NODES, max(1024, ncell)))
+        self.node_pose = node_pose = np.empty((cap, 3))
+        node_g = np.empty(cap)
+        self.node_parent = node_parent = np.empty(cap, np.int64)
+        self.node_prim = node_prim = np.empty(cap, np.int32)
+        cell_best = np.full(ncell, np.inf)
+        cell_closed = np.zeros(ncell, np.uint8)
+        hf, hs, hi_ = np.empty(cap), np.empty(cap, np.int64), np.empty(cap, np.int64)
+        node_pose[0] = start
+        node_g[0], node_parent[0], node_prim[0] = 0.0, -1, -1
+        lat = np.array([lo[0], lo[1], h, nx, ny, nk, weight,
+                        CONNECT_RADIUS * size if connect else -1.0, wlo, whi, gw], float)
+        fgeo = np.array([field.lo[0], field.lo[1], field.h, field.centre[0], field.centre[1]])
+        tols = np.array([tol_position, tol_angle], float)
+        scale = 1.0 + 2.0 * float(max(np.max(np.abs(goal[:2])), np.max(np.abs(hi))))
+        steer_args = np.array([ell, v, om, CONNECT_CHECKS, 1e-6 * scale], float)
+        counters = self.counters
+        hstart = _heuristic(start[0], start[1], start[2], field.dist, *fgeo, goal, v, om, gw)
+        cs0 = _cell(start[0], start[1], start[2], lo[0], lo[1], h, nx, ny, nk, wlo, whi)
+        if cs0 < 0:
+            self.done = self._result("unreachable")
+            return
+        cell_best[cs0] = 0.0
+        counters[1] = _heap_push(hf, hs, hi_, 0, weight * hstart, 0, 0)
+        counters[0], counters[2] = 1, 1
+        self.word = np.zeros((3, 4))
+        turns = np.array(turns, float, order="C").reshape(-1, 3)
+        pushes = np.array(pushes, float, order="C").reshape(-1, 3)
+        poly = np.array(poly, float, order="C")
+        basis = np.array(basis, float, order="C")
+        self.args = (world.packed, 2 * world.buffer, prims, float(T), lat, field.dist, fgeo,
+                     goal, tols, steer_args, turns, pushes, poly, basis, bool(reverse),
+                     float(dt), node_pose, node_g, node_parent, node_prim, cell_best,
+                     cell_closed, hf, hs, hi_, counters)
+
+    def _result(self, status, wps=None, links=None) -> LatticeResult:
+        c = self.counters
         return LatticeResult(wps=wps, links=links, status=status, expansions=int(c[3]),
                              nodes=int(c[0]), checks=int(c[4]), steer_tries=int(c[5]),
-                             seconds=time.perf_counter() - t0,
-                             first_solution_time=(time.perf_counter() - t0) if wps else None)
+                             seconds=time.perf_counter() - self.t0,
+                             first_solution_time=(time.perf_counter() - self.t0) if wps
+                             else None)
 
-    if not math.isfinite(field.at(start)):
-        return result("unreachable")
-    lo, hi = world.inner
-    h = cell * size
-    nx, ny = int(math.ceil((hi[0] - lo[0]) / h)), int(math.ceil((hi[1] - lo[1]) / h))
-    nk = int(headings)
-    wlo, whi, gw = 0.0, 0.0, math.nan
-    if window is not None:
-        wlo, whi = float(window[0]), float(window[1])
-        nk = max(1, int(math.ceil(headings * (whi - wlo) / (2 * math.pi) - 1e-9)))
-        gw = min(whi, max(wlo, wlo + (goal[2] - wlo) % (2 * math.pi)))
-    ncell = nk * nx * ny
-    cap = int(min(MAX_NODES, max(1024, ncell)))
-    node_pose = np.empty((cap, 3))
-    node_g = np.empty(cap)
-    node_parent = np.empty(cap, np.int64)
-    node_prim = np.empty(cap, np.int32)
-    cell_best = np.full(ncell, np.inf)
-    cell_closed = np.zeros(ncell, np.uint8)
-    hf, hs, hi_ = np.empty(cap), np.empty(cap, np.int64), np.empty(cap, np.int64)
-    node_pose[0] = start
-    node_g[0], node_parent[0], node_prim[0] = 0.0, -1, -1
-    lat = np.array([lo[0], lo[1], h, nx, ny, nk, weight,
-                    CONNECT_RADIUS * size if connect else -1.0, wlo, whi, gw], float)
-    fgeo = np.array([field.lo[0], field.lo[1], field.h, field.centre[0], field.centre[1]])
-    tols = np.array([tol_position, tol_angle], float)
-    scale = 1.0 + 2.0 * float(max(np.max(np.abs(goal[:2])), np.max(np.abs(hi))))
-    steer_args = np.array([ell, v, om, CONNECT_CHECKS, 1e-6 * scale], float)
-    counters = np.zeros(8, np.int64)
-    hstart = _heuristic(start[0], start[1], start[2], field.dist, *fgeo, goal, v, om, gw)
-    cs0 = _cell(start[0], start[1], start[2], lo[0], lo[1], h, nx, ny, nk, wlo, whi)
-    if cs0 < 0:
-        return result("unreachable")
-    cell_best[cs0] = 0.0
-    counters[1] = _heap_push(hf, hs, hi_, 0, weight * hstart, 0, 0)
-    counters[0], counters[2] = 1, 1
-    word = np.zeros((3, 4))
-    turns = np.array(turns, float, order="C").reshape(-1, 3)
-    pushes = np.array(pushes, float, order="C").reshape(-1, 3)
-    poly = np.array(poly, float, order="C")
-    basis = np.array(basis, float, order="C")
-    args = (world.packed, 2 * world.buffer, prims, float(T), lat, field.dist, fgeo, goal,
-            tols, steer_args, turns, pushes, poly, basis, bool(reverse), float(dt), node_pose,
-            node_g, node_parent, node_prim, cell_best, cell_closed, hf, hs, hi_, counters)
-    chunk = 64
-    while True:
-        if deadline is not None and time.perf_counter() >= deadline:
-            return result("time", counters=counters)
-        n = chunk
-        if max_steps is not None:
-            # an expansion checks at most every primitive: start none that could overrun
-            n = min(chunk, (max_steps - int(counters[4]) * steps) // (steps * len(prims)))
-            if n <= 0:
-                return result("budget", counters=counters)
-        t_c = time.perf_counter()
-        status = _search(*args, n, word)
-        el = time.perf_counter() - t_c
-        if deadline is None or el <= 0:
-            chunk = min(chunk * 2, 1 << 16)
-        else:  # chunks of about CHUNK_SECONDS, never past the deadline by much
-            chunk = int(max(8, min(chunk * 4, chunk * CHUNK_SECONDS / el)))
-        if status == _FOUND:
-            break
-        if status == _EMPTY:
-            return result("exhausted", counters=counters)
-        if status == _FULL:
-            return result("memory", counters=counters)
-    wps, links = _trace(node_pose, node_parent, node_prim, prims, T, int(counters[6]),
-                        word[: int(counters[7])])
-    return result("found", wps, links, counters)
+    @property
+    def open(self) -> bool:
+        """True while a later :meth:`run` can still end otherwise (the last one was stopped
+        by its deadline or its step budget)."""
+        return self.done is None
+
+    def run(self, deadline: float | None = None,
+            max_steps: int | None = None) -> LatticeResult:
+        """Go on until a path is found, the open list is empty ('exhausted'), the node cap is
+        reached ('memory'), ``deadline`` (``perf_counter`` time) passes ('time') or the search
+        has made ``max_steps`` propagation steps in all ('budget': each move check counts
+        ``steps``). Times count from the search's creation; an ended search returns its end
+        again."""
+        if self.done is not None:
+            return self.done
+        counters, steps, n_prims = self.counters, self.steps, self.n_prims
+        while True:
+            if deadline is not None and time.perf_counter() >= deadline:
+                return self._result("time")
+            n = self.chunk
+            if max_steps is not None:
+                # an expansion checks at most every primitive: start none that could overrun
+                n = min(n, (max_steps - int(counters[4]) * steps) // (steps * n_prims))
+                if n <= 0:
+                    return self._result("budget")
+            t_c = time.perf_counter()
+            status = _search(*self.args, n, self.word)
+            el = time.perf_counter() - t_c
+            if deadline is None or el <= 0:
+                self.chunk = min(self.chunk * 2, 1 << 16)
+            else:  # chunks of about CHUNK_SECONDS, never past the deadline by much
+                self.chunk = int(max(8, min(self.chunk * 4, self.chunk * CHUNK_SECONDS / el)))
+            if status == _FOUND:
+                break
+            if status == _EMPTY:
+                self.done = self._result("exhausted")
+                return self.done
+            if status == _FULL:
+                self.done = self._result("memory")
+                return self.done
+        wps, links = _trace(self.node_pose, self.node_parent, self.node_prim, self.prims,
+                            self.T, int(counters[6]), self.word[: int(counters[7])])
+        self.done = self._result("found", wps, links)
+        return self.done
+
+
+def search(world, prims, turns, pushes, poly, basis, ell: float, reverse: bool, v: float,
+           om: float, *, deadline: float | None = None, max_steps: int | None = None,
+           **kw) -> LatticeResult:
+    """One :class:`Search` run to its end, ``deadline`` or ``max_steps`` (its arguments)."""
+    return Search(world, prims, turns, pushes, poly, basis, ell, reverse, v, om,
+                  **kw).run(deadline, max_steps)
 
 
 def goal_seeds(goal, tol_position: float, tol_angle: float) -> np.ndarray:
@@ -644,37 +683,50 @@ class RoundSolution:
     segments: tuple = ()
     states: tuple = ()
     link: tuple = ()
+    search: Search | None = None
+    """The first search, to go on with (:meth:`Search.run`) when it was stopped by the clock
+    or the budget (else None)."""
 
 
 def solve_round(cs, world, turns, pushes, *, step: float, dt: float, start, goal,
                 tol_position: float, tol_angle: float, size: float, deadline: float,
                 max_steps: int | None = None, weight: float = WEIGHT, cell: float = CELL,
                 headings: int = HEADINGS, steps: int = STEPS,
-                avoid_loops: bool = False) -> RoundSolution:
+                avoid_loops: bool = False, resume: Search | None = None) -> RoundSolution:
     """One lattice search for the planner's round loop (``plan --planner lattice``): the moves
     are the search's primitives (``turns`` and ``pushes``, with their reverses when the control
     set allows them), the steering words those of :class:`Steering` on the same twists;
-    ``weight``, ``cell``, ``headings`` and ``steps`` as in :func:`search`. A path with a full
+    ``weight``, ``cell``, ``headings`` and ``steps`` as in :class:`Search`. A path with a full
     turn is searched again in heading windows: ``WINDOWS`` of them, ``AVOID_WINDOWS`` with
-    ``avoid_loops`` (``planning.loops: avoid``)."""
-    t_start = time.perf_counter()
+    ``avoid_loops`` (``planning.loops: avoid``). ``resume``: an earlier round's open search
+    (:attr:`RoundSolution.search`, made with the same arguments) goes on instead of a new one
+    (``max_steps`` then counts its earlier steps too); its times count from its start, the
+    propagation steps are this call's."""
     args = _search_args(cs, world, turns, pushes)
     kw = dict(step=step, dt=dt, start=start, goal=goal, tol_position=tol_position,
-              tol_angle=tol_angle, size=size, deadline=deadline, weight=weight, cell=cell,
-              headings=headings, steps=steps)
-    field = disc_field(world.bodies, world.grown, world.inner, goal, size)
-    r = search(*args, **kw, max_steps=max_steps, field=field)
+              tol_angle=tol_angle, size=size, weight=weight, cell=cell, headings=headings,
+              steps=steps)
+    field = None
+    if resume is None:
+        field = disc_field(world.bodies, world.grown, world.inner, goal, size)
+        resume = Search(*args, **kw, field=field)
+    before = int(resume.counters[4])
+    r = resume.run(deadline, max_steps)
+    t_start = resume.t0
     first = r.first_solution_time
     work = r.checks
     if r.found and heading_span(start[2], r.links) >= FULL_TURN:
         # a full turn: search again with the heading held in windows narrower than a turn
         best = None
+        if field is None:
+            field = disc_field(world.bodies, world.grown, world.inner, goal, size)
         for win in windows(float(start[2]), float(goal[2]),
                            AVOID_WINDOWS if avoid_loops else None):
             left = None if max_steps is None else max_steps - work * steps
             if (left is not None and left <= 0) or time.perf_counter() >= deadline:
                 break
-            rw = search(*args, **kw, max_steps=left, field=field, window=win)
+            rw = search(*args, **kw, deadline=deadline, max_steps=left, field=field,
+                        window=win)
             work += rw.checks
             if rw.found and (best is None or _cost(rw.links) < _cost(best.links) - 1e-9):
                 best = rw
@@ -685,10 +737,10 @@ def solve_round(cs, world, turns, pushes, *, step: float, dt: float, start, goal
     stopped = {"found": "done", "time": "lattice time", "budget": "lattice budget"}.get(
         r.status, r.status)
     return RoundSolution(found=r.found, status="found" if r.found else f"lattice {r.status}",
-                         stopped_by=stopped, propagations=r.checks * steps,
+                         stopped_by=stopped, propagations=(r.checks - before) * steps,
                          first_solution_time=first, graph_states=r.nodes,
                          graph_motions=max(0, r.nodes - 1), wps=r.wps, links=r.links, result=r,
-                         t_start=t_start)
+                         t_start=t_start, search=resume if resume.open else None)
 
 
 def _search_args(cs, world, turns, pushes) -> tuple:

@@ -57,6 +57,10 @@ twice as fine in each as the first look's (48, 0.25, 2)."""
 LATTICE_SHARE = 0.3
 """The lattice search (when the first look found nothing) stops after this share of the
 limit; SST rounds follow. Each of the later lattice rounds stops after this share too."""
+GO_ON = 0.5
+"""When the first lattice found no path before the rounds, round 0 lets it go on
+(:class:`.lattice.Search`: none of its work is lost) for this share of the time the rounds
+have; SST rounds have the rest."""
 LATTICE_ROUNDS = ((1.0, 48, 0.25), (1.2, 72, 0.125), (1.0, 72, 0.125), (1.0, 96, 1 / 6),
                   (1.0, 64, 0.2), (1.0, 36, 1 / 3))
 """Rounds 1, 2, ... after the first path: lattice searches of other weights, heading bins and
@@ -219,6 +223,8 @@ class Lattice(Strategy):
         self.back = None
         self.coarse = None  # the first lattice, once exhausted
         self.fine_share = 0.0  # the seconds the confirming lattice had
+        self.open_searches = {}  # the lattice searches the clock stopped, to go on with
+        self.spent = 0.0  # seconds the first lattice has searched
 
     def warm_up(self) -> None:
         from . import lattice  # noqa: PLC0415
@@ -249,17 +255,31 @@ class Lattice(Strategy):
         args, kwargs = Lattice._query(ctx, seconds, before_rounds, max_steps=max_steps, **kw)
         return lattice.solve_round(*args, **kwargs)
 
+    def _go_on(self, ctx: Context, key, seconds: float, max_steps, before_rounds: bool = True,
+               **kw):
+        """The lattice search ``key`` (one per set of lattice parameters ``kw``) for
+        ``seconds`` more: the one the clock or the budget stopped last time goes on where it
+        was (:class:`.lattice.Search`), none of its work is done twice (under the same step
+        budget it ends at once, as a search run again from the start would)."""
+        sol = self._lattice(ctx, seconds, max_steps, before_rounds=before_rounds,
+                            resume=self.open_searches.pop(key, None), **kw)
+        if sol.search is not None:  # stopped by the clock or the step budget
+            self.open_searches[key] = sol.search
+        return sol
+
     def _search(self, ctx: Context, seconds: float) -> None:
         """The first lattice; when it is exhausted (every cell the certified moves reach from
         the start expanded, none in the goal region: a boxed-in start, as random queries on
         the public maps give), a lattice twice as fine in cell, heading and move length
         searches again (``CONFIRM_LATTICE``, for ``seconds`` or its confirming share, the
         longer): a path it finds is kept, and its exhaustion too is the resolution-limited no
-        of :meth:`no_path`. Called again (:meth:`prepare`), it repeats only what can end
-        otherwise: the searches are deterministic, so an exhausted first lattice is not run
-        again, nor the finer one unless its share is now longer."""
+        of :meth:`no_path`. ``seconds`` is the first lattice's time in all, the first look's
+        included. Called again (:meth:`prepare`), a search the clock stopped goes on
+        (:meth:`_go_on`) to its longer share; an exhausted one is not run again."""
         if self.coarse is None:
-            sol = self._lattice(ctx, seconds, ctx.steps)
+            t0 = time.perf_counter()
+            sol = self._go_on(ctx, "coarse", max(0.0, seconds - self.spent), ctx.steps)
+            self.spent += time.perf_counter() - t0
             self.found = sol if sol.found else None
             self.last = sol
             if sol.found or sol.result.status != "exhausted":
@@ -269,8 +289,9 @@ class Lattice(Strategy):
         share = max(self._confirm_seconds(ctx), seconds)
         if share <= self.fine_share:
             return
-        self.fine_share = share
-        fine = self._lattice(ctx, share, ctx.steps, headings=headings, cell=cell, steps=steps)
+        more, self.fine_share = share - self.fine_share, share
+        fine = self._go_on(ctx, "fine", more, ctx.steps, headings=headings, cell=cell,
+                           steps=steps)
         self.last = fine
         if fine.found:
             self.found = fine
@@ -359,13 +380,23 @@ class Lattice(Strategy):
         return ()
 
     def solve(self, problem, rnd, last_states):
-        """Round 0: the first path; round 1: the backward search's path when there is one
-        besides it; then the lattice rounds (``LATTICE_ROUNDS``), then SST."""
+        """Round 0: the first path, or, when there is none yet, the first lattice going on
+        (``GO_ON``); round 1: the backward search's path when there is one besides it; then
+        the lattice rounds (``LATTICE_ROUNDS``), then SST."""
         if rnd == 0 and self.found is not None:
             return self.found
         extra = int(self.back is not None)
         if extra and rnd == 1:
             return self.back
+        if rnd == 0 and self.found is None and problem.max_propagations is None and \
+                "coarse" in self.open_searches:
+            # the first lattice, stopped by its share (or, at load, by the work before the
+            # rounds), goes on for part of the time left; SST rounds follow
+            sol = self._go_on(self.ctx, "coarse", GO_ON * problem.time_limit, None,
+                              before_rounds=False)
+            if sol.found:
+                self.found = sol
+            return sol
         if self.found is not None and rnd - extra <= len(LATTICE_ROUNDS):
             weight, headings, cell = LATTICE_ROUNDS[rnd - extra - 1]
             budget = problem.max_propagations
