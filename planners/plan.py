@@ -115,6 +115,12 @@ before the rounds leaves to the rounds, however long its stages may run
 GUESS_TURNS, GUESS_FACTOR = 1, 3.0
 """Before a path exists the search keeps back the reserve of a path of this many distinct
 turning twists and this many times the lower bound's duration (shortening then cuts them)."""
+LATE_MIN = 0.02
+"""When the rounds reach the guess's deadline with no path and this share of the limit or more
+is left before the least reserve a path can need (:meth:`_Run._least`), the search goes on to
+that (the run would otherwise end with nothing and that time unused: at load 7.5 a random
+warehouse query ended after 5.29 s of 10 s, 5.00 s kept for a path it did not find); a path
+found then is kept only when its own measured reserve fits in the time left."""
 BOUND_SHARE = 0.05
 """The lower bound's visibility graph, and later its gates, each stop after this share of the
 limit (keeping the tightest proven bound finished by then, :mod:`.bounds`)."""
@@ -700,6 +706,14 @@ class _Run:
         r = self.reserve_of([], GUESS_FACTOR * d, extra_turns=GUESS_TURNS)
         return min((1 - MIN_SEARCH_SHARE) * self.limit, r) if capped else r
 
+    def _least(self) -> float:
+        """The least reserve a first path can need (:meth:`_guess`'s path as short as the
+        bound, its measured costs once: safety 1): the search with no path goes on to it
+        (``LATE_MIN``), and a path it finds is kept only when its own reserve then fits."""
+        lb = self.common["lower_bound"]
+        d = lb.duration if lb is not None and math.isfinite(lb.duration) else self._distance()
+        return self.reserve_of([], d, extra_turns=GUESS_TURNS, safety=1.0)
+
     def _distance(self) -> float:
         """Before the bound: the straight-line and heading terms (a bound of the duration too,
         of no cost)."""
@@ -792,6 +806,7 @@ class _Run:
         tot_props, search_time, search_cpu, moves_total, rounds = 0, 0.0, 0.0, 0, 0
         search_duration = math.nan
         looped = math.inf  # the fastest path found with a full turn (planning.loops: avoid)
+        late, too_late = False, None  # past the guess's deadline with no path (LATE_MIN)
         graph = [None, None]
         sol = None
         for rnd in range(MAX_ROUNDS):
@@ -820,7 +835,8 @@ class _Run:
                 self.report(work[0] + nsteps)
 
             t_round = time.perf_counter()
-            reserve = self._guess() if best_path is None else reserve
+            if best_path is None:
+                reserve = self._least() if late else self._guess()
             problem = self._problem(strategy, rnd, left_steps, done, on_progress,
                                     max(0.0, self.deadline - reserve - t_round))
             cpu_s = time.process_time()
@@ -841,6 +857,11 @@ class _Run:
                 self.with_gates()
             if not sol.found:
                 if sol.stopped_by in ("time", "budget"):
+                    if best_path is None and steps is None and not late and \
+                            self.deadline - self._least() - time.perf_counter() >= \
+                            LATE_MIN * self.limit:
+                        late = True  # the search goes on to the least reserve's deadline
+                        continue
                     stopped = sol.stopped_by
                     break
                 continue
@@ -856,6 +877,12 @@ class _Run:
                 continue
             last_states = wps
             path = WPath(wps, links)
+            if late and best_path is None:  # found past the guess: kept if its end fits
+                need = self.reserve_of.of(path, safety=1.0)
+                if time.perf_counter() + need > self.deadline:
+                    too_late = (path.duration, time.perf_counter() - self.t_begin, need)
+                    stopped = "time"
+                    break
             if math.isnan(search_duration) or path.duration < search_duration:
                 search_duration = path.duration
             if not shortening:
@@ -874,6 +901,13 @@ class _Run:
             if stop.why in ("time", "budget"):
                 stopped = stop.why
                 break
+        if best_path is None and too_late is not None:
+            raise PlanningFailed(
+                f"no plan within the time limit ({limit:g} s): {self.cfg.name} found a path "
+                f"lasting {too_late[0]:.4g} s after {too_late[1]:.2f} s, but at this "
+                f"machine's load its certificate, collision re-check and files need about "
+                f"{too_late[2]:.2f} s, more than the limit leaves; give a longer --time-limit",
+                status="timeout")
         if best_path is None and math.isfinite(looped):
             raise PlanningFailed(
                 f"no path without a full turn found by {self.cfg.name} within "

@@ -32,6 +32,8 @@ the clock's last look)."""
 FIGURE_PROBE = (2000, 40)
 """The start-up measure of ``path.png`` draws a path of this many poses with this many
 footprints (a long plan's figure, not an empty one)."""
+CHECK_PROBE = 4
+"""Propagation steps of each motion the start-up re-checks to time the re-check's step."""
 RECALIBRATE = 0.5
 """Seconds of the windows over which the reserve's pace is measured (:meth:`Reserve.slowdown`)
 and between the shortening's looks at it."""
@@ -79,7 +81,12 @@ class Reserve:
                 certifier: Certifier) -> Reserve:
         """Time one certificate (a full-speed turning generator and a translation: the words
         of the steering use them), one step's re-check and (with ``files``) the map's
-        figure, in CPU seconds."""
+        figure, in CPU seconds. The re-check's step is that of the dearer of the two twists
+        (a turn sweeps more of the footprint per second, so it needs more samples: on the
+        Bench-MR bug trap 0.0012 s a step against 0.0005 s for the translation, which alone
+        had been timed; a path's whole re-check there took 0.0017 s a step), the faster of
+        two runs of each (the first call into the obstacles' index costs more: 0.0195 s a
+        step on the warehouse map)."""
         spec = scenario.planning
         start = np.asarray(spec.start, float)
         gens = cs.turning_generators() if cs.kind == "cone" else np.zeros((0, 3))
@@ -93,9 +100,8 @@ class Reserve:
         if len(gens) > 1 and cs.kind == "cone":  # the decision-rule LP's cost, on another
             certifier.add(csm.scale_to_speed(np.atleast_2d(gens)[1:2], cs.speed_linear,
                                              cs.speed_angular), fast=True)
-        c0 = time.process_time()
-        world.motion_clear(start, tw[-1], 4 * step)
-        t_check = (time.process_time() - c0) / 4
+        t_check = max(min(_cpu(world.motion_clear, start, t, CHECK_PROBE * step)
+                          for _ in range(2)) for t in tw) / CHECK_PROBE
         t_fig = 0.0
         if files:
             import io  # noqa: PLC0415
@@ -115,6 +121,13 @@ class Reserve:
         return cls(certifier=certifier, check=t_check, figure=t_fig,
                    fixed=RESERVE_FIXED[0] + RESERVE_FIXED[1] * limit, step=step,
                    pace=certifier.pace)
+
+
+def _cpu(fn, *args) -> float:
+    """CPU seconds of ``fn(*args)``."""
+    c0 = time.process_time()
+    fn(*args)
+    return time.process_time() - c0
 
 
 def clock_stop(end):

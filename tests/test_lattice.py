@@ -12,6 +12,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from stable_transport import control_set as csm
 from stable_transport.planners import lattice, optimize
@@ -165,6 +167,47 @@ def test_the_step_budget_is_never_exceeded(uturn):
     r, _, _ = _search(uturn, max_steps=budget)
     assert r.status == "budget" and not r.found
     assert 0 < r.checks * lattice.STEPS <= budget
+
+
+def _new_search(sc):
+    spec = sc.planning
+    cs, world, turns, pushes, size, step, dt = _setup(sc)
+    return lattice.Search(world, np.vstack([turns, pushes]), turns, pushes, cs.polygon,
+                          cs.basis, cs.length_scale, False, spec.speed_linear,
+                          spec.speed_angular, step=step, dt=dt, start=spec.start,
+                          goal=spec.goal, tol_position=spec.goal_tolerance_position,
+                          tol_angle=spec.goal_tolerance_angle, size=size)
+
+
+@settings(max_examples=12, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(pieces=st.lists(st.integers(1, 3000), min_size=1, max_size=5),
+       stop_first=st.booleans())
+def test_a_search_run_on_in_pieces_ends_as_one_run(uturn, pieces, stop_first):
+    """:class:`lattice.Search` stopped by a step budget (or a passed deadline) and run on,
+    any number of times, finds the path one uninterrupted run finds, with the same counts:
+    none of its work is lost or done twice (the strategy's first look, preparation and round
+    0 go on with one search)."""
+    import time
+
+    one = _new_search(uturn).run()
+    s = _new_search(uturn)
+    if stop_first:
+        r = s.run(deadline=time.perf_counter())
+        assert r.status == "time" and r.expansions == 0 and s.open
+    used = 0
+    for p in pieces:
+        used += p * lattice.STEPS
+        r = s.run(max_steps=used)
+        if r.found:
+            break
+        assert r.status == "budget" and s.open and r.checks * lattice.STEPS <= used
+    r = s.run()
+    assert r.found and not s.open and s.run() is r  # an ended search gives its end again
+    assert (r.expansions, r.nodes, r.checks, r.steer_tries) == (
+        one.expansions, one.nodes, one.checks, one.steer_tries)
+    assert r.links == one.links
+    assert all(np.array_equal(p, q) for p, q in zip(r.wps, one.wps, strict=True))
 
 
 def test_walled_in_gives_up_at_once(walled):
@@ -333,11 +376,12 @@ def test_an_exhausted_first_look_is_confirmed_by_a_finer_lattice(monkeypatch, fi
 
     calls = []
 
-    def fake(ctx, seconds, max_steps, **kw):
+    def fake(ctx, seconds, max_steps, before_rounds=True, resume=None, **kw):
         calls.append(kw)
         status = "exhausted" if not kw else fine
         res = types.SimpleNamespace(status=status, nodes=7 if not kw else 70)
-        return types.SimpleNamespace(found=status == "found", result=res)
+        return types.SimpleNamespace(found=status == "found", result=res,
+                                     search=object() if status == "time" else None)
 
     monkeypatch.setattr(strategies.Lattice, "_lattice", staticmethod(fake))
     s = strategies.Lattice()
@@ -529,27 +573,35 @@ def test_a_backward_path_beside_a_forward_one_is_round_one():
 
 @pytest.mark.parametrize(("limit", "coarse", "again"), [
     (10.0, "exhausted", []),  # the finer lattice had its whole share already
-    (30.0, "exhausted", ["fine 9"]),  # a longer share: the finer lattice only, longer
-    (10.0, "time", ["coarse 3"]),  # the first lattice stopped by its clock: again, longer
+    (30.0, "exhausted", ["fine 6 on"]),  # a longer share: the finer lattice only, going on
+    (10.0, "time", ["coarse 2.5 on"]),  # the first lattice stopped by its clock: it goes on
 ])
 def test_a_second_look_repeats_only_what_can_end_otherwise(monkeypatch, limit, coarse, again):
     """:meth:`strategies.Lattice.prepare` after a first look that found nothing: the searches
     are deterministic, so an exhausted first lattice is not run again, and the finer lattice
     only with a longer share than it had (a random intel-lab query ran both again for the
-    same 1.5 s, which could only end as before: 1.95 s of a 5 s limit)."""
+    same 1.5 s, which could only end as before: 1.95 s of a 5 s limit); a search the clock
+    stopped goes on where it was, for what its share has left (its first 0.5 s or 3 s are not
+    searched again)."""
     import types
 
     from stable_transport.planners import strategies
 
-    calls = []
+    calls, made, now = [], [], [0.0]
 
-    def fake(ctx, seconds, max_steps, **kw):
-        calls.append(f"{'fine' if kw else 'coarse'} {seconds:g}")
+    def fake(ctx, seconds, max_steps, before_rounds=True, resume=None, **kw):
+        calls.append(f"{'fine' if kw else 'coarse'} {round(seconds, 3):g}"
+                     + (" on" if resume is not None else ""))
+        now[0] += seconds  # each search uses its whole share
+        assert resume is None or resume is made[-1]  # the search the clock stopped
         status = "time" if kw else coarse
+        made.append(object())
         return types.SimpleNamespace(found=False, status=status,
-                                     result=types.SimpleNamespace(status=status, nodes=5))
+                                     result=types.SimpleNamespace(status=status, nodes=5),
+                                     search=made[-1] if status == "time" else None)
 
     monkeypatch.setattr(strategies.Lattice, "_lattice", staticmethod(fake))
+    monkeypatch.setattr(strategies.time, "perf_counter", lambda: now[0])
     s = strategies.Lattice()
     ctx = types.SimpleNamespace(limit=limit, steps=None)
     assert s.early(ctx) is False
@@ -563,6 +615,40 @@ def test_a_second_look_repeats_only_what_can_end_otherwise(monkeypatch, limit, c
     s.prepare(ctx)
     assert calls == again
     assert s.exhausted is None  # a search the clock stopped claims nothing
+
+
+@pytest.mark.parametrize(("steps", "goes_on"), [(None, True), (40000, False)])
+def test_round_0_lets_the_first_lattice_go_on(monkeypatch, steps, goes_on):
+    """No path before the rounds, the first lattice stopped by the clock: round 0 lets that
+    same search go on (``GO_ON`` of the round's time, the rounds' own clock) and its path is
+    the first path, the lattice rounds following it; under a step budget round 0 is SST as
+    before (the path must not depend on where the clock stopped the search)."""
+    import types
+
+    from stable_transport.planners import ompl_adapter, strategies
+
+    opened, calls = object(), []
+
+    def fake(ctx, seconds, max_steps, before_rounds=True, resume=None, **kw):
+        calls.append((round(seconds, 6), before_rounds, resume is opened, kw))
+        return types.SimpleNamespace(found=True, status="found", stopped_by="done",
+                                     result=None, search=None)
+
+    monkeypatch.setattr(strategies.Lattice, "_lattice", staticmethod(fake))
+    monkeypatch.setattr(ompl_adapter, "solve", lambda problem: "sst")
+    s = strategies.Lattice()
+    s.ctx = types.SimpleNamespace(limit=10.0, steps=steps, avoid_loops=False)
+    s.open_searches["coarse"] = opened
+    problem = types.SimpleNamespace(max_propagations=steps, time_limit=4.0)
+    sol = s.solve(problem, 0, None)
+    if not goes_on:
+        assert sol == "sst" and calls == []
+        return
+    assert calls == [(strategies.GO_ON * 4.0, False, True, {})]
+    assert s.found is sol and "coarse" not in s.open_searches
+    s.solve(problem, 1, None)  # the first lattice round follows the path
+    weight, headings, cell = strategies.LATTICE_ROUNDS[0]
+    assert calls[-1][3] == dict(weight=weight, headings=headings, cell=cell, avoid_loops=False)
 
 
 def _context(end):
@@ -653,6 +739,64 @@ def test_the_work_before_the_rounds_ends_inside_the_limit(monkeypatch):
     assert kinds[0] == "lattice" and "backward" in kinds
     assert kinds.index("no_plan") < kinds.index("bound")  # a "no" does not wait for the bound
     assert all(d < runs[0].deadline for _, d in deadlines), deadlines
+
+
+@pytest.mark.parametrize("fits", [True, False])
+def test_a_search_with_no_path_at_the_guess_goes_on_to_the_least_reserve(monkeypatch, fits):
+    """The rounds reach the deadline the guess leaves with no path (made so here: every
+    lattice search and the first SST round find nothing): the search goes on, to the deadline
+    the least reserve a path can need leaves (``_Run._least``), the path it finds is kept and
+    the run still ends inside its limit (before: "no path found" with the guess's time
+    unused, at load 7.5 after 5.29 s of a 10 s limit)."""
+    import dataclasses
+    import time
+
+    from stable_transport.planners import ompl_adapter
+
+    res = lattice.LatticeResult(wps=None, links=None, status="time", expansions=0, nodes=1,
+                                checks=0, steer_tries=0, seconds=0.0, first_solution_time=None)
+
+    def stopped(*args, **kw):
+        return lattice.RoundSolution(found=False, status="lattice time",
+                                     stopped_by="lattice time", propagations=0,
+                                     first_solution_time=None, graph_states=1,
+                                     graph_motions=0, wps=None, links=None, result=res)
+
+    monkeypatch.setattr(lattice, "solve_round", stopped)
+    monkeypatch.setattr(lattice, "backward", lambda *a, **k: lattice.Backward("time", 1))
+    rounds, real_solve = [], ompl_adapter.solve
+
+    def solve(problem):
+        rounds.append(time.perf_counter() + problem.time_limit)  # where the round must end
+        if len(rounds) == 1:  # the search up to the guess's deadline finds nothing
+            return real_solve(dataclasses.replace(problem, time_limit=0.0))
+        return real_solve(problem)
+
+    monkeypatch.setattr(ompl_adapter, "solve", solve)
+    runs, real_rounds = [], plan_mod._Run._rounds
+
+    def _rounds(self, strategy, reserve, shortening):
+        runs.append((self, self._guess(), self._least()))
+        return real_rounds(self, strategy, reserve, shortening)
+
+    monkeypatch.setattr(plan_mod._Run, "_rounds", _rounds)
+    sc = load_scenario(ROOT / "scenarios" / "open_floor.yaml")
+    if not fits:  # a late path whose own reserve does not fit is refused, and said so
+        from stable_transport.planners.reserve import Reserve
+
+        monkeypatch.setattr(Reserve, "of", lambda self, path, safety=1.5: 1e3)
+        with pytest.raises(plan_mod.PlanningFailed, match="found a path lasting") as err:
+            plan_mod.plan(sc, planner="lattice", time_limit=6, seed=1)
+        assert err.value.status == "timeout" and len(rounds) == 2
+        return
+    result = plan_mod.plan(sc, planner="lattice", time_limit=6, seed=1)
+    assert result.trajectory.duration > 0 and len(rounds) >= 2  # (SST rounds follow a path)
+    run, guess, least = runs[0]
+    assert least < guess
+    assert rounds[0] <= run.deadline - guess + 0.05  # the first round: the guess's deadline
+    assert rounds[1] > rounds[0]  # the second went on past it, and not past the least's
+    assert rounds[1] <= run.deadline - 0.5 * least
+    assert result.total_time <= 6.0
 
 
 FAR = (1e6, -2.5e6)
