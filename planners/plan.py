@@ -121,9 +121,13 @@ is left before the least reserve a path can need (:meth:`_Run._least`), the sear
 that (the run would otherwise end with nothing and that time unused: at load 7.5 a random
 warehouse query ended after 5.29 s of 10 s, 5.00 s kept for a path it did not find); a path
 found then is kept only when its own measured reserve fits in the time left."""
-BOUND_SHARE = 0.05
-"""The lower bound's visibility graph, and later its gates, each stop after this share of the
-limit (keeping the tightest proven bound finished by then, :mod:`.bounds`)."""
+BOUND_SHARE, BOUND_WALL = 0.05, 0.15
+"""The lower bound's visibility graph, and later its gates and its free-space certificate,
+each stop after this share of the limit stretched by the load's pace (CPU time, as the
+no-plan proof's: at load 7 a random unique-maze query's graph, 0.18 s quiet, did not end in
+the 0.5 s it had, and its bound fell from 219.4 s to the straight line's 36.0 s: a 1.08 plan
+reported as 6.7), at most ``BOUND_WALL`` of the limit each (keeping the tightest proven bound
+finished by then, :mod:`.bounds`)."""
 NOPLAN_SHARE, NOPLAN_MAX, NOPLAN_WALL = 0.15, 2.0, 0.4
 """The free-space search for a no-plan proof (:mod:`.reachability`) stops after this share of
 the limit, at most this many seconds, both stretched by the load's pace (they are CPU time: a
@@ -543,11 +547,16 @@ class _Run:
             bodies=self.stage.bodies, obstacles=self.spec.obstacles, start=self.start,
             goal=self.goal, tol_position=self.tol_p, tol_angle=self.tol_a,
             speed_linear=self.v, speed_angular=self.om, workspace=self.spec.workspace,
-            gates=False, deadline=self.until(BOUND_SHARE * self.limit),
+            gates=False, deadline=self.until(self._bound_share()),
             geometry=self.stage.geometry)
         self.mark("bound")
         if not math.isfinite(lb.duration):  # (the exact test of no_plan saw it first)
             self._walled_in()
+
+    def _bound_share(self) -> float:
+        """Seconds each stage of the bound may take from now (``BOUND_SHARE``, ``BOUND_WALL``)."""
+        return min(BOUND_SHARE * self.limit * self.reserve_of.slowdown(),
+                   BOUND_WALL * self.limit)
 
     def _walled_in(self) -> NoReturn:
         """The proof that no plan exists when the goal is walled in (the origin's path)."""
@@ -562,7 +571,7 @@ class _Run:
         lb, spec = self.common["lower_bound"], self.spec
 
         def share_end() -> float:
-            return min(time.perf_counter() + BOUND_SHARE * self.limit,
+            return min(time.perf_counter() + self._bound_share(),
                        self.deadline - self.reserve_of([], GUESS_FACTOR * lb.duration,
                                                        extra_turns=GUESS_TURNS, safety=1.0))
 

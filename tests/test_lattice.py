@@ -691,7 +691,7 @@ def test_the_work_before_the_rounds_ends_inside_the_limit(monkeypatch):
     for name in ("LATTICE_EARLY", "LATTICE_EARLY_MAX", "LATTICE_CONFIRM", "LATTICE_CONFIRM_MAX",
                  "BACKWARD", "BACKWARD_MAX", "LATTICE_SHARE"):
         monkeypatch.setattr(strategies, name, endless)
-    for name in ("NOPLAN_SHARE", "NOPLAN_MAX", "NOPLAN_WALL", "BOUND_SHARE"):
+    for name in ("NOPLAN_SHARE", "NOPLAN_MAX", "NOPLAN_WALL", "BOUND_SHARE", "BOUND_WALL"):
         monkeypatch.setattr(plan_mod, name, endless)
     deadlines = []
     res = lattice.LatticeResult(wps=None, links=None, status="time", expansions=0, nodes=1,
@@ -797,6 +797,30 @@ def test_a_search_with_no_path_at_the_guess_goes_on_to_the_least_reserve(monkeyp
     assert rounds[1] > rounds[0]  # the second went on past it, and not past the least's
     assert rounds[1] <= run.deadline - 0.5 * least
     assert result.total_time <= 6.0
+
+
+@pytest.mark.parametrize(("pace", "share"), [(1.0, 0.05), (2.0, 0.10), (10.0, 0.15)])
+def test_the_bound_has_its_share_in_cpu_time(monkeypatch, pace, share):
+    """The bound's visibility graph stops after ``BOUND_SHARE`` of the limit stretched by the
+    load's pace, at most ``BOUND_WALL`` of it: at load 7 a graph of 0.18 s quiet had 0.5 s of
+    wall time, did not end, and a 1.08 plan was reported against the straight line's bound
+    as 6.7."""
+    import time
+
+    from stable_transport.planners.reserve import Reserve
+
+    monkeypatch.setattr(Reserve, "slowdown", lambda self: pace)
+    windows, real_bound = [], plan_mod.lower_bound
+
+    def lower_bound(*args, deadline, **kw):
+        windows.append(deadline - time.perf_counter())
+        return real_bound(*args, deadline=deadline, **kw)
+
+    monkeypatch.setattr(plan_mod, "lower_bound", lower_bound)
+    sc = load_scenario(ROOT / "scenarios" / "corridor.yaml")
+    plan_mod.plan(sc, planner="lattice", time_limit=10, seed=1, steps=4000)
+    assert len(windows) == 1
+    assert share * 10 - 0.05 <= windows[0] <= share * 10
 
 
 FAR = (1e6, -2.5e6)
