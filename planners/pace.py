@@ -9,7 +9,8 @@ process (``time.process_time``: every thread) over the last stretch does:
     pace = max(1, max over the last two windows of  d(wall) / d(cpu))
 
 with windows of at least ``window`` seconds (the larger of the last two, so a burst of load is
-remembered for a window), at most ``MAX_PACE``. The end of a run measures its costs in CPU
+remembered for a window), at most ``MAX_PACE``; the first window of a run is read as it grows,
+from ``FIRST_WINDOW`` seconds on. The end of a run measures its costs in CPU
 seconds at start-up and multiplies them by the pace: the wall time they will take at the load
 of the moment. The pace errs only on the long side: time spent waiting (I/O, another process)
 counts as load.
@@ -20,6 +21,11 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 
+FIRST_WINDOW = 0.1
+"""Until the first whole window has passed since :meth:`Pace.restart`, the pace is read over
+the time since then once it is this many seconds long (the stages early in a run, the first
+look and the bound, then see the load: at load 6.6 a bound's share stretched by a pace that
+still read 1 did not end, and the bound fell to the straight line's)."""
 MAX_PACE = 10.0
 """The pace reported at most (a process given less than a tenth of a core cannot keep a time
 limit whatever it keeps back)."""
@@ -38,11 +44,15 @@ class Pace:
         files, and its waits are no load)."""
         self._mark = (self.clock(), self.cpu())
         self._ratios = [1.0, 1.0]
+        self._first = True  # no whole window since the restart yet
 
     def __call__(self) -> float:
         wall, cpu = self.clock(), self.cpu()
         dw, dc = wall - self._mark[0], cpu - self._mark[1]
+        ratio = dw / dc if dc * MAX_PACE > dw else MAX_PACE
         if dw >= self.window:
-            self._ratios = [self._ratios[1], dw / dc if dc * MAX_PACE > dw else MAX_PACE]
-            self._mark = (wall, cpu)
+            self._ratios = [self._ratios[1], ratio]
+            self._mark, self._first = (wall, cpu), False
+        elif self._first and dw >= FIRST_WINDOW:  # the first window, read as it grows
+            return min(MAX_PACE, max(1.0, ratio))
         return min(MAX_PACE, max(1.0, *self._ratios))

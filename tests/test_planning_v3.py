@@ -151,8 +151,10 @@ def test_the_reserve_follows_the_machine_s_load(monkeypatch):
     monkeypatch.setattr(type(c), "seconds", lambda self, tw, fast=True: 0.0)
     r = plan_mod.Reserve(certifier=c, check=0.0, figure=0.2, fixed=0.05, step=1.0, pace=pace)
     assert r([], 0.0, safety=1.0) == pytest.approx(0.25)
-    run(0.2, 1 / 3)  # a third of a core now, for less than a window: not measured yet
+    run(0.05, 1 / 3)  # a third of a core now, for less than the first window's start
     assert r([], 0.0, safety=1.0) == pytest.approx(0.25)
+    run(0.15, 1 / 3)  # the first window is read as it grows (FIRST_WINDOW)
+    assert r([], 0.0, safety=1.0) == pytest.approx(3 * 0.25)
     run(0.4, 1 / 3)
     assert r([], 0.0, safety=1.0) == pytest.approx(3 * 0.25)
     run(0.6, 1.0)  # quiet again: the burst is remembered for one more window
