@@ -3,7 +3,10 @@
 The planner's hot calls (one swept-motion check per propagation step, a few hundred per
 steering call) work on 1-20 poses of one outline polygon against a handful of obstacles, where
 numpy's and shapely's per-call overhead dominated (220-420 us a call). These kernels do the same
-tests as scalar loops over a packed geometry array (:func:`pack_world`), built once per query:
+tests as scalar loops over a packed geometry array (:func:`pack_world`), built once per query,
+with a uniform grid over the workspace box that lists the obstacles near each cell (a query
+tests the obstacles of the cells its bounding box meets, each once: the answers of a scan over
+every obstacle, in fewer tests):
 
 - :func:`pose_hits`: the outline moved to a pose leaves the shrunk workspace box or intersects a
   grown obstacle polygon (closed sets: touching counts), i.e. ``not World.poses_free`` of the
@@ -32,15 +35,26 @@ import time
 import numba as nb
 import numpy as np
 
-# packed layout: header [n_bodies, n_obstacles, radius, lo_x, lo_y, hi_x, hi_y, max_vertices],
-# body table (n_bodies * 2: start, count), obstacle table (n_obstacles * 6: start, count, bbox),
-# then the vertices (x, y pairs) of the bodies and of the obstacles
-HEADER = 8
+# packed layout: header [n_bodies, n_obstacles, radius, lo_x, lo_y, hi_x, hi_y, max_vertices,
+# grid_at, grid_x0, grid_y0, grid_cell, grid_nx, grid_ny], body table (n_bodies * 2: start,
+# count), obstacle table (n_obstacles * 6: start, count, bbox), the vertices (x, y pairs) of
+# the bodies and of the obstacles, then (at grid_at; 0: no grid) the grid's cell offsets
+# (nx * ny + 1, row-major) and the obstacles listed in each cell
+HEADER = 14
+GRID_CELL = 1.0
+"""Side of the obstacles' grid (:func:`pack_world`), in radii of the moving outline: a pose's
+outline or a motion's disk meets the obstacles of a few cells only."""
+GRID_MAX = 512
+"""At most this many grid cells along each side (the cell grows on a large map)."""
 
 
-def pack_world(outlines, obstacles, lo, hi, radius: float) -> np.ndarray:
+def pack_world(outlines, obstacles, lo, hi, radius: float, grid: bool = True) -> np.ndarray:
     """One float64 array holding the moving outlines (each (k, 2)), obstacle polygons and the
-    workspace box ``lo``-``hi`` (module docstring)."""
+    workspace box ``lo``-``hi`` (module docstring), with (``grid``) a uniform grid over the box
+    listing in each cell the obstacles whose bounding box meets it: the kernels test only the
+    obstacles of the cells a query's bounding box meets, each once (in the cell of the lower
+    left corner of its box's overlap with the query's), so their answers are those of the
+    scan over every obstacle (``grid=False``), in fewer tests."""
     outlines = [np.asarray(o, float).reshape(-1, 2) for o in outlines]
     obstacles = [np.asarray(o, float).reshape(-1, 2) for o in obstacles]
     nb_, no = len(outlines), len(obstacles)
@@ -56,8 +70,37 @@ def pack_world(outlines, obstacles, lo, hi, radius: float) -> np.ndarray:
         start += 2 * len(o)
         verts.append(o.reshape(-1))
     kmax = max([len(o) for o in outlines + obstacles] + [1])
-    head = np.array([nb_, no, radius, lo[0], lo[1], hi[0], hi[1], kmax], float)
-    return np.concatenate([head, btab.reshape(-1), otab.reshape(-1), *verts])
+    gh, gnx, gny, cells = 1.0, 1, 1, np.zeros(0)
+    if grid and no and radius > 0:
+        span = max(float(hi[0] - lo[0]), float(hi[1] - lo[1]), 0.0)
+        gh = max(GRID_CELL * float(radius), span / GRID_MAX)
+        gnx = max(1, min(GRID_MAX, math.ceil((hi[0] - lo[0]) / gh)))
+        gny = max(1, min(GRID_MAX, math.ceil((hi[1] - lo[1]) / gh)))
+        per = [[] for _ in range(gnx * gny)]
+        for k in range(no):
+            i0, i1 = _cell_of(otab[k, 2], lo[0], gh, gnx), _cell_of(otab[k, 4], lo[0], gh, gnx)
+            j0, j1 = _cell_of(otab[k, 3], lo[1], gh, gny), _cell_of(otab[k, 5], lo[1], gh, gny)
+            for j in range(j0, j1 + 1):
+                for i in range(i0, i1 + 1):
+                    per[j * gnx + i].append(k)
+        offsets = np.concatenate([[0], np.cumsum([len(c) for c in per])])
+        cells = np.concatenate([offsets, [k for c in per for k in c]]).astype(float)
+    at = start if len(cells) else 0
+    head = np.array([nb_, no, radius, lo[0], lo[1], hi[0], hi[1], kmax, at, lo[0], lo[1], gh,
+                     gnx, gny], float)
+    return np.concatenate([head, btab.reshape(-1), otab.reshape(-1), *verts, cells])
+
+
+@nb.njit(cache=True)
+def _cell_of(v, v0, h, n):
+    """The grid column (row) of coordinate ``v``: ``floor((v - v0) / h)`` held in
+    ``[0, n)`` (the same in :func:`pack_world` and the kernels, so the lists agree)."""
+    f = (v - v0) / h
+    if not f >= 0.0:  # (also NaN)
+        return 0
+    if f >= n:
+        return n - 1
+    return min(n - 1, int(math.floor(f)))
 
 
 @nb.njit(cache=True)
@@ -104,6 +147,23 @@ def _inside(px, py, xs, ys, n):
 
 
 @nb.njit(cache=True)
+def _body_meets(g, t, xs, ys, n, oxs, oys):
+    """The placed outline ``xs, ys`` (``n`` vertices) meets the obstacle of table row ``t``
+    (closed sets), their bounding boxes known to meet."""
+    so, nv = int(g[t]), int(g[t + 1])
+    for j in range(nv):
+        oxs[j], oys[j] = g[so + 2 * j], g[so + 2 * j + 1]
+    for i in range(n):
+        i2 = i + 1 if i + 1 < n else 0
+        for j in range(nv):
+            j2 = j + 1 if j + 1 < nv else 0
+            if segments_meet(xs[i], ys[i], xs[i2], ys[i2], oxs[j], oys[j], oxs[j2], oys[j2]):
+                return True
+    # no edges meet: one polygon holds the other, or they are apart
+    return _inside(xs[0], ys[0], oxs, oys, nv) or _inside(oxs[0], oys[0], xs, ys, n)
+
+
+@nb.njit(cache=True)
 def _hits_body(g, b, x, y, c, s, xs, ys, oxs, oys):
     """Body b (its row in the body table) at pose (x, y, angle with cos c, sin s)."""
     st, n = int(g[HEADER + 2 * b]), int(g[HEADER + 2 * b + 1])
@@ -118,23 +178,31 @@ def _hits_body(g, b, x, y, c, s, xs, ys, oxs, oys):
         mnx, mxx = min(mnx, px), max(mxx, px)
         mny, mxy = min(mny, py), max(mxy, py)
     tab = HEADER + 2 * int(g[0])
-    for k in range(int(g[1])):
-        t = tab + 6 * k
-        if g[t + 2] > mxx or g[t + 4] < mnx or g[t + 3] > mxy or g[t + 5] < mny:
-            continue  # bounding boxes apart
-        so, nv = int(g[t]), int(g[t + 1])
-        for j in range(nv):
-            oxs[j], oys[j] = g[so + 2 * j], g[so + 2 * j + 1]
-        for i in range(n):
-            i2 = i + 1 if i + 1 < n else 0
-            for j in range(nv):
-                j2 = j + 1 if j + 1 < nv else 0
-                if segments_meet(xs[i], ys[i], xs[i2], ys[i2], oxs[j], oys[j], oxs[j2],
-                                 oys[j2]):
+    at = int(g[8])
+    if at == 0:  # no grid: every obstacle
+        for k in range(int(g[1])):
+            t = tab + 6 * k
+            if g[t + 2] > mxx or g[t + 4] < mnx or g[t + 3] > mxy or g[t + 5] < mny:
+                continue  # bounding boxes apart
+            if _body_meets(g, t, xs, ys, n, oxs, oys):
+                return True
+        return False
+    x0, y0, h, nx, ny = g[9], g[10], g[11], int(g[12]), int(g[13])
+    i0, i1 = _cell_of(mnx, x0, h, nx), _cell_of(mxx, x0, h, nx)
+    j0, j1 = _cell_of(mny, y0, h, ny), _cell_of(mxy, y0, h, ny)
+    lists = at + nx * ny + 1
+    for j in range(j0, j1 + 1):
+        for i in range(i0, i1 + 1):
+            cell = j * nx + i
+            for q in range(int(g[at + cell]), int(g[at + cell + 1])):
+                t = tab + 6 * int(g[lists + q])
+                if g[t + 2] > mxx or g[t + 4] < mnx or g[t + 3] > mxy or g[t + 5] < mny:
+                    continue  # bounding boxes apart
+                if _cell_of(max(g[t + 2], mnx), x0, h, nx) != i or \
+                        _cell_of(max(g[t + 3], mny), y0, h, ny) != j:
+                    continue  # tested in another cell of this query
+                if _body_meets(g, t, xs, ys, n, oxs, oys):
                     return True
-        # no edges meet: one polygon holds the other, or they are apart
-        if _inside(xs[0], ys[0], oxs, oys, nv) or _inside(oxs[0], oys[0], xs, ys, n):
-            return True
     return False
 
 
@@ -199,20 +267,46 @@ def se2_step(x, y, th, vx, vy, w, t):
 
 
 @nb.njit(cache=True)
+def _disk_meets(g, t, x, y, reach):
+    """The disk of radius ``reach`` about (x, y) meets the obstacle of table row ``t``."""
+    bx = max(g[t + 2] - x, 0.0, x - g[t + 4])
+    by = max(g[t + 3] - y, 0.0, y - g[t + 5])
+    if bx * bx + by * by > reach * reach:
+        return False
+    return _dist_to_poly(x, y, g, t) <= reach
+
+
+@nb.njit(cache=True)
 def _disk_clear(g, x, y, reach):
     """The disk of radius ``reach`` about (x, y) lies in the box and off every obstacle."""
     if not (x - reach >= g[3] and x + reach <= g[5] and y - reach >= g[4]
             and y + reach <= g[6]):
         return False
     tab = HEADER + 2 * int(g[0])
-    for k in range(int(g[1])):
-        t = tab + 6 * k
-        bx = max(g[t + 2] - x, 0.0, x - g[t + 4])
-        by = max(g[t + 3] - y, 0.0, y - g[t + 5])
-        if bx * bx + by * by > reach * reach:
-            continue
-        if _dist_to_poly(x, y, g, t) <= reach:
-            return False
+    at = int(g[8])
+    if at == 0:  # no grid: every obstacle
+        for k in range(int(g[1])):
+            if _disk_meets(g, tab + 6 * k, x, y, reach):
+                return False
+        return True
+    x0, y0, h, nx, ny = g[9], g[10], g[11], int(g[12]), int(g[13])
+    qx0, qy0 = x - reach, y - reach
+    i0, i1 = _cell_of(qx0, x0, h, nx), _cell_of(x + reach, x0, h, nx)
+    j0, j1 = _cell_of(qy0, y0, h, ny), _cell_of(y + reach, y0, h, ny)
+    lists = at + nx * ny + 1
+    for j in range(j0, j1 + 1):
+        for i in range(i0, i1 + 1):
+            cell = j * nx + i
+            for q in range(int(g[at + cell]), int(g[at + cell + 1])):
+                t = tab + 6 * int(g[lists + q])
+                if g[t + 2] > x + reach or g[t + 4] < qx0 or g[t + 3] > y + reach or \
+                        g[t + 5] < qy0:
+                    continue  # bounding boxes apart
+                if _cell_of(max(g[t + 2], qx0), x0, h, nx) != i or \
+                        _cell_of(max(g[t + 3], qy0), y0, h, ny) != j:
+                    continue  # tested in another cell of this query
+                if _disk_meets(g, t, x, y, reach):
+                    return False
     return True
 
 

@@ -386,9 +386,51 @@ def _search(g, b2, prims, T, lat, field, fgeo, goal, tols, steer_args, turns, pu
     return status
 
 
+_FRESH: list = []
+
+
+def fresh_cache() -> bool:
+    """Make numba's on-disk copy of :func:`_search` current; True when it was flushed.
+
+    numba keys a cached kernel by its own source file only, but :func:`_search` compiles the
+    collision and steering kernels of :mod:`.fastgeom` into itself: after an edit or a
+    checkout that changes ``fastgeom.py`` alone, the cached search would run the old
+    collision code on the new packed geometry (seen here: a changed packed layout gave a
+    search of 140 nodes where the current code needs 15,614). A stamp of both sources
+    (SHA-256) is kept beside numba's cache; when it differs, the search's cache is flushed
+    and compiled again. Once per process."""
+    if _FRESH:
+        return False
+    import hashlib  # noqa: PLC0415
+    from pathlib import Path  # noqa: PLC0415
+
+    _FRESH.append(True)
+    digest = hashlib.sha256(b"".join(Path(m.__file__).read_bytes()
+                                     for m in (fastgeom, _this()))).hexdigest()
+    try:
+        cache = _search._cache
+        stamp = Path(cache._cache_path) / "lattice._search.sources"
+        if stamp.is_file() and stamp.read_text() == digest:
+            return False
+        cache.flush()
+        stamp.write_text(digest)
+        return True
+    except (AttributeError, OSError):  # numba's internals moved, or no cache: compile anyway
+        return False
+
+
+def _this():
+    import sys  # noqa: PLC0415
+
+    return sys.modules[__name__]
+
+
 def warm_up() -> None:
-    """Compile or load the kernels (numba's on-disk cache) before a timed search."""
+    """Compile or load the kernels (numba's on-disk cache, :func:`fresh_cache`) before a timed
+    search."""
     from .collision import World  # noqa: PLC0415
+
+    fresh_cache()
 
     sq = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
     world = World(np.array([[-5.0, -5.0], [5.0, 5.0]]), (sq + 2.0,), (sq - 0.5,), 0.02)
@@ -421,6 +463,7 @@ class Search:
                  cell: float = CELL, headings: int = HEADINGS, steps: int = STEPS,
                  field: DiscField | None = None, window: tuple | None = None,
                  connect: bool = True):
+        fresh_cache()
         self.t0 = time.perf_counter()
         prims = np.array(prims, float, order="C").reshape(-1, 3)
         start, goal = np.array(start, float), np.array(goal, float)

@@ -169,6 +169,28 @@ def test_the_step_budget_is_never_exceeded(uturn):
     assert 0 < r.checks * lattice.STEPS <= budget
 
 
+def test_a_changed_collision_kernel_source_recompiles_the_search(monkeypatch, tmp_path):
+    """numba keys the cached search by ``lattice.py`` alone, but compiles ``fastgeom``'s
+    kernels into it: :func:`lattice.fresh_cache` flushes the cached search when the stamp of
+    both sources beside numba's cache differs (a checkout that changed ``fastgeom.py`` alone
+    ran old collision code on a new packed layout), and only then."""
+    import types
+
+    flushed = []
+    cache = types.SimpleNamespace(_cache_path=str(tmp_path), flush=lambda: flushed.append(1))
+    monkeypatch.setattr(lattice, "_search", types.SimpleNamespace(_cache=cache))
+    monkeypatch.setattr(lattice, "_FRESH", [])
+    assert lattice.fresh_cache() is True and flushed == [1]  # no stamp yet
+    assert lattice.fresh_cache() is False  # once per process
+    monkeypatch.setattr(lattice, "_FRESH", [])
+    assert lattice.fresh_cache() is False and flushed == [1]  # the same sources
+    stamp = tmp_path / "lattice._search.sources"
+    stamp.write_text("the sources of another version")
+    monkeypatch.setattr(lattice, "_FRESH", [])
+    assert lattice.fresh_cache() is True and flushed == [1, 1]
+    assert stamp.read_text() != "the sources of another version"
+
+
 def _new_search(sc):
     spec = sc.planning
     cs, world, turns, pushes, size, step, dt = _setup(sc)

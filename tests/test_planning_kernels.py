@@ -13,6 +13,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from stable_transport import control_set as csm
 from stable_transport.planners import fastgeom
@@ -119,3 +121,43 @@ def test_compiled_steering_matches_numpy(corridor):
         assert np.hypot(*(pose[:2] - p1[:2])) < 1e-5
         assert abs(math.remainder(pose[2] - p1[2], 2 * math.pi)) < 1e-6
     assert found > 10
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), far=st.sampled_from([0.0, 1e5, -2.5e6]),
+       n_obs=st.integers(1, 30), cell=st.sampled_from([0.3, 1.0, 3.0]))
+def test_the_grid_gives_the_answers_of_the_scan_over_every_obstacle(seed, far, n_obs, cell):
+    """:func:`fastgeom.pack_world`'s grid (each query tests the obstacles of the cells its
+    bounding box meets, each once) against the scan over every obstacle (``grid=False``):
+    pose checks, swept motions and the disk test agree on random clutter, obstacles partly
+    outside the box among them, near the origin and far from it (CAD-like coordinates)."""
+    rng = np.random.default_rng(seed)
+    lo, hi = np.array([far, far]), np.array([far + 100.0, far + 60.0])
+    obstacles = []
+    for _ in range(n_obs):
+        c = rng.uniform(lo - 10.0, hi + 10.0)
+        k = int(rng.integers(3, 9))
+        ang = np.sort(rng.uniform(0, 2 * math.pi, k))
+        rad = rng.uniform(0.5, 12.0, k)
+        obstacles.append(c + np.column_stack([rad * np.cos(ang), rad * np.sin(ang)]))
+    body = [np.array([[-2.0, -1.0], [3.0, -1.0], [3.0, 0.0], [0.0, 0.0], [0.0, 2.0],
+                      [-2.0, 2.0]])]
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(fastgeom, "GRID_CELL", cell)
+        grid = fastgeom.pack_world(body, obstacles, lo, hi, 3.7)
+    scan = fastgeom.pack_world(body, obstacles, lo, hi, 3.7, grid=False)
+    assert grid[8] > 0 and scan[8] == 0
+    hits = 0
+    for _ in range(300):
+        x, y = rng.uniform(lo, hi)
+        th = rng.uniform(-math.pi, math.pi)
+        a = fastgeom.pose_hits(grid, x, y, th)
+        assert a == fastgeom.pose_hits(scan, x, y, th)
+        hits += a
+        vx, vy, w = rng.normal(0, 3.0), rng.normal(0, 3.0), rng.normal(0, 0.3)
+        t = float(rng.uniform(0.0, 4.0))
+        assert fastgeom.motion_free(grid, 0.2, x, y, th, vx, vy, w, t) == \
+            fastgeom.motion_free(scan, 0.2, x, y, th, vx, vy, w, t)
+        r = float(rng.uniform(0.0, 15.0))
+        assert fastgeom._disk_clear(grid, x, y, r) == fastgeom._disk_clear(scan, x, y, r)
+    assert 0 < hits < 300 or n_obs < 3  # both answers happen
