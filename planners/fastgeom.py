@@ -289,6 +289,8 @@ def _disk_clear(g, x, y, reach):
             if _disk_meets(g, tab + 6 * k, x, y, reach):
                 return False
         return True
+    # the grid's walk as in _hits_body, written out: a shared generator or cursor function
+    # made the longest lattice search (bugtrap_no_plan, 2.1 s) 16-17 % slower
     x0, y0, h, nx, ny = g[9], g[10], g[11], int(g[12]), int(g[13])
     qx0, qy0 = x - reach, y - reach
     i0, i1 = _cell_of(qx0, x0, h, nx), _cell_of(x + reach, x0, h, nx)
