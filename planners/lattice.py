@@ -405,8 +405,8 @@ def fresh_cache() -> bool:
     from pathlib import Path  # noqa: PLC0415
 
     _FRESH.append(True)
-    digest = hashlib.sha256(b"".join(Path(m.__file__).read_bytes()
-                                     for m in (fastgeom, _this()))).hexdigest()
+    digest = hashlib.sha256(b"".join(Path(f).read_bytes()
+                                     for f in (fastgeom.__file__, __file__))).hexdigest()
     try:
         cache = _search._cache
         stamp = Path(cache._cache_path) / "lattice._search.sources"
@@ -417,12 +417,6 @@ def fresh_cache() -> bool:
         return True
     except (AttributeError, OSError):  # numba's internals moved, or no cache: compile anyway
         return False
-
-
-def _this():
-    import sys  # noqa: PLC0415
-
-    return sys.modules[__name__]
 
 
 def warm_up() -> None:
