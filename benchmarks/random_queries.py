@@ -14,10 +14,14 @@ Answers: **found** (ratio to the bound, timed part, loops, checker), **no plan, 
 the goal region and confirmed twice as fine, reaches no goal pose), or **nothing found** by the
 end of the limit. ``--recheck SECONDS`` plans every query that did not end in a plan again with
 ``--planner sst`` for that long: a path it finds for a query answered "no plan" is a false no.
+``--write DIR`` also writes each query as a scenario, ``DIR/<map>_q<k>.yaml``, to plan again
+from the command line (``stable-transport plan DIR/intel_lab_q0.yaml``); with ``--draw-only``
+nothing is planned. The draw depends on the maps drawn and their order (one generator).
 
     python benchmarks/random_queries.py --queries 4 --time-limit 5 --seed 12345
     python benchmarks/random_queries.py --maps parking,maze --recheck 30 --runs q.jsonl
     python benchmarks/random_queries.py --report q.jsonl
+    python benchmarks/random_queries.py --queries 1 --seed 44 --write /tmp/q44
 """
 
 from __future__ import annotations
@@ -71,6 +75,21 @@ def query(data: dict, path: Path, start, goal):
     d["planning"]["start"] = [float(start[0]), float(start[1]), math.degrees(start[2])]
     d["planning"]["goal"] = [float(goal[0]), float(goal[1]), math.degrees(goal[2])]
     return scenario_from_dict(d, file=f"{path} (random query)"), d["planning"]
+
+
+def write_query(target: Path, path: Path, data: dict, spec: dict, seed: int, q: int) -> None:
+    """The query as a scenario file: the map's scenario with the drawn start and goal
+    (degrees, as a person types them), under a line naming the draw and the map file's own
+    header (its source and commit)."""
+    d = json.loads(json.dumps(data))
+    d["planning"]["start"], d["planning"]["goal"] = spec["start"], spec["goal"]
+    lines = path.read_text().splitlines()
+    header = "".join(f"{ln}\n" for ln in lines[:next(
+        (i for i, ln in enumerate(lines) if not ln.startswith("#")), len(lines))])
+    target.parent.mkdir(parents=True, exist_ok=True)
+    target.write_text(f"# random_queries.py --seed {seed}: query {q} drawn on {path.name} (below: "
+                      f"that file's header, which describes its own query)\n"
+                      + header + yaml.safe_dump(d, sort_keys=False))
 
 
 def run_one(scenario, limit: float, planner: str | None = None) -> dict:
@@ -138,7 +157,13 @@ def main(argv=None) -> int:
     ap.add_argument("--out", type=Path, default=None, help="write the table here")
     ap.add_argument("--report", type=Path, default=None,
                     help="print the table of a --runs file; run nothing")
+    ap.add_argument("--write", type=Path, default=None, metavar="DIR",
+                    help="write each query as a scenario DIR/<map>_q<k>.yaml")
+    ap.add_argument("--draw-only", action="store_true",
+                    help="with --write: write the queries, plan none")
     args = ap.parse_args(argv)
+    if args.draw_only and not args.write:
+        ap.error("--draw-only needs --write DIR")
     if args.report:
         print(table([json.loads(ln) for ln in args.report.read_text().splitlines() if ln]))
         return 0
@@ -153,6 +178,11 @@ def main(argv=None) -> int:
         poses = free_poses(scenario_from_dict(data, file=str(path)), rng, 2 * args.queries)
         for q in range(args.queries):
             sc, spec = query(data, path, poses[2 * q], poses[2 * q + 1])
+            if args.write:
+                write_query(args.write / f"{name}_q{q}.yaml", path, data, spec, args.seed,
+                            q)
+            if args.draw_only:
+                continue
             rec = {"map": name, "query": q, "start": spec["start"], "goal": spec["goal"],
                    "limit": args.time_limit, **run_one(sc, args.time_limit)}
             if args.recheck > 0 and rec["answer"] != "found":
@@ -167,6 +197,9 @@ def main(argv=None) -> int:
             if args.runs:
                 with args.runs.open("a") as f:
                     f.write(json.dumps(rec) + "\n")
+    if args.draw_only:
+        print(f"wrote {len(names) * args.queries} queries to {args.write}")
+        return 0
     text = (f"seed {args.seed}, {args.queries} queries per map, --time-limit "
             f"{args.time_limit:g}, load average at end {os.getloadavg()[0]:.2f}\n\n"
             + table(records))

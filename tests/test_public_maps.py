@@ -358,3 +358,29 @@ def test_converter_cuts_holes_a_vertical_line_cannot_and_fills_only_slivers():
     assert union.buffer(1e-7).covers(frame.difference(sliver))
     assert not union.buffer(-1e-3).intersects(Point(2.5, 2.5))  # the real hole is kept
     assert union.buffer(1e-7).covers(Point(6.5, 5.003))  # the sliver is filled
+
+
+def test_random_queries_writes_each_draw_as_a_scenario_that_replays_it(tmp_path):
+    """``random_queries.py --write DIR --draw-only``: one scenario per query, the map's own
+    header under a line naming the draw, the drawn poses free for the checker; a second draw
+    of the same seed writes the same bytes."""
+    import random_queries as rq
+
+    for out in (tmp_path / "a", tmp_path / "b"):
+        assert rq.main(["--maps", "parking,passage", "--queries", "2", "--seed", "7",
+                        "--write", str(out), "--draw-only"]) == 0
+    names = sorted(p.name for p in (tmp_path / "a").iterdir())
+    assert names == ["parking_q0.yaml", "parking_q1.yaml", "passage_q0.yaml",
+                     "passage_q1.yaml"]
+    for name in names:
+        text = (tmp_path / "a" / name).read_text()
+        assert text == (tmp_path / "b" / name).read_text()
+        lines = text.splitlines()
+        assert lines[0].startswith("# random_queries.py --seed 7: query ")
+        source = (MAPS / f"{name.split('_q')[0]}.yaml").read_text().splitlines()
+        assert lines[1] == source[0]  # the map's header (its source and commit) follows
+        sc = load_scenario(tmp_path / "a" / name)
+        poses = np.array([sc.planning.start, sc.planning.goal], float)
+        assert not ct.colliding(sc, poses).any()
+        assert not np.allclose(poses[:, :2], load_scenario(MAPS / name.replace(
+            name[name.index("_q"):], ".yaml")).planning.start[:2])
