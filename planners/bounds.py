@@ -15,8 +15,11 @@ obstacle, so ``G`` is a shortest path around the obstacles grown by ``r``. The g
 shapely buffers whose vertices lie on the circle, so they sit inside the exact Minkowski sums, and
 the blocked-segment test uses them shrunk by a relative 1e-9: both err on the short side, so ``G``
 never exceeds the true shortest length. When the origin lies outside the bodies (at distance
-``d``), the obstacles are shrunk by ``d`` instead. ``G`` is found on the visibility graph of the
-grown obstacles' vertices (exact for polygonal obstacles) with Dijkstra (scipy). The goal
+``d``), the obstacles are shrunk by ``d`` instead. ``G`` is found on the reduced visibility graph
+of the grown obstacles' vertices (exact for polygonal obstacles) with Dijkstra (scipy): a shortest
+path bends only at convex obstacle corners and meets each along a line that supports the
+obstacle there, so only such pairs are tested for visibility (on the intel-lab map, 1,277
+vertices, 0.17 s instead of 3.4-5.9 s; the test suite checks it against every pair). The goal
 tolerance is subtracted only where the goal disk is clear of the grown obstacles (then every
 point of it is within ``tol_position`` of the goal along a free straight line); otherwise the
 straight-line distance minus the tolerance is used.
@@ -79,14 +82,16 @@ the gates gives a valid bound)."""
 MAX_GATE_LINES = 8
 """Candidate gate lines per axis examined (the centre lines of the obstacles widest across the
 axis): bounds the gate bound's work on maps with many obstacles."""
-MAX_NODES = 700
+MAX_NODES = 2700
 """At most this many vertices in the visibility graph (module docstring: nearest pieces
-first)."""
+first); the last of ``NODE_BUDGETS``."""
 NODE_BUDGETS = (100, 300, 900, 2700)
 """Under a deadline the visibility graph is built for these vertex budgets in turn, while time
 remains (each result a proven bound; the largest completed one counts)."""
 CHUNK = 4000
 """Segments tested per call between looks at the clock."""
+ROW_BLOCK = 256
+"""Rows of the reduced visibility graph's supporting-line test computed at a time (memory)."""
 
 
 @dataclass(frozen=True)
@@ -131,7 +136,7 @@ def shortest_path(obstacles, start, goal, max_nodes: int = MAX_NODES, deadline=N
     more: a lower bound on the true length then). None when the clock passes ``deadline``
     (``time.perf_counter()``) before the graph is complete."""
     s, g = np.asarray(start, float)[:2], np.asarray(goal, float)[:2]
-    if obstacles.is_empty:
+    if obstacles.is_empty or np.all(s == g):
         return float(np.hypot(*(g - s))), np.array([s, g])
     polys = list(getattr(obstacles, "geoms", [obstacles]))
     counts = [sum(len(r.coords) - 1 for r in (p.exterior, *p.interiors)) for p in polys]
@@ -148,16 +153,17 @@ def shortest_path(obstacles, start, goal, max_nodes: int = MAX_NODES, deadline=N
         obstacles = shapely.MultiPolygon(polys) if polys else shapely.Polygon()
         if obstacles.is_empty:
             return float(np.hypot(*(g - s))), np.array([s, g])
-    nodes = [s, g]
-    for p in polys:
-        for ring in (p.exterior, *p.interiors):
-            nodes.extend(np.asarray(ring.coords)[:-1])
-    nodes = np.array(nodes)
+    nodes, prev, succ, corner = _ring_nodes(polys, s, g)
     scale = float(np.max(np.abs(nodes))) + 1.0
     blocker = obstacles.buffer(-1e-9 * scale)
     shapely.prepare(blocker)
     n = len(nodes)
-    i, j = np.triu_indices(n, 1)
+    # the reduced visibility graph: a shortest path bends only at convex obstacle corners,
+    # and leaves and enters each along a line that supports the obstacle there
+    tangent = _supporting(nodes, prev, succ)
+    tangent &= tangent.T
+    tangent &= corner[:, None] & corner[None, :]
+    i, j = np.nonzero(np.triu(tangent, 1))
     free = np.ones(len(i), bool)
     if not blocker.is_empty:
         for a in range(0, len(i), CHUNK):
@@ -179,6 +185,56 @@ def shortest_path(obstacles, start, goal, max_nodes: int = MAX_NODES, deadline=N
         k = int(pred[k])
         path.append(k)
     return float(dist[1]), nodes[path[::-1]]
+
+
+def _ring_nodes(polys, start, goal):
+    """The visibility graph's nodes: ``start``, ``goal``, then every ring vertex of ``polys``;
+    each vertex's neighbours on its ring (oriented with the obstacle on the left; the ends are
+    their own), and whether it can be a bend of a shortest path: the ends, and the vertices
+    where the ring turns left or goes straight on (a convex corner of the obstacle; at a
+    concave one, or a corner of the free space's own convex boundary, no shortest path
+    bends)."""
+    pts, prev, succ = [start[None], goal[None]], [start[None], goal[None]], \
+        [start[None], goal[None]]
+    for p in polys:
+        p = shapely.geometry.polygon.orient(p, 1.0)
+        for ring in (p.exterior, *p.interiors):
+            c = np.asarray(ring.coords, float)[:-1]
+            pts.append(c)
+            prev.append(np.roll(c, 1, axis=0))
+            succ.append(np.roll(c, -1, axis=0))
+    pts, prev, succ = np.vstack(pts), np.vstack(prev), np.vstack(succ)
+    a, b = pts - prev, succ - pts
+    turn = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    corner = turn >= -1e-9 * np.hypot(*a.T) * np.hypot(*b.T)
+    corner[:2] = True
+    return pts, prev, succ, corner
+
+
+def _supporting(nodes, prev, succ) -> np.ndarray:
+    """``(n, n)`` booleans: whether the line from node ``i`` to node ``j`` supports the
+    obstacle at ``i``, both ring neighbours of ``i`` on one side of it (or on it, within a
+    rounding margin: when in doubt, kept); the path's ends (rows 0 and 1) always pass. Only
+    such lines leave or enter a bend of a shortest path (it wraps round the corner; a line with
+    the neighbours on both sides enters the obstacle or could be shortened there). Computed in
+    row blocks, with ``cross(p_j - p_i, e) = cross(p_j, e) - cross(p_i, e)`` about the nodes'
+    centre."""
+    c = nodes.mean(axis=0)
+    p, e1, e2 = nodes - c, prev - nodes, succ - nodes
+    scale = float(np.max(np.abs(p))) + 1.0
+    out = np.empty((len(p), len(p)), bool)
+    for a in range(0, len(p), ROW_BLOCK):
+        rows = slice(a, a + ROW_BLOCK)
+        sides = []
+        for e in (e1[rows], e2[rows]):
+            own = p[rows, 0] * e[:, 1] - p[rows, 1] * e[:, 0]
+            cross = e[:, 1:2] * p[None, :, 0] - e[:, 0:1] * p[None, :, 1] - own[:, None]
+            zero = 1e-9 * scale * np.hypot(*e.T)[:, None]
+            sides.append((cross >= -zero, cross <= zero))
+        (up1, down1), (up2, down2) = sides
+        out[rows] = (up1 & up2) | (down1 & down2)
+    out[:2] = True
+    return out
 
 
 def bound_geometry(bodies, obstacles, workspace=None, start=None, goal=None):

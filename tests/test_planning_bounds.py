@@ -149,3 +149,94 @@ def test_lower_bound_never_exceeds_a_found_duration(corridor, boxes, goal_headin
         return
     assert res.lower_bound.duration <= res.duration + 1e-9
     assert res.ratio >= 1.0 - 1e-12
+
+
+def _every_pair_path(obstacles, start, goal) -> float:
+    """The origin's shortest path on the full visibility graph: every pair of vertices whose
+    segment misses the obstacles' interiors (the construction before the reduced graph, kept
+    here as the reference)."""
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import dijkstra
+
+    if np.all(np.asarray(start, float)[:2] == np.asarray(goal, float)[:2]):
+        return 0.0
+    polys = list(getattr(obstacles, "geoms", [obstacles]))
+    nodes = [np.asarray(start, float)[:2], np.asarray(goal, float)[:2]]
+    for p in polys:
+        for ring in (p.exterior, *p.interiors):
+            nodes.extend(np.asarray(ring.coords)[:-1])
+    nodes = np.array(nodes)
+    blocker = obstacles.buffer(-1e-9 * (float(np.max(np.abs(nodes))) + 1.0))
+    i, j = np.triu_indices(len(nodes), 1)
+    segs = shapely.linestrings(np.stack([nodes[i], nodes[j]], axis=1))
+    free = ~shapely.intersects(blocker, segs)
+    w = np.hypot(*(nodes[i] - nodes[j]).T)
+    k = free & (w > 0)
+    n = len(nodes)
+    graph = csr_matrix((np.concatenate([w[k], w[k]]),
+                        (np.concatenate([i[k], j[k]]), np.concatenate([j[k], i[k]]))),
+                       shape=(n, n))
+    return float(dijkstra(graph, indices=0)[1])
+
+
+_PIECE = st.tuples(st.sampled_from(["box", "ell", "tri", "ring"]), st.floats(5, 85),
+                   st.floats(5, 85), st.floats(2, 14), st.floats(2, 14), st.floats(0, 6.3))
+
+
+def _piece(kind, x, y, w, h, turn):
+    if kind == "box":
+        g = shapely.box(x, y, x + w, y + h)
+    elif kind == "ell":  # non-convex: concave corners no shortest path bends at
+        g = shapely.Polygon([(x, y), (x + w, y), (x + w, y + 2), (x + 2, y + 2), (x + 2, y + h),
+                             (x, y + h)])
+    elif kind == "tri":
+        g = shapely.Polygon([(x, y), (x + w, y + 0.3 * h), (x + 0.2 * w, y + h)])
+    else:  # a ring round a pocket: a hole in the union
+        g = shapely.box(x, y, x + w + 4, y + h + 4).difference(
+            shapely.box(x + 1, y + 1, x + w + 3, y + h + 3))
+    return shapely.affinity.rotate(g, turn, origin=(x, y), use_radians=True)
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(_PIECE, min_size=1, max_size=14), st.floats(0, 100), st.floats(0, 100),
+       st.floats(0, 100), st.floats(0, 100), st.sampled_from([0.0, 2.5e6]),
+       st.booleans())
+def test_the_reduced_visibility_graph_finds_the_full_graphs_shortest_path(
+        pieces, sx, sy, gx, gy, far, grown):
+    """Convex corners and supporting lines only (``bounds.shortest_path``) against every pair
+    of vertices (the reference above): the same length, on random fields of boxes, L-shapes,
+    triangles and rings (holes, touching and overlapping pieces, merged by the union; grown as
+    the bound grows them, or not), near the origin and 2.5e6 away; the path's own segments
+    miss the obstacles and add up to the length."""
+    import shapely.affinity  # noqa: F401
+
+    union = shapely.union_all([_piece(*p) for p in pieces])
+    if grown:
+        union = union.buffer(1.0, quad_segs=bounds.PATH_QUAD_SEGS)
+    union = shapely.affinity.translate(union, far, -far)
+    s, g = np.array([sx + far, sy - far]), np.array([gx + far, gy - far])
+    assume(not any(union.buffer(1e-6).covers(shapely.Point(p)) for p in (s, g)))
+    length, pts = bounds.shortest_path(union, s, g, max_nodes=10_000)
+    ref = _every_pair_path(union, s, g)
+    if math.isinf(ref):
+        assert math.isinf(length)
+        return
+    assert length == pytest.approx(ref, rel=1e-9, abs=1e-9 * (1 + far))
+    assert np.allclose(pts[0], s) and np.allclose(pts[-1], g)
+    assert float(np.sum(np.hypot(*np.diff(pts, axis=0).T))) == pytest.approx(length, rel=1e-9)
+    blocker = union.buffer(-1e-9 * (float(np.max(np.abs(pts))) + 1.0))
+    assert not shapely.intersects(blocker, shapely.linestrings(
+        np.stack([pts[:-1], pts[1:]], axis=1))).any()
+
+
+@pytest.mark.parametrize("name", ["bugtrap", "maze", "passage", "random_polygons",
+                                  "unique_maze", "warehouse_uturn", "parking"])
+def test_the_reduced_graph_gives_each_maps_bound_path_of_the_full_graph(name):
+    """On the public maps' own queries the reduced visibility graph's path is the full
+    graph's (the maps as the bound grows them, walls included)."""
+    sc = load_scenario(ROOT / "benchmarks" / "maps" / f"{name}.yaml")
+    spec = sc.planning
+    _, _, union = bounds.bound_geometry(assembly_bodies(sc.assembly), spec.obstacles,
+                                        spec.workspace, spec.start, spec.goal)
+    length, _ = bounds.shortest_path(union, spec.start, spec.goal, max_nodes=10_000)
+    assert length == pytest.approx(_every_pair_path(union, spec.start, spec.goal), rel=1e-12)
