@@ -61,7 +61,7 @@ from .collision import World, assembly_bodies
 from .free_bound import free_bound, origin_box
 from .kinematics import se2_exp, wrap_angle
 from .optimize import FULL_TURN, heading_range
-from .reachability import no_plan
+from .reachability import FIRST_RUNGS, LADDER, no_plan
 from .reserve import RECALIBRATE, Reserve, clock_stop
 from .strategies import STRATEGIES, Context, Strategy, planner_of
 from .strategies import make as make_strategy
@@ -517,7 +517,7 @@ class _Run:
                            startup_time=stage.startup_time, notes=tuple(stage.notes))
 
     STAGE_WORDS = {"early": "first look", "bound": "bound", "no_plan": "free-space search",
-                   "prepare": "preparation"}
+                   "prepare": "preparation", "no_plan_fine": "fine free-space search"}
 
     def _spent(self, search_time: float) -> str:
         """Where a failed run's time went: the stages before the rounds (:meth:`mark`), then
@@ -593,23 +593,43 @@ class _Run:
 
     def no_plan(self, skip: bool = False) -> None:
         """Refuse a walled-in goal, and a goal the free-space search proves unreachable
-        (:mod:`.reachability`); a resolution-limited no becomes a note. ``skip``: a path is
+        (:mod:`.reachability`): the ladder's first rungs (``FIRST_RUNGS``: the whole floor
+        coarse, the goal's windows), the rest in :meth:`no_plan_fine`. ``skip``: a path is
         already known (the strategy's first look), so neither can happen."""
-        self.reach = None
+        self.reach, self._noplan_left = None, 0.0
         if skip:
             return
         if walled_in(self.stage.geometry, self.start, self.goal):
             self._walled_in()
         budget = min(min(NOPLAN_MAX, NOPLAN_SHARE * self.limit) * self.reserve_of.slowdown(),
                      NOPLAN_WALL * self.limit)
+        t0 = time.perf_counter()
+        self._free_space(LADDER[:FIRST_RUNGS], budget, sampled=False)
+        self._noplan_left = budget - (time.perf_counter() - t0)
+        self.mark("no_plan")
+
+    def no_plan_fine(self, strategy) -> None:
+        """The rest of the ladder (the whole floor in fine cells, then the sampled search: a
+        resolution-limited no becomes a note), in what the first rungs left of the no-plan
+        budget, only when the strategy's preparation has found no path: on a query its first
+        lattice solves (a random intel-lab query: 0.64 s of 1.28 s quiet) it costs nothing."""
+        if self.reach is None or self.reach.reachable is False or strategy.has_path():
+            return
+        self._free_space(LADDER[FIRST_RUNGS:], self._noplan_left, sampled=True,
+                         last=self.reach if self.reach.reachable else None)
+        self.mark("no_plan_fine")
+
+    def _free_space(self, ladder, budget: float, *, sampled: bool, last=None) -> None:
+        """Rungs ``ladder`` of the free-space search for ``budget`` s (never past the work
+        before the rounds' end); a proof ends the run."""
         self.reach = no_plan(self.stage.bodies, self.world.grown, self.world.inner,
                              self.start, self.goal, self.tol_p, self.tol_a,
-                             deadline=self.until(budget))
+                             deadline=self.until(max(0.0, budget)), ladder=ladder,
+                             sampled=sampled, last=last)
         if self.reach.reachable is False and self.reach.proof:
             raise PlanningFailed(f"no plan exists: {self.reach.describe(self.unit)}; answered "
                                  f"after {time.perf_counter() - self.t_begin:.2f} s",
                                  status="unreachable")
-        self.mark("no_plan")
         if self.reach.reachable is False:
             self.common["notes"] += (self.reach.describe(self.unit),)
 
@@ -687,8 +707,9 @@ class _Run:
                 f" of the {self.limit:g} s limit: the run may end late (give a longer "
                 "--time-limit)",)
         self.common["notes"] += strategy.prepare(self.ctx)
-        self.exhausted(strategy)
         self.mark("prepare")
+        self.no_plan_fine(strategy)
+        self.exhausted(strategy)
         best_path, stats = self._rounds(strategy, self._guess(), shortening)
         self.mark("rounds")
         stopped = stats["stopped"]

@@ -359,28 +359,39 @@ LADDER = ((8, 36, None), (24, 72, 4.0), (24, 72, 8.0), (16, 72, None), (24, 72, 
 """Searches tried in turn while the proof does not close: floor squares per assembly size,
 heading bins, and the window about the goal in assembly sizes (None: the whole floor). Fine
 cells in a small window first: a goal in a pocket is proven enclosed cheaply."""
+FIRST_RUNGS = 3
+"""The rungs the planner runs before its search (the whole floor coarse, the goal's windows);
+the rest, the whole floor fine, only when its first lattice has found no path (``plan``:
+every proof of the suite and of 69 random queries, seeds 2 and 31, came from these three)."""
 
 
 def no_plan(bodies, obstacles, workspace, start, goal, tol_position, tol_angle, *,
-            deadline: float | None = None) -> Reach:
-    """The proof search along ``LADDER`` until it closes (a proof), the ladder ends or the
+            deadline: float | None = None, ladder=LADDER, sampled: bool = True,
+            last: Reach | None = None) -> Reach:
+    """The proof search along ``ladder`` until it closes (a proof), the ladder ends or the
     clock passes ``deadline`` (a search the clock stops answers nothing; a rung the floor's
-    cell cap makes equal to an earlier one is skipped); then the sampled search at the finest
-    resolution reached says whether the goal is reachable there (a resolution-limited no) when
-    time remains."""
+    cell cap makes equal to an earlier one is skipped); then, ``sampled``, the sampled search
+    at the finest resolution reached says whether the goal is reachable there (a
+    resolution-limited no) when time remains. ``last``: the whole-floor answer of an earlier
+    part of the ladder (``ladder=LADDER[FIRST_RUNGS:]`` goes on from
+    ``LADDER[:FIRST_RUNGS]``): its resolution stands when no finer rung ends, and its rate
+    of work tells whether a rung can end in time."""
     pts = np.vstack([np.asarray(b, float) for b in bodies])
     size = float(max(pts.max(axis=0) - pts.min(axis=0)))
     ws = np.asarray(workspace, float)
     span = ws[1] - ws[0] + 2 * float(np.max(np.hypot(pts[:, 0], pts[:, 1])))
     floor = math.sqrt(span[0] * span[1] / MAX_CELLS)
-    last, tried = None, set()
-    rate = 0.0  # seconds per cell and heading bin, the slowest rung so far
 
     def work(h, headings, win):  # cells x heading bins of a rung
         side = span if win is None else np.minimum(span, 2 * win * size)
         return float(side[0] * side[1]) / (h * h) * headings
 
-    for per_size, headings, win in LADDER:
+    tried = set()
+    rate = 0.0  # seconds per cell and heading bin, the slowest rung so far
+    if last is not None:
+        tried.add((last.cell, last.headings, None))
+        rate = last.seconds / work(last.cell, last.headings, None)
+    for per_size, headings, win in ladder:
         h = size / per_size if win is not None else max(size / per_size, floor)
         if (h, headings, win) in tried:
             continue  # the floor's cap made this rung the same as one before
@@ -402,12 +413,12 @@ def no_plan(bodies, obstacles, workspace, start, goal, tol_position, tol_angle, 
             last = got
     if last is None:
         return Reach(None, True, size / LADDER[0][0], LADDER[0][1], 0.0)
-    if deadline is None or time.perf_counter() + last.seconds < deadline:
-        sampled = search(bodies, obstacles, workspace, start, goal, tol_position, tol_angle,
-                         proof=False, headings=last.headings, cell=last.cell,
-                         deadline=deadline)
-        if sampled.reachable is False:
-            return sampled
+    if sampled and (deadline is None or time.perf_counter() + last.seconds < deadline):
+        got = search(bodies, obstacles, workspace, start, goal, tol_position, tol_angle,
+                     proof=False, headings=last.headings, cell=last.cell,
+                     deadline=deadline)
+        if got.reachable is False:
+            return got
     return last
 
 

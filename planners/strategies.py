@@ -143,6 +143,10 @@ class Strategy:
         answers at once instead of searching the rest of the limit."""
         return None
 
+    def has_path(self) -> bool:
+        """A path is known before the rounds (the first look or the preparation found one)."""
+        return False
+
     def solve(self, problem: oa.Problem, rnd: int, last_states) -> oa.Solution:
         """Round ``rnd``'s search; ``last_states``: the poses of the last path found (or
         None). The answer is an OMPL solution (states and controls), or any object with its
@@ -364,6 +368,9 @@ class Lattice(Strategy):
             first_solution_time=time.perf_counter() - t0, graph_states=path.nodes,
             graph_motions=max(0, path.nodes - 1), wps=wps, links=links, result=path,
             t_start=t0, binding="lattice (hybrid A*, numba; backwards from the goal region)")
+
+    def has_path(self) -> bool:
+        return self.found is not None
 
     def prepare(self, ctx: Context) -> tuple[str, ...]:
         """The first look's search again, longer (it is deterministic), when it found

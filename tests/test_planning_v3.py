@@ -258,7 +258,7 @@ def test_the_no_plan_proof_gets_its_share_in_cpu_time(room, monkeypatch, pace, s
     most 40 % of the limit in wall time (a recording stand-in for the proof answers no)."""
     asked = []
 
-    def fake(*args, deadline=None):
+    def fake(*args, deadline=None, **kw):
         asked.append(deadline - time.perf_counter())
         return reachability.Reach(False, True, 1.0, 36, 0.0)
 
@@ -268,6 +268,34 @@ def test_the_no_plan_proof_gets_its_share_in_cpu_time(room, monkeypatch, pace, s
     with pytest.raises(PlanningFailed, match="no plan exists"):
         plan_mod.plan(room, seed=1, time_limit=10)
     assert len(asked) == 1 and asked[0] == pytest.approx(seconds, abs=0.05)
+
+
+def test_the_fine_rungs_run_only_when_the_preparation_found_no_path(monkeypatch):
+    """The free-space search's first rungs run before the search; the whole floor in fine
+    cells only after the strategy's preparation, and only when it found no path (a recording
+    stand-in for the ladder answers "reachable"): the corridor's lattice finds its path in the
+    preparation (its first look made to find none), so the fine rungs never run; with the
+    lattice made to find none there, they run once, in what the first rungs left of the
+    proof's share, going on from the first rungs' answer."""
+    sc = load_scenario(ROOT / "scenarios" / "corridor.yaml")
+    calls = []
+
+    def fake(*args, deadline=None, ladder=None, sampled=True, last=None):
+        calls.append((ladder, sampled, last, deadline - time.perf_counter()))
+        return reachability.Reach(True, True, 1.0, 36, 0.01)
+
+    monkeypatch.setattr(plan_mod, "no_plan", fake)
+    monkeypatch.setattr(strategies.Lattice, "early", lambda self, ctx: False)
+    r = plan_mod.plan(sc, seed=1, time_limit=20)
+    assert [c[0] for c in calls] == [reachability.LADDER[:reachability.FIRST_RUNGS]]
+    assert calls[0][1] is False and "no_plan_fine" not in dict(r.stage_times)
+    calls.clear()
+    monkeypatch.setattr(strategies.Lattice, "has_path", lambda self: False)
+    plan_mod.plan(sc, seed=1, steps=3000, time_limit=20)
+    assert [c[0] for c in calls] == [reachability.LADDER[:reachability.FIRST_RUNGS],
+                                     reachability.LADDER[reachability.FIRST_RUNGS:]]
+    assert calls[1][1] is True and calls[1][2] is not None and calls[1][2].reachable
+    assert calls[1][3] < calls[0][3]  # the rest of the same share
 
 
 def test_animate_does_not_change_the_plan(tmp_path):
@@ -343,8 +371,9 @@ def test_graph_size_progress_samples_and_units(tmp_path):
     assert list(j["stage_times"]) == ["early", "bound", "prepare", "rounds", "polish",
                                       "certificate", "check"]
     sst = plan_mod.plan(sc, planner="sst", seed=3, steps=3000, time_limit=60)
-    assert [k for k, _ in sst.stage_times] == ["no_plan", "bound", "prepare", "rounds",
-                                               "polish", "certificate", "check"]
+    # (SST's preparation finds no path: the fine rungs of the free-space search follow it)
+    assert [k for k, _ in sst.stage_times] == ["no_plan", "bound", "prepare", "no_plan_fine",
+                                               "rounds", "polish", "certificate", "check"]
     assert j["units"]["stage_times"] == "s"
     assert all(v >= 0 for v in j["stage_times"].values())
     assert sum(j["stage_times"].values()) <= r.total_time + 1e-9

@@ -78,6 +78,28 @@ def _no_plan(path) -> rc.Reach:
                       spec.goal_tolerance_position, spec.goal_tolerance_angle)
 
 
+@pytest.mark.parametrize("path", [ROOT / "benchmarks" / "maps" / "bugtrap_no_plan.yaml",
+                                  ROOT / "scenarios" / "corridor.yaml",
+                                  ROOT / "benchmarks" / "maps" / "passage.yaml"])
+def test_the_ladder_in_two_parts_answers_as_the_whole(path):
+    """``plan`` runs the ladder's first rungs before its search and the rest after its
+    preparation (``FIRST_RUNGS``, ``last``): without a clock the two parts give the answer,
+    resolution and proof of the whole ladder."""
+    sc = load_scenario(path)
+    spec = sc.planning
+    bodies = assembly_bodies(sc.assembly)
+    world = World(spec.workspace, tuple(spec.obstacles), bodies,
+                  plan_mod.CLEARANCE_FRACTION * plan_mod._size(bodies))
+    args = (bodies, world.grown, world.inner, spec.start, spec.goal,
+            spec.goal_tolerance_position, spec.goal_tolerance_angle)
+    whole = rc.no_plan(*args)
+    first = rc.no_plan(*args, ladder=rc.LADDER[:rc.FIRST_RUNGS], sampled=False)
+    both = first if first.reachable is False else rc.no_plan(
+        *args, ladder=rc.LADDER[rc.FIRST_RUNGS:], last=first)
+    assert (both.reachable, both.proof, both.cell, both.headings) == \
+        (whole.reachable, whole.proof, whole.cell, whole.headings)
+
+
 def test_the_public_no_plan_query_is_proven_unreachable():
     """benchmarks/maps/bugtrap_no_plan.yaml: the trap's 13.2 cm channel, the fixture at least
     15.33 cm wide. Its walls are 1 cm thin, so only the obstacle-side test closes the proof."""
