@@ -565,9 +565,11 @@ class _Run:
                              "no plan exists", status="unreachable")
 
     def with_gates(self) -> None:
-        """The bound's gate part and its free-space certificate (:mod:`.free_bound`), once a
-        first path exists, each under its share of the limit and never past the time the end
-        of the run needs (none then: the bound stays one)."""
+        """The bound's gate part and its free-space certificate (:mod:`.free_bound`), once the
+        first path is shortened (they sharpen the ratio, not the plan: at load 4 a random
+        intel-lab query's path, found at 5.5 s of 10, kept 3.34 times its bound when they ran
+        first and its shortening got nothing), each under its share of the limit and never
+        past the time the end of the run needs (none then: the bound stays one)."""
         lb, spec = self.common["lower_bound"], self.spec
 
         def share_end() -> float:
@@ -839,6 +841,7 @@ class _Run:
         late, too_late = False, None  # past the guess's deadline with no path (LATE_MIN)
         graph = [None, None]
         sol = None
+        gated = False  # the bound's gates and free-space certificate (:meth:`with_gates`)
         for rnd in range(MAX_ROUNDS):
             if best_path is not None:  # later rounds only within the rounds' share
                 if steps is not None and work[0] >= search_budget:
@@ -883,8 +886,6 @@ class _Run:
                 first = (getattr(sol, "t_start", t_round) - self.t_begin) + \
                     sol.first_solution_time
             rounds += 1
-            if rounds == 1:
-                self.with_gates()
             if not sol.found:
                 if sol.stopped_by in ("time", "budget"):
                     if best_path is None and steps is None and not late and \
@@ -921,6 +922,9 @@ class _Run:
             path, moves, stop = self._shorten(path, ROUND_STALL, rnd)
             if self._cut_loops(path) and stop.why == "converged":
                 stop.why = "time"  # the clock shaped this path: it may differ elsewhere
+            if not gated:  # the bound's gates after the first path's shortening, not before
+                self.with_gates()
+                gated = True
             moves_total += moves
             if self.max_turn is not None and heading_range(path) >= self.max_turn:
                 looped = min(looped, path.duration)  # planning.loops: avoid: not a candidate
@@ -931,6 +935,8 @@ class _Run:
             if stop.why in ("time", "budget"):
                 stopped = stop.why
                 break
+        if best_path is not None and not gated:  # (a path kept unshortened)
+            self.with_gates()
         if best_path is None and too_late is not None:
             raise PlanningFailed(
                 f"no plan within the time limit ({limit:g} s): {self.cfg.name} found a path "
