@@ -120,6 +120,7 @@ def run_one(scenario, limit: float, planner: str | None = None) -> dict:
 def table(records: list[dict]) -> str:
     head = ("| map | queries | found | no plan, proof | no plan, resolution-limited | nothing "
             "found | median ratio | timed / limit, max (every answer) | no-plan answer, max s "
+            "(timed part / whole call, start-up included) "
             "| loops | checker failures | false no (SST found a path) |")
     lines = [head, "|" + "---|" * 12]
     for name in sorted({r["map"] for r in records}):
@@ -135,7 +136,8 @@ def table(records: list[dict]) -> str:
             f"{sum(r['answer'] == 'nothing found' for r in rs)} | "
             + (f"{statistics.median(ratios):.3f}" if ratios else "–") + " | "
             + (f"{max(timed):.2f}" if timed else "–") + " | "
-            + (f"{max(r['seconds'] for r in no):.2f}" if no else "–") + " | "
+            + (f"{max(r.get('timed') or math.nan for r in no):.2f} / "
+               f"{max(r['seconds'] for r in no):.2f}" if no else "–") + " | "
             f"{sum(r.get('loops', 0) for r in found)} | "
             f"{sum(not r.get('check_ok', True) for r in found)} | "
             f"{sum(r.get('recheck') == 'found' for r in no)} |")
