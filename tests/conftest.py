@@ -287,6 +287,7 @@ test_properties.py::test_rigid_change_of_assembly_frame
 test_properties.py::test_scaling_lengths_with_cors_changes_nothing
 test_properties.py::test_scaling_masses_changes_nothing
 test_properties.py::test_translations_u_only_in_the_band_and_match_translation_set
+test_reachability.py::test_the_ladder_in_two_parts_answers_as_the_whole
 test_support_conservative.py::test_true_support_wrenches_inside_corner_hull
 test_uniqueness.py::test_enumeration_agrees_with_brute_force
 """.split())

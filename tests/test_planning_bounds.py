@@ -167,6 +167,7 @@ def _every_pair_path(obstacles, start, goal) -> float:
             nodes.extend(np.asarray(ring.coords)[:-1])
     nodes = np.array(nodes)
     blocker = obstacles.buffer(-1e-9 * (float(np.max(np.abs(nodes))) + 1.0))
+    shapely.prepare(blocker)
     i, j = np.triu_indices(len(nodes), 1)
     segs = shapely.linestrings(np.stack([nodes[i], nodes[j]], axis=1))
     free = ~shapely.intersects(blocker, segs)
