@@ -566,10 +566,9 @@ class _Run:
 
     def with_gates(self) -> None:
         """The bound's gate part and its free-space certificate (:mod:`.free_bound`), once the
-        first path is shortened (they sharpen the ratio, not the plan: at load 4 a random
-        intel-lab query's path, found at 5.5 s of 10, kept 3.34 times its bound when they ran
-        first and its shortening got nothing), each under its share of the limit and never
-        past the time the end of the run needs (none then: the bound stays one)."""
+        first path is shortened (they sharpen the ratio, not the plan, so the plan's
+        shortening comes first), each under its share of the limit and never past the time
+        the end of the run needs (none then: the bound stays one)."""
         lb, spec = self.common["lower_bound"], self.spec
 
         def share_end() -> float:
