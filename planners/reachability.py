@@ -134,8 +134,11 @@ def _depth(obstacles, lo, hi, xs, ys) -> np.ndarray:
         ins = shapely.contains_xy(u, X, Y)
         if ins.any():
             d = np.zeros(X.shape)
-            d[ins] = shapely.distance(u.boundary, shapely.points(X[ins], Y[ins]))
-            out = np.maximum(out, d)
+            # GEOS projects onto edges whose squared length can underflow (slivers 1e-292
+            # thin): it flags a division by zero but still returns the exact distance
+            with np.errstate(divide="ignore"):
+                d[ins] = shapely.distance(u.boundary, shapely.points(X[ins], Y[ins]))
+            out = np.maximum(out, np.where(np.isfinite(d), d, 0.0))  # 0: a lower bound
     return out
 
 

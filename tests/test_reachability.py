@@ -5,6 +5,7 @@ cell), and the public no-plan query is proven unreachable."""
 from __future__ import annotations
 
 import math
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -114,6 +115,20 @@ def test_shipped_goals_are_reachable_in_free_space(name):
     assert got.reachable is True
 
 
+
+def test_a_sliver_thin_enough_to_underflow_gives_the_exact_depth_and_no_warning():
+    """Two unit squares 1.6e-292 apart (hypothesis's find): GEOS flags a division by zero on the
+    sliver's edges but its distance is exact; the depth is that distance, with no warning."""
+    e = 1.609104358596567e-292
+    obstacles = [np.array([[0, y], [1, y], [1, 1 + y], [0, 1 + y]]) for y in (0.0, e)]
+    xs = ys = np.arange(-9.55, 20, 0.9)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        depth = rc._depth(obstacles, np.zeros(2), np.array([10.0, 10.0]), xs, ys)
+    i = int(np.argmin(np.abs(xs - 0.35)))
+    assert xs[i] == pytest.approx(0.35)
+    assert depth[i, i] == pytest.approx(0.35, abs=1e-12)
+    assert np.isfinite(depth).all()
 
 def _shifted_or(occ, offset_sets) -> np.ndarray:
     """``blocked[c] = any(occ_l[c + o])`` by shifting arrays: the definition, with no FFT."""
