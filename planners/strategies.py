@@ -57,6 +57,12 @@ twice as fine in each as the first look's (48, 0.25, 2)."""
 LATTICE_SHARE = 0.3
 """The lattice search (when the first look found nothing) stops after this share of the
 limit; SST rounds follow. Each of the later lattice rounds stops after this share too."""
+LATTICE_WITH_BACK = 0.15
+"""The share instead of ``LATTICE_SHARE`` when the backward search already has a path: the
+forward lattice goes on only briefly, and the rounds get the rest. Of 63 random queries
+(``random_queries.py``, seeds 7, 8 held out, 44), 10 ran the backward search and 4 of those
+got its path; the forward search then found one within 0.95 s once, and none in its whole
+3 s three times (``--time-limit 10``)."""
 GO_ON = 0.5
 """When the first lattice found no path before the rounds, round 0 lets it go on
 (:class:`.lattice.Search`: none of its work is lost) for this share of the time the rounds
@@ -374,12 +380,14 @@ class Lattice(Strategy):
 
     def prepare(self, ctx: Context) -> tuple[str, ...]:
         """The first look's search again, longer (it is deterministic), when it found
-        nothing; then the first path is its path, else the backward search's (which is
+        nothing (``LATTICE_SHARE``; ``LATTICE_WITH_BACK`` when the backward search has a
+        path); then the first path is its path, else the backward search's (which is
         otherwise round 1: both are shortened and the faster is kept; on a random parking
         query the forward path ended 6 % faster)."""
         self.ctx = ctx
         if self.found is None:
-            self._search(ctx, LATTICE_SHARE * ctx.limit)
+            share = LATTICE_SHARE if self.back is None else LATTICE_WITH_BACK
+            self._search(ctx, share * ctx.limit)
         if self.found is None and self.back is not None:
             self.found, self.back = self.back, None
         if self.found is None:

@@ -593,6 +593,27 @@ def test_a_backward_path_beside_a_forward_one_is_round_one():
     assert alone.back is None
 
 
+def test_with_a_backward_path_the_forward_search_goes_on_only_briefly():
+    """:meth:`strategies.Lattice.prepare`: with no path yet, the forward lattice goes on to
+    ``LATTICE_SHARE`` of the limit; when the backward search already has one, only to
+    ``LATTICE_WITH_BACK`` (less), and the backward path is round 0 when the forward search
+    still has none."""
+    import types
+
+    from stable_transport.planners import strategies
+
+    assert strategies.LATTICE_WITH_BACK < strategies.LATTICE_SHARE
+    ctx = types.SimpleNamespace(limit=10.0, steps=None, avoid_loops=False)
+    for back, share in ((None, strategies.LATTICE_SHARE),
+                        (object(), strategies.LATTICE_WITH_BACK)):
+        s, asked = strategies.Lattice(), []
+        s._search = lambda ctx, seconds, asked=asked: asked.append(seconds)
+        s.last = types.SimpleNamespace(status="lattice time")
+        s.back = back
+        s.prepare(ctx)
+        assert asked == [pytest.approx(share * ctx.limit)]
+        assert s.found is back
+
 @pytest.mark.parametrize(("limit", "coarse", "again"), [
     (10.0, "exhausted", []),  # the finer lattice had its whole share already
     (30.0, "exhausted", ["fine 6 on"]),  # a longer share: the finer lattice only, going on
@@ -711,7 +732,7 @@ def test_the_work_before_the_rounds_ends_inside_the_limit(monkeypatch):
 
     endless = 1e6
     for name in ("LATTICE_EARLY", "LATTICE_EARLY_MAX", "LATTICE_CONFIRM", "LATTICE_CONFIRM_MAX",
-                 "BACKWARD", "BACKWARD_MAX", "LATTICE_SHARE"):
+                 "BACKWARD", "BACKWARD_MAX", "LATTICE_SHARE", "LATTICE_WITH_BACK"):
         monkeypatch.setattr(strategies, name, endless)
     for name in ("NOPLAN_SHARE", "NOPLAN_MAX", "NOPLAN_WALL", "BOUND_SHARE", "BOUND_WALL"):
         monkeypatch.setattr(plan_mod, name, endless)
