@@ -471,6 +471,8 @@ def _plan(scenario, *, planner, time_limit, seed, steps, out_dir, progress, anim
     run.no_plan(skip=found)
     if strategy is not None and not found:
         run.exhausted(strategy)
+        if type(strategy).no_path is not Strategy.no_path:  # its own search (the backward)
+            run.mark("no_path")
     run.bound()  # only for a run that will search: a "no" above does not wait for it
     if strategy is None:
         twists, durations, stats = run.straight_push()
@@ -517,7 +519,8 @@ class _Run:
                            startup_time=stage.startup_time, notes=tuple(stage.notes))
 
     STAGE_WORDS = {"early": "first look", "bound": "bound", "no_plan": "free-space search",
-                   "prepare": "preparation", "no_plan_fine": "fine free-space search"}
+                   "prepare": "preparation", "no_plan_fine": "fine free-space search",
+                   "no_path": "the strategy's no-path search"}
 
     def _spent(self, search_time: float) -> str:
         """Where a failed run's time went: the stages before the rounds (:meth:`mark`), then

@@ -276,7 +276,8 @@ def test_the_fine_rungs_run_only_when_the_preparation_found_no_path(monkeypatch)
     stand-in for the ladder answers "reachable"): the corridor's lattice finds its path in the
     preparation (its first look made to find none), so the fine rungs never run; with the
     lattice made to find none there, they run once, in what the first rungs left of the
-    proof's share, going on from the first rungs' answer."""
+    proof's share, going on from the first rungs' answer. The lattice's backward search
+    (its no-path check) is timed as a stage of its own."""
     sc = load_scenario(ROOT / "scenarios" / "corridor.yaml")
     calls = []
 
@@ -286,9 +287,21 @@ def test_the_fine_rungs_run_only_when_the_preparation_found_no_path(monkeypatch)
 
     monkeypatch.setattr(plan_mod, "no_plan", fake)
     monkeypatch.setattr(strategies.Lattice, "early", lambda self, ctx: False)
+    spent, real_back = [], strategies.Lattice._backward
+
+    def timed_back(self, ctx):
+        t = time.perf_counter()
+        real_back(self, ctx)
+        spent.append(time.perf_counter() - t)
+
+    monkeypatch.setattr(strategies.Lattice, "_backward", timed_back)
     r = plan_mod.plan(sc, seed=1, time_limit=20)
     assert [c[0] for c in calls] == [reachability.LADDER[:reachability.FIRST_RUNGS]]
     assert calls[0][1] is False and "no_plan_fine" not in dict(r.stage_times)
+    # the backward search is its own stage, not part of the bound's
+    assert [k for k, _ in r.stage_times][:5] == ["early", "no_plan", "no_path", "bound",
+                                                 "prepare"]
+    assert len(spent) == 1 and dict(r.stage_times)["no_path"] >= spent[0]
     calls.clear()
     monkeypatch.setattr(strategies.Lattice, "has_path", lambda self: False)
     plan_mod.plan(sc, seed=1, steps=3000, time_limit=20)
