@@ -60,9 +60,9 @@ limit; SST rounds follow. Each of the later lattice rounds stops after this shar
 LATTICE_WITH_BACK = 0.15
 """The share instead of ``LATTICE_SHARE`` when the backward search already has a path: the
 forward lattice goes on only briefly, and the rounds get the rest. Of 63 random queries
-(``random_queries.py``, seeds 7, 8 held out, 44), 10 ran the backward search and 4 of those
-got its path; the forward search then found one within 0.95 s once, and none in its whole
-3 s three times (``--time-limit 10``)."""
+(``random_queries.py``, seeds 7, 8 held out, 44), 9 ran the backward search and 4 of those
+got its path; the forward search then found one within 0.95 s once, and none within its 3 s
+three times (``--time-limit 10``)."""
 GO_ON = 0.5
 """When the first lattice found no path before the rounds, round 0 lets it go on
 (:class:`.lattice.Search`: none of its work is lost) for this share of the time the rounds
