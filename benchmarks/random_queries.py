@@ -117,6 +117,12 @@ def run_one(scenario, limit: float, planner: str | None = None) -> dict:
     return rec
 
 
+def _most(values) -> str:
+    """The largest of the known values (a run file of older code has no timed part), or –."""
+    known = [v for v in values if v is not None]
+    return f"{max(known):.2f}" if known else "–"
+
+
 def table(records: list[dict]) -> str:
     head = ("| map | queries | found | no plan, proof | no plan, resolution-limited | nothing "
             "found | median ratio | timed / limit, max (every answer) | no-plan answer, max s "
@@ -136,7 +142,7 @@ def table(records: list[dict]) -> str:
             f"{sum(r['answer'] == 'nothing found' for r in rs)} | "
             + (f"{statistics.median(ratios):.3f}" if ratios else "–") + " | "
             + (f"{max(timed):.2f}" if timed else "–") + " | "
-            + (f"{max(r.get('timed') or math.nan for r in no):.2f} / "
+            + (f"{_most(r.get('timed') for r in no)} / "
                f"{max(r['seconds'] for r in no):.2f}" if no else "–") + " | "
             f"{sum(r.get('loops', 0) for r in found)} | "
             f"{sum(not r.get('check_ok', True) for r in found)} | "
