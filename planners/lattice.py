@@ -596,17 +596,76 @@ class Backward:
     """What :func:`backward` found: ``status`` ('exhausted', 'found', 'time', 'budget',
     'memory', 'no free seed'), the lattice ``poses`` its searches reached, and with 'found' the
     search (``path``) whose moves, run backwards from a goal seed, reached the start's
-    tolerance region (:func:`forward_of`)."""
+    tolerance region (:func:`forward_of`). ``search``: the search to go on with
+    (``backward(..., resume=search)``) when the clock or the budget stopped it, else None."""
 
     status: str
     poses: int
     path: LatticeResult | None = None
+    search: BackwardSearch | None = None
+
+
+class BackwardSearch:
+    """The searches of :func:`backward`, one per free goal seed in turn, that can be
+    continued: each :meth:`run` goes on where the last one stopped (the seed's open
+    :class:`Search` and the seeds still to search are kept), so the backward search can take
+    turns with the forward one (:meth:`.strategies.Lattice.no_path`) and lose none of its
+    work. Under a step budget it ends as one run would (each seed's search does)."""
+
+    def __init__(self, cs, world, turns, pushes, *, step: float, dt: float, start, goal,
+                 tol_position: float, tol_angle: float, size: float, cell: float = CELL,
+                 headings: int = HEADINGS, steps: int = STEPS):
+        self.seeds = [p for p in goal_seeds(goal, tol_position, tol_angle)
+                      if world.pose_free(*p)]
+        self.done: Backward | None = None if self.seeds else Backward("no free seed", 0)
+        self.steps = int(steps)
+        if self.done is not None:
+            return
+        world_, fam, *rest = _search_args(cs, world, turns, pushes)
+        self._make = lambda p, field: Search(
+            world_, -fam, *rest, step=step, dt=dt, start=p, goal=start,
+            tol_position=tol_position, tol_angle=tol_angle, size=size, cell=cell,
+            headings=headings, steps=steps, field=field, connect=False)
+        self.field = None  # towards the start, made at the first run (it is the costly part)
+        self.world = world, start, size
+        self.k, self.current, self.total, self.spent = 0, None, 0, 0
+
+    @property
+    def open(self) -> bool:
+        """True while a later :meth:`run` can still end otherwise."""
+        return self.done is None
+
+    def run(self, deadline: float | None = None, max_steps: int | None = None) -> Backward:
+        """Go on until a seed's search reaches the start's region ('found'), every seed's
+        search is exhausted ('exhausted'), one runs out of nodes ('memory'), ``deadline``
+        passes ('time') or ``max_steps`` propagation steps are made in all ('budget')."""
+        if self.done is not None:
+            return self.done
+        if self.field is None:
+            world, start, size = self.world
+            self.field = disc_field(world.bodies, world.grown, world.inner, start, size)
+        while self.k < len(self.seeds):
+            if self.current is None:
+                self.current = self._make(self.seeds[self.k], self.field)
+            left = None if max_steps is None else max_steps - self.spent
+            r = self.current.run(deadline, None if left is None else max(0, left))
+            if r.status in ("time", "budget"):
+                return Backward(r.status, self.total + r.nodes, None, self)
+            self.total += r.nodes
+            self.spent += r.checks * self.steps
+            self.current = None
+            self.k += 1
+            if r.status != "exhausted":
+                self.done = Backward(r.status, self.total, r if r.found else None)
+                return self.done
+        self.done = Backward("exhausted", self.total)
+        return self.done
 
 
 def backward(cs, world, turns, pushes, *, step: float, dt: float, start, goal,
              tol_position: float, tol_angle: float, size: float, deadline: float | None = None,
              max_steps: int | None = None, cell: float = CELL, headings: int = HEADINGS,
-             steps: int = STEPS) -> Backward:
+             steps: int = STEPS, resume: BackwardSearch | None = None) -> Backward:
     """Which lattice poses can reach the goal region? The search of :func:`search` on the
     moves of :func:`solve_round`, run backwards in time: from each free pose of
     :func:`goal_seeds`, with the moves reversed (a move and its reverse sweep the same region,
@@ -615,24 +674,14 @@ def backward(cs, world, turns, pushes, *, step: float, dt: float, start, goal,
     lattice poses from which the goal region can be entered number ``poses``, the start not
     among them: a resolution-limited no); 'found' when a seed's search reached the start's
     region (its path, turned forwards by :func:`forward_of`, is a plan once a steering word
-    joins the exact start to it); else no claim."""
-    seeds = [p for p in goal_seeds(goal, tol_position, tol_angle) if world.pose_free(*p)]
-    if not seeds:
-        return Backward("no free seed", 0)
-    world_, fam, *rest = _search_args(cs, world, turns, pushes)
-    total, budget = 0, max_steps
-    field = disc_field(world.bodies, world.grown, world.inner, start, size)  # towards the start
-    for p in seeds:
-        r = search(world_, -fam, *rest, step=step, dt=dt, start=p, goal=start,
-                   tol_position=tol_position, tol_angle=tol_angle, size=size,
-                   deadline=deadline, max_steps=budget, cell=cell, headings=headings,
-                   steps=steps, field=field, connect=False)
-        total += r.nodes
-        if r.status != "exhausted":
-            return Backward(r.status, total, r if r.found else None)
-        if budget is not None:
-            budget -= r.checks * steps
-    return Backward("exhausted", total)
+    joins the exact start to it); else no claim, and :attr:`Backward.search` goes on with
+    ``resume`` (made with the same arguments; ``max_steps`` then counts its earlier steps
+    too)."""
+    if resume is None:
+        resume = BackwardSearch(cs, world, turns, pushes, step=step, dt=dt, start=start,
+                                goal=goal, tol_position=tol_position, tol_angle=tol_angle,
+                                size=size, cell=cell, headings=headings, steps=steps)
+    return resume.run(deadline, max_steps)
 
 
 def forward_of(path: LatticeResult, start, steer, size: float) -> tuple[list, list] | None:

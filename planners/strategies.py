@@ -51,6 +51,11 @@ the goal region (:func:`.lattice.backward`) stops after this share of the limit,
 many seconds: a goal that can be entered from a handful of poses only is found out at once,
 and a goal pose that is easier to leave than to enter gets its first path (stop 28: 0.08-0.30
 s on three random queries that nothing else solved in 60 s; 4 % and 0.4 s before)."""
+BACKWARD_TURN = 0.1
+"""Seconds of each turn the backward search and the forward lattice take in
+:meth:`Lattice.no_path` (backward first): whichever of them finds a path first ends both, at
+most twice as late as alone (a random intel-lab query's backward search had used its whole
+0.81 s without a path before the forward lattice went on and found one in 0.33-0.74 s)."""
 CONFIRM_LATTICE = (96, 0.125, 1)
 """The confirming lattice: heading bins, cell (assembly sizes), propagation steps per move:
 twice as fine in each as the first look's (48, 0.25, 2)."""
@@ -277,7 +282,7 @@ class Lattice(Strategy):
             self.open_searches[key] = sol.search
         return sol
 
-    def _search(self, ctx: Context, seconds: float) -> None:
+    def _search(self, ctx: Context, seconds: float, confirm: bool = True) -> None:
         """The first lattice; when it is exhausted (every cell the certified moves reach from
         the start expanded, none in the goal region: a boxed-in start, as random queries on
         the public maps give), a lattice twice as fine in cell, heading and move length
@@ -285,7 +290,8 @@ class Lattice(Strategy):
         longer): a path it finds is kept, and its exhaustion too is the resolution-limited no
         of :meth:`no_path`. ``seconds`` is the first lattice's time in all, the first look's
         included. Called again (:meth:`prepare`), a search the clock stopped goes on
-        (:meth:`_go_on`) to its longer share; an exhausted one is not run again."""
+        (:meth:`_go_on`) to its longer share; an exhausted one is not run again. Without
+        ``confirm`` only the first lattice searches (a turn of :meth:`_backward`)."""
         if self.coarse is None:
             t0 = time.perf_counter()
             sol = self._go_on(ctx, "coarse", max(0.0, seconds - self.spent), ctx.steps)
@@ -295,6 +301,8 @@ class Lattice(Strategy):
             if sol.found or sol.result.status != "exhausted":
                 return
             self.coarse = sol
+        if not confirm:
+            return
         headings, cell, steps = CONFIRM_LATTICE
         share = max(self._confirm_seconds(ctx), seconds)
         if share <= self.fine_share:
@@ -340,9 +348,9 @@ class Lattice(Strategy):
         from . import lattice  # noqa: PLC0415
 
         t0 = time.perf_counter()
-        args, kw = self._query(ctx, min(BACKWARD_MAX, BACKWARD * ctx.limit),
-                               max_steps=ctx.steps)
-        coarse = lattice.backward(*args, **kw)
+        coarse = self._backward_turns(ctx)
+        if coarse is None:  # the forward lattice found a path meanwhile
+            return
         if coarse.path is not None and ctx.steps is None:
             self._adopt(ctx, coarse.path, t0)
         if coarse.status != "exhausted":
@@ -358,6 +366,34 @@ class Lattice(Strategy):
                 f"{lattice.HEADINGS} heading bins, and {fine.poses} at {cell:g} sizes, "
                 f"{headings} bins and half-length moves (searched backwards from the goal "
                 "region), none of them reached from the start")
+
+    def _backward_turns(self, ctx: Context):
+        """The coarse backward search for its share (``BACKWARD``, ``BACKWARD_MAX``), taking
+        turns of ``BACKWARD_TURN`` s with the first forward lattice going on (:meth:`_search`
+        without its confirmation, within ``LATTICE_SHARE`` of the limit) while the latter can
+        still find a path; under a step budget the backward search runs alone (the forward
+        one's path must not depend on the clock). Its :class:`.lattice.Backward`, or None when
+        the forward lattice found a path first."""
+        from . import lattice  # noqa: PLC0415
+
+        left = min(BACKWARD_MAX, BACKWARD * ctx.limit)
+        resume = None
+        while True:
+            alone = ctx.steps is not None or self.coarse is not None or \
+                self.spent >= LATTICE_SHARE * ctx.limit
+            t0 = time.perf_counter()
+            args, kw = self._query(ctx, left if alone else min(left, BACKWARD_TURN),
+                                   max_steps=ctx.steps, resume=resume)
+            got = lattice.backward(*args, **kw)
+            left -= time.perf_counter() - t0
+            resume = got.search
+            if alone or resume is None or left <= 0 or (
+                    ctx.end is not None and time.perf_counter() >= ctx.end()):
+                return got
+            self._search(ctx, min(self.spent + BACKWARD_TURN, LATTICE_SHARE * ctx.limit),
+                         confirm=False)
+            if self.found is not None:
+                return None
 
     def _adopt(self, ctx: Context, path, t0: float) -> None:
         """A backward search's path (:meth:`_backward`), when a steering word joins the exact

@@ -459,6 +459,97 @@ def test_the_backward_search_finds_how_few_poses_lead_into_a_dead_end_goal(dead_
     assert np.all(np.abs(seeds[:, 2] - g[2]) < spec.goal_tolerance_angle)
 
 
+def test_a_backward_search_run_in_pieces_ends_as_one_run(dead_end_goal):
+    """:class:`lattice.BackwardSearch`: a search stopped by its step budget and resumed
+    (``backward(..., resume=...)``) piece by piece, to the same budget in all, reaches the
+    same answer as one call: the exhaustion from the dead-end goal (every seed searched in
+    turn) and the path from the map's own goal, with the same poses counted."""
+    import yaml
+
+    spec = dead_end_goal.planning
+    cs, world, turns, pushes, size, step, dt = _setup(dead_end_goal)
+    own = yaml.safe_load((ROOT / "benchmarks" / "maps" / "random_polygons.yaml").read_text())
+    g = own["planning"]["goal"]
+    for goal in (spec.goal, [g[0], g[1], math.radians(g[2])]):
+        kw = dict(step=step, dt=dt, tol_position=spec.goal_tolerance_position,
+                  tol_angle=spec.goal_tolerance_angle, size=size, start=spec.start, goal=goal)
+        whole = lattice.backward(cs, world, turns, pushes, **kw, max_steps=10**9)
+        assert whole.status in ("exhausted", "found") and whole.search is None
+        got, pieces, budget = lattice.Backward("time", 0), 0, 0
+        while pieces == 0 or got.search is not None:
+            budget += 60 + budget // 4  # from an expansion a piece on: seeds' searches cut
+            got = lattice.backward(cs, world, turns, pushes, **kw, max_steps=budget,
+                                   resume=got.search)
+            pieces += 1
+            if got.search is not None:
+                assert got.status == "budget"
+            if budget >= 10**6:
+                break
+        assert pieces >= 3
+        assert (got.status, got.poses) == (whole.status, whole.poses)
+        if whole.path is not None:
+            assert got.path.wps is not None and len(got.path.wps) == len(whole.path.wps)
+            np.testing.assert_allclose(np.array(got.path.wps), np.array(whole.path.wps))
+
+
+@pytest.mark.parametrize("ends", ["forward", "backward", "exhausted", "budget"])
+def test_the_backward_search_takes_turns_with_the_forward_lattice(monkeypatch, ends):
+    """:meth:`strategies.Lattice._backward`: the backward search from the goal region runs in
+    turns of ``BACKWARD_TURN`` s, each followed by one of the first forward lattice going on
+    (without its finer confirmation), each search resuming its own; a forward path ends both
+    (the backward search is not run again), a backward path or exhaustion ends the turns;
+    under a step budget the backward search runs alone, once, for its whole share."""
+    import types
+
+    from stable_transport.planners import strategies
+
+    calls, token = [], object()
+
+    def query(ctx, seconds, before_rounds=True, **kw):
+        return (), dict(seconds=seconds, **kw)
+
+    def backward(*, seconds, resume=None, max_steps=None, **kw):
+        calls.append(("back", round(seconds, 6), resume is token))
+        n = sum(c[0] == "back" for c in calls)
+        if ends == "backward" and n == 3:
+            return lattice.Backward("found", 9, None)
+        if ends == "exhausted" and n == 3:
+            return lattice.Backward("exhausted", 9)
+        return lattice.Backward("time" if max_steps is None else "budget", n, None,
+                                None if max_steps is not None else token)
+
+    s = strategies.Lattice()
+
+    def forward(ctx, seconds, confirm=True):
+        calls.append(("fwd", round(seconds - s.spent, 6), confirm))
+        s.spent = seconds
+        if ends == "forward" and sum(c[0] == "fwd" for c in calls) == 2:
+            s.found = "path"
+
+    monkeypatch.setattr(strategies.Lattice, "_query", staticmethod(query))
+    monkeypatch.setattr(lattice, "backward", backward)
+    s._search = forward
+    s.spent = 0.5  # the first look's
+    ctx = types.SimpleNamespace(limit=10.0, steps=1000 if ends == "budget" else None, end=None)
+    got = s._backward_turns(ctx)
+    turn = strategies.BACKWARD_TURN
+    share = min(strategies.BACKWARD_MAX, strategies.BACKWARD * ctx.limit)
+    if ends == "budget":
+        assert calls == [("back", share, False)] and got.status == "budget"
+        return
+    backs = [c for c in calls if c[0] == "back"]
+    fwds = [c for c in calls if c[0] == "fwd"]
+    assert [c[0] for c in calls][:4] == ["back", "fwd", "back", "fwd"]
+    assert all(c[1] == pytest.approx(turn) for c in fwds) and all(not c[2] for c in fwds)
+    assert all(c[1] <= turn for c in backs)
+    assert [c[2] for c in backs] == [False] + [True] * (len(backs) - 1)  # each goes on
+    if ends == "forward":
+        assert got is None and len(backs) == 2 and len(fwds) == 2
+    else:
+        assert got.status == ("found" if ends == "backward" else "exhausted")
+        assert len(backs) == 3 and len(fwds) == 2
+
+
 def test_a_dead_end_goal_is_answered_at_once_as_resolution_limited(dead_end_goal):
     """The backward search from the goal region exhausted, twice as fine too: the run ends with
     that answer (before: the whole limit, SST included, then "no path found"; SST found none
