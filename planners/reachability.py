@@ -362,10 +362,15 @@ LADDER = ((8, 36, None), (24, 72, 4.0), (24, 72, 8.0), (16, 72, None), (24, 72, 
 """Searches tried in turn while the proof does not close: floor squares per assembly size,
 heading bins, and the window about the goal in assembly sizes (None: the whole floor). Fine
 cells in a small window first: a goal in a pocket is proven enclosed cheaply."""
-FIRST_RUNGS = 3
-"""The rungs the planner runs before its search (the whole floor coarse, the goal's windows);
-the rest, the whole floor fine, only when its first lattice has found no path (``plan``:
-every proof of the suite and of 69 random queries, seeds 2 and 31, came from these three)."""
+FIRST_RUNGS = 2
+"""The rungs the planner runs before its search (the whole floor coarse, the goal's small
+window); the rest (the larger window, the whole floor fine) only when its first lattice has
+found no path (``plan``: every proof of the suite and of 69 random queries, seeds 2 and 31,
+came from the first three; of 78 more (the suite, the held-out maps, random seeds 7, 8 and
+44), the 8-size window closed one only, which the whole floor coarse had closed already).
+Since stop 35 the 8-size window waits with the fine rungs: before, it ran in 5 of 15 random
+queries whose first look found nothing (``--time-limit 10``; in the others the rate of the
+rungs before it said it would not end in time), at 0.22-0.73 s of CPU, and closed none."""
 
 
 def no_plan(bodies, obstacles, workspace, start, goal, tol_position, tol_angle, *,
