@@ -594,7 +594,8 @@ def goal_seeds(goal, tol_position: float, tol_angle: float) -> np.ndarray:
 @dataclass(frozen=True)
 class Backward:
     """What :func:`backward` found: ``status`` ('exhausted', 'found', 'time', 'budget',
-    'memory', 'no free seed'), the lattice ``poses`` its searches reached, and with 'found' the
+    'memory', 'no free seed', 'unreachable': a seed the start's disc field does not reach), the
+    lattice ``poses`` its searches reached, and with 'found' the
     search (``path``) whose moves, run backwards from a goal seed, reached the start's
     tolerance region (:func:`forward_of`). ``search``: the search to go on with
     (``backward(..., resume=search)``) when the clock or the budget stopped it, else None."""

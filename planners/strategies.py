@@ -52,10 +52,11 @@ many seconds: a goal that can be entered from a handful of poses only is found o
 and a goal pose that is easier to leave than to enter gets its first path (stop 28: 0.08-0.30
 s on three random queries that nothing else solved in 60 s; 4 % and 0.4 s before)."""
 BACKWARD_TURN = 0.1
-"""Seconds of each turn the backward search and the forward lattice take in
-:meth:`Lattice.no_path` (backward first): whichever of them finds a path first ends both, at
-most twice as late as alone (a random intel-lab query's backward search had used its whole
-0.81 s without a path before the forward lattice went on and found one in 0.33-0.74 s)."""
+"""Seconds of each turn the backward search and the forward lattice take
+(:meth:`Lattice._backward_turns`, backward first): whichever of them finds a path first ends
+both, about twice as late as alone at worst (a random intel-lab query's backward search had
+used its whole 0.81 s without a path before the forward lattice went on and found one in
+0.33-0.74 s)."""
 CONFIRM_LATTICE = (96, 0.125, 1)
 """The confirming lattice: heading bins, cell (assembly sizes), propagation steps per move:
 twice as fine in each as the first look's (48, 0.25, 2)."""
@@ -369,31 +370,37 @@ class Lattice(Strategy):
 
     def _backward_turns(self, ctx: Context):
         """The coarse backward search for its share (``BACKWARD``, ``BACKWARD_MAX``), taking
-        turns of ``BACKWARD_TURN`` s with the first forward lattice going on (:meth:`_search`
-        without its confirmation, within ``LATTICE_SHARE`` of the limit) while the latter can
-        still find a path; under a step budget the backward search runs alone (the forward
-        one's path must not depend on the clock). Its :class:`.lattice.Backward`, or None when
-        the forward lattice found a path first."""
+        turns of ``BACKWARD_TURN`` s with the first forward lattice going on where the clock
+        stopped it (:meth:`_search` without its confirmation, within ``LATTICE_SHARE`` of the
+        limit); the backward search runs alone for the rest of its share once the forward one
+        cannot go on (it ended, or its share is used) and under a step budget (the forward
+        one's path must not depend on the clock). The turns end at the end of the work before
+        the rounds (:attr:`Context.end`). The backward search's :class:`.lattice.Backward`, or
+        None when the forward lattice found a path first."""
         from . import lattice  # noqa: PLC0415
 
+        def past_end() -> bool:
+            return ctx.end is not None and time.perf_counter() >= ctx.end()
+
         left = min(BACKWARD_MAX, BACKWARD * ctx.limit)
-        resume = None
+        got = None
         while True:
-            alone = ctx.steps is not None or self.coarse is not None or \
-                self.spent >= LATTICE_SHARE * ctx.limit
+            alone = ctx.steps is not None or "coarse" not in self.open_searches or \
+                self.coarse is not None or self.spent >= LATTICE_SHARE * ctx.limit
             t0 = time.perf_counter()
             args, kw = self._query(ctx, left if alone else min(left, BACKWARD_TURN),
-                                   max_steps=ctx.steps, resume=resume)
+                                   max_steps=ctx.steps,
+                                   resume=None if got is None else got.search)
             got = lattice.backward(*args, **kw)
             left -= time.perf_counter() - t0
-            resume = got.search
-            if alone or resume is None or left <= 0 or (
-                    ctx.end is not None and time.perf_counter() >= ctx.end()):
+            if alone or got.search is None or left <= 0 or past_end():
                 return got
             self._search(ctx, min(self.spent + BACKWARD_TURN, LATTICE_SHARE * ctx.limit),
                          confirm=False)
             if self.found is not None:
                 return None
+            if past_end():
+                return got
 
     def _adopt(self, ctx: Context, path, t0: float) -> None:
         """A backward search's path (:meth:`_backward`), when a steering word joins the exact

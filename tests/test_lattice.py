@@ -475,7 +475,7 @@ def test_a_backward_search_run_in_pieces_ends_as_one_run(dead_end_goal):
                   tol_angle=spec.goal_tolerance_angle, size=size, start=spec.start, goal=goal)
         whole = lattice.backward(cs, world, turns, pushes, **kw, max_steps=10**9)
         assert whole.status in ("exhausted", "found") and whole.search is None
-        got, pieces, budget = lattice.Backward("time", 0), 0, 0
+        got, pieces, budget, stops = lattice.Backward("time", 0), 0, 0, []
         while pieces == 0 or got.search is not None:
             budget += 60 + budget // 4  # from an expansion a piece on: seeds' searches cut
             got = lattice.backward(cs, world, turns, pushes, **kw, max_steps=budget,
@@ -485,25 +485,36 @@ def test_a_backward_search_run_in_pieces_ends_as_one_run(dead_end_goal):
                 assert got.status == "budget"
             if budget >= 10**6:
                 break
+            stops.append((budget, got.status, got.poses))
         assert pieces >= 3
         assert (got.status, got.poses) == (whole.status, whole.poses)
         if whole.path is not None:
             assert got.path.wps is not None and len(got.path.wps) == len(whole.path.wps)
             np.testing.assert_allclose(np.array(got.path.wps), np.array(whole.path.wps))
+            assert got.path.links == whole.path.links
+        for budget, status, poses in (stops[1], stops[-2]):  # stopped partway: as one call
+            one = lattice.backward(cs, world, turns, pushes, **kw, max_steps=budget)
+            assert (one.status, one.poses) == (status, poses)
 
 
-@pytest.mark.parametrize("ends", ["forward", "backward", "exhausted", "budget"])
+@pytest.mark.parametrize("ends", ["forward", "backward", "exhausted", "share", "forward share",
+                                  "forward ended", "end", "budget"])
 def test_the_backward_search_takes_turns_with_the_forward_lattice(monkeypatch, ends):
-    """:meth:`strategies.Lattice._backward`: the backward search from the goal region runs in
-    turns of ``BACKWARD_TURN`` s, each followed by one of the first forward lattice going on
-    (without its finer confirmation), each search resuming its own; a forward path ends both
-    (the backward search is not run again), a backward path or exhaustion ends the turns;
-    under a step budget the backward search runs alone, once, for its whole share."""
+    """:meth:`strategies.Lattice._backward_turns` on a clock of its own (each search uses its
+    whole turn): the backward search from the goal region runs in turns of ``BACKWARD_TURN``
+    s, each followed by a turn of the first forward lattice going on (without its finer
+    confirmation), each search resuming its own. A forward path ends both; a backward path
+    or exhaustion ends the turns; so does the backward search's share, and the end of the work
+    before the rounds. Once the forward search cannot go on (its share used, or it ended) the
+    backward search runs alone for the rest of its share; under a step budget it runs alone,
+    once, for its whole share."""
     import types
 
     from stable_transport.planners import strategies
 
-    calls, token = [], object()
+    now, calls, token = [0.0], [], object()
+    clock = types.SimpleNamespace(perf_counter=lambda: now[0])
+    monkeypatch.setattr(strategies, "time", clock)
 
     def query(ctx, seconds, before_rounds=True, **kw):
         return (), dict(seconds=seconds, **kw)
@@ -515,39 +526,62 @@ def test_the_backward_search_takes_turns_with_the_forward_lattice(monkeypatch, e
             return lattice.Backward("found", 9, None)
         if ends == "exhausted" and n == 3:
             return lattice.Backward("exhausted", 9)
+        now[0] += seconds
         return lattice.Backward("time" if max_steps is None else "budget", n, None,
                                 None if max_steps is not None else token)
 
     s = strategies.Lattice()
+    s.open_searches["coarse"] = object()  # the first look's search, stopped by its clock
 
     def forward(ctx, seconds, confirm=True):
         calls.append(("fwd", round(seconds - s.spent, 6), confirm))
+        now[0] += seconds - s.spent
         s.spent = seconds
-        if ends == "forward" and sum(c[0] == "fwd" for c in calls) == 2:
+        n = sum(c[0] == "fwd" for c in calls)
+        if ends == "forward" and n == 2:
             s.found = "path"
+        if ends == "forward ended" and n == 2:
+            s.open_searches.pop("coarse")  # (ended: 'memory', say)
 
     monkeypatch.setattr(strategies.Lattice, "_query", staticmethod(query))
     monkeypatch.setattr(lattice, "backward", backward)
     s._search = forward
-    s.spent = 0.5  # the first look's
-    ctx = types.SimpleNamespace(limit=10.0, steps=1000 if ends == "budget" else None, end=None)
-    got = s._backward_turns(ctx)
+    limit = 10.0
+    share = min(strategies.BACKWARD_MAX, strategies.BACKWARD * limit)
     turn = strategies.BACKWARD_TURN
-    share = min(strategies.BACKWARD_MAX, strategies.BACKWARD * ctx.limit)
+    s.spent = strategies.LATTICE_SHARE * limit - 1.5 * turn if ends == "forward share" else 0.5
+    end = 3.5 * turn if ends == "end" else None  # passed within the second forward turn
+    ctx = types.SimpleNamespace(limit=limit, steps=1000 if ends == "budget" else None,
+                                end=None if end is None else (lambda: end))
+    got = s._backward_turns(ctx)
     if ends == "budget":
         assert calls == [("back", share, False)] and got.status == "budget"
         return
     backs = [c for c in calls if c[0] == "back"]
     fwds = [c for c in calls if c[0] == "fwd"]
-    assert [c[0] for c in calls][:4] == ["back", "fwd", "back", "fwd"]
-    assert all(c[1] == pytest.approx(turn) for c in fwds) and all(not c[2] for c in fwds)
-    assert all(c[1] <= turn for c in backs)
+    assert [c[0] for c in calls][:3] == ["back", "fwd", "back"]
+    assert all(not c[2] for c in fwds)
     assert [c[2] for c in backs] == [False] + [True] * (len(backs) - 1)  # each goes on
+    assert sum(c[1] for c in backs) <= share + 1e-9
     if ends == "forward":
         assert got is None and len(backs) == 2 and len(fwds) == 2
-    else:
+        return
+    assert got is not None
+    if ends in ("backward", "exhausted"):
         assert got.status == ("found" if ends == "backward" else "exhausted")
         assert len(backs) == 3 and len(fwds) == 2
+    elif ends == "share":  # the backward search's share used in turns
+        assert got.status == "time" and all(c[1] == pytest.approx(turn) for c in calls)
+        assert sum(c[1] for c in backs) == pytest.approx(share)
+        assert [c[0] for c in calls] == ["back", "fwd"] * (len(backs) - 1) + ["back"]
+    elif ends in ("forward share", "forward ended"):  # then alone, for the rest
+        assert len(fwds) == 2 and [c[0] for c in calls][-1] == "back" and len(backs) == 3
+        if ends == "forward share":
+            assert fwds[-1][1] == pytest.approx(0.5 * turn)  # up to LATTICE_SHARE only
+        assert backs[-1][1] == pytest.approx(share - 2 * turn)
+        assert sum(c[1] for c in backs) == pytest.approx(share)
+    else:  # the end of the work before the rounds, within a forward turn
+        assert len(backs) == 2 and len(fwds) == 2 and now[0] >= end
 
 
 def test_a_dead_end_goal_is_answered_at_once_as_resolution_limited(dead_end_goal):
