@@ -610,7 +610,7 @@ class BackwardSearch:
     """The searches of :func:`backward`, one per free goal seed in turn, that can be
     continued: each :meth:`run` goes on where the last one stopped (the seed's open
     :class:`Search` and the seeds still to search are kept), so the backward search can take
-    turns with the forward one (:meth:`.strategies.Lattice.no_path`) and lose none of its
+    turns with the forward one (:meth:`.strategies.Lattice._backward_turns`) and lose none of its
     work. Under a step budget it ends as one run would (each seed's search does)."""
 
     def __init__(self, cs, world, turns, pushes, *, step: float, dt: float, start, goal,

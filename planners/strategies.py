@@ -292,7 +292,7 @@ class Lattice(Strategy):
         of :meth:`no_path`. ``seconds`` is the first lattice's time in all, the first look's
         included. Called again (:meth:`prepare`), a search the clock stopped goes on
         (:meth:`_go_on`) to its longer share; an exhausted one is not run again. Without
-        ``confirm`` only the first lattice searches (a turn of :meth:`_backward`)."""
+        ``confirm`` only the first lattice searches (a turn of :meth:`_backward_turns`)."""
         if self.coarse is None:
             t0 = time.perf_counter()
             sol = self._go_on(ctx, "coarse", max(0.0, seconds - self.spent), ctx.steps)
@@ -386,7 +386,7 @@ class Lattice(Strategy):
         got = None
         while True:
             alone = ctx.steps is not None or "coarse" not in self.open_searches or \
-                self.coarse is not None or self.spent >= LATTICE_SHARE * ctx.limit
+                self.spent >= LATTICE_SHARE * ctx.limit  # (an ended search is not kept)
             t0 = time.perf_counter()
             args, kw = self._query(ctx, left if alone else min(left, BACKWARD_TURN),
                                    max_steps=ctx.steps,
