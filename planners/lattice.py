@@ -628,7 +628,7 @@ class BackwardSearch:
             tol_position=tol_position, tol_angle=tol_angle, size=size, cell=cell,
             headings=headings, steps=steps, field=field, connect=False)
         self.field = None  # towards the start, made at the first run (it is the costly part)
-        self.world = world, start, size
+        self._field_of = world, start, size  # the disc field towards the start, made late
         self.k, self.current, self.total, self.spent = 0, None, 0, 0
 
     @property
@@ -643,7 +643,7 @@ class BackwardSearch:
         if self.done is not None:
             return self.done
         if self.field is None:
-            world, start, size = self.world
+            world, start, size = self._field_of
             self.field = disc_field(world.bodies, world.grown, world.inner, start, size)
         while self.k < len(self.seeds):
             if self.current is None:
