@@ -22,8 +22,10 @@ planner's own certified motions as the only moves:
   ``WEIGHT`` times the lattice's best, shortening then improves it);
 - **goal**: a generated pose inside the goal tolerances, or the exact steering word
   (:func:`stable_transport.planners.fastgeom.steer`, the words of
-  :class:`stable_transport.planners.steering.Steering`) tried from every expanded pose within
-  ``CONNECT_RADIUS`` assembly sizes of the goal (Dolgov's analytic expansion).
+  :class:`stable_transport.planners.steering.Steering`) tried from expanded poses within
+  ``CONNECT_RADIUS`` assembly sizes of the goal (Dolgov's analytic expansion: every expansion
+  near the goal, every k-th at k eighths of the radius), the period doubled after every
+  ``STEER_BACKOFF`` tries (each of them failed: a word that joins ends the search).
 
 The disc field also prunes: a floor cell whose centre the disc cannot reach from the goal is
 never entered. The disc (the footprint's largest inscribed circle) is shrunk by half a field
@@ -72,6 +74,10 @@ CONNECT_RADIUS = 6.0
 distance of k eighths of it, every k-th expansion)."""
 CONNECT_CHECKS = 8
 """Candidate words collision-checked per steering try (the fastest first)."""
+STEER_BACKOFF = 64
+"""The steering tries' period doubles after every this many tries (each one failed: a word
+that joins ends the search); 0: no backoff. A search that stays near the goal without a word
+(a short manoeuvre beside walls) tried one at nearly every expansion, about 0.2 ms each."""
 CHUNK_SECONDS = 0.01
 """The kernel runs in chunks of about this many seconds between looks at the clock."""
 WINDOWS = 0
@@ -293,7 +299,8 @@ def _search(g, b2, prims, T, lat, field, fgeo, goal, tols, steer_args, turns, pu
             basis, reverse, dt, node_pose, node_g, node_parent, node_prim, cell_best,
             cell_closed, hf, hs, hi, counters, max_expansions, word):
     """Run up to ``max_expansions`` expansions. ``lat`` = (lo_x, lo_y, cell, nx, ny, nk,
-    weight, connect_radius, window lo, window hi, window's goal heading), ``fgeo`` = (lo_x,
+    weight, connect_radius, window lo, window hi, window's goal heading, steering backoff),
+    ``fgeo`` = (lo_x,
     lo_y, h, centre_x, centre_y), ``tols`` = (tol_position, tol_angle), ``steer_args`` = (ell,
     v, om, checks, tol). ``counters`` = [nodes, heap size, seq, expansions, checks, steer
     tries, found node, word length] (persistent between calls). Returns a status code."""
@@ -301,6 +308,7 @@ def _search(g, b2, prims, T, lat, field, fgeo, goal, tols, steer_args, turns, pu
     nx, ny, nk = int(lat[3]), int(lat[4]), int(lat[5])
     weight, rc = lat[6], lat[7]
     wlo, whi, gw = lat[8], lat[9], lat[10]
+    backoff = int(lat[11])
     ell, v, om, s_checks, s_tol = steer_args[0], steer_args[1], steer_args[2], \
         int(steer_args[3]), steer_args[4]
     n_nodes, n_heap, seq = counters[0], counters[1], counters[2]
@@ -324,8 +332,13 @@ def _search(g, b2, prims, T, lat, field, fgeo, goal, tols, steer_args, turns, pu
         counters[3] += 1
         # analytic expansion: the exact steering word to the goal
         dg = math.hypot(x - goal[0], y - goal[1])
-        # Dolgov's schedule: every expansion near the goal, every k-th at k eighths of the radius
-        if dg <= rc and counters[3] % max(1, int(8.0 * dg / rc)) == 0:
+        # Dolgov's schedule: every expansion near the goal, every k-th at k eighths of the
+        # radius; the period doubles after every ``backoff`` tries (each failed: a found
+        # word ends the search)
+        period = max(1, int(8.0 * dg / rc))
+        if backoff > 0:
+            period <<= min(40, counters[5] // backoff)
+        if dg <= rc and counters[3] % period == 0:
             counters[5] += 1
             p0[0], p0[1], p0[2] = x, y, th
             k, segs = fastgeom.steer(g, b2, turns, pushes, poly, basis, ell, reverse, v, om,
@@ -493,7 +506,8 @@ class Search:
         node_pose[0] = start
         node_g[0], node_parent[0], node_prim[0] = 0.0, -1, -1
         lat = np.array([lo[0], lo[1], h, nx, ny, nk, weight,
-                        CONNECT_RADIUS * size if connect else -1.0, wlo, whi, gw], float)
+                        CONNECT_RADIUS * size if connect else -1.0, wlo, whi, gw,
+                        STEER_BACKOFF], float)
         fgeo = np.array([field.lo[0], field.lo[1], field.h, field.centre[0], field.centre[1]])
         tols = np.array([tol_position, tol_angle], float)
         scale = 1.0 + 2.0 * float(max(np.max(np.abs(goal[:2])), np.max(np.abs(hi))))

@@ -1029,3 +1029,29 @@ def test_the_same_query_far_from_the_origin_plans_the_same(spec, tmp_path_factor
     assert b[0] == pytest.approx(a[0], rel=1e-9) and b[1] == pytest.approx(a[1], rel=1e-9)
     assert b[2].shape == a[2].shape and np.allclose(b[2], a[2], rtol=1e-7, atol=1e-9)
     assert np.allclose(b[3], a[3], atol=1e-6)
+
+
+LANE = dict(name="a 50 cm lane", workspace=[[0, 0], [240, 120]],
+            obstacles=[[[0, 0], [240, 0], [240, 35], [0, 35]],
+                       [[0, 85], [240, 85], [240, 120], [0, 120]]],
+            start=[120, 60, -91], goal=[100, 51.43, -23])
+"""A short move in a lane 50 cm wide whose goal faces away from the pushes: the search stays
+near the goal for thousands of expansions, and no steering word joins, before a loop gets
+there (a random parking3 query of the same kind spent 0.9 s of its 1.2 s first search in
+steering tries)."""
+
+
+def test_steering_tries_back_off_where_no_word_joins(tmp_path_factory, monkeypatch):
+    """The analytic expansion's period doubles after every ``STEER_BACKOFF`` tries, so a search
+    of N expansions tries at most ``STEER_BACKOFF (2 + log2 N)`` words; without the backoff the
+    same query tries more than four times as many. Both paths are free, certified and end in
+    the goal region."""
+    sc = _scenario(tmp_path_factory, LANE)
+    r, cs, world = _search(sc)
+    _check_path(sc, r, cs, world)
+    b = lattice.STEER_BACKOFF
+    assert b > 0 and r.steer_tries <= b * (2 + math.log2(r.expansions))
+    monkeypatch.setattr(lattice, "STEER_BACKOFF", 0)
+    r0, _, _ = _search(sc)
+    _check_path(sc, r0, cs, world)
+    assert r0.steer_tries > 4 * r.steer_tries
