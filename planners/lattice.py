@@ -71,7 +71,7 @@ FIELD_CELL = 0.125
 """Floor cell of the disc's cost-to-go field, in assembly sizes."""
 CONNECT_RADIUS = 6.0
 """Expanded poses within this many assembly sizes of the goal try the exact steering word (at a
-distance of k eighths of it, every k-th expansion)."""
+distance of k eighths of it, every k-th expansion; less often after ``STEER_BACKOFF`` tries)."""
 CONNECT_CHECKS = 8
 """Candidate words collision-checked per steering try (the fastest first)."""
 STEER_BACKOFF = 64
@@ -300,10 +300,10 @@ def _search(g, b2, prims, T, lat, field, fgeo, goal, tols, steer_args, turns, pu
             cell_closed, hf, hs, hi, counters, max_expansions, word):
     """Run up to ``max_expansions`` expansions. ``lat`` = (lo_x, lo_y, cell, nx, ny, nk,
     weight, connect_radius, window lo, window hi, window's goal heading, steering backoff),
-    ``fgeo`` = (lo_x,
-    lo_y, h, centre_x, centre_y), ``tols`` = (tol_position, tol_angle), ``steer_args`` = (ell,
-    v, om, checks, tol). ``counters`` = [nodes, heap size, seq, expansions, checks, steer
-    tries, found node, word length] (persistent between calls). Returns a status code."""
+    ``fgeo`` = (lo_x, lo_y, h, centre_x, centre_y), ``tols`` = (tol_position, tol_angle),
+    ``steer_args`` = (ell, v, om, checks, tol). ``counters`` = [nodes, heap size, seq,
+    expansions, checks, steer tries, found node, word length] (persistent between calls).
+    Returns a status code."""
     lo_x, lo_y, cell = lat[0], lat[1], lat[2]
     nx, ny, nk = int(lat[3]), int(lat[4]), int(lat[5])
     weight, rc = lat[6], lat[7]
