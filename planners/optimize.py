@@ -113,6 +113,50 @@ def into_goal(path: Path, steering, *, goal, tol_position: float, tol_angle: flo
     return False
 
 
+TRIM_SHRINK = 0.999
+""":func:`trim_tail` ends the path this far inside the goal tolerances (as ``into_goal``'s end
+poses: a written trajectory's rounding stays inside)."""
+
+
+def trim_tail(path: Path, *, goal, tol_position: float, tol_angle: float,
+              grid: float) -> float:
+    """Cut ``path`` in place at the first time on the steering ``grid`` (within each segment,
+    from its start) when the pose is inside the goal region (``TRIM_SHRINK`` of the
+    tolerances): all motion after it only costs time, and a prefix of a free, certified path
+    is free and certified. Returns the time saved (0 when the path enters the region only at
+    its end, or would be left with no motion)."""
+    goal = np.asarray(goal, float)
+    tp, ta = tol_position * TRIM_SHRINK, tol_angle * TRIM_SHRINK
+    for i, lk in enumerate(path.links):
+        pose = path.w[i]
+        for s, (tw, t) in enumerate(lk):
+            n = max(1, int(math.ceil(t / grid - 1e-6)))
+            times = np.minimum(np.arange(n + 1) * grid, t)
+            poses = se2_exp(pose, tw, times)
+            ep = np.hypot(poses[:, 0] - goal[0], poses[:, 1] - goal[1])
+            ea = np.abs((poses[:, 2] - goal[2] + math.pi) % (2 * math.pi) - math.pi)
+            inside = np.flatnonzero((ep <= tp) & (ea <= ta))
+            if len(inside):
+                k = int(inside[0])
+                if i == len(path.links) - 1 and s == len(lk) - 1 and k == n:
+                    return 0.0  # first inside at the very end
+                head = lk[:s] + (((tw, float(times[k])),) if k > 0 else ())
+                if i == 0 and not head:
+                    return 0.0  # the start is inside: leave the path to the caller
+                before = path.duration
+                if head:
+                    path.links[i:] = [head]
+                    path.cost[i:] = [link_time(head)]
+                    path.w[i + 1:] = [end_pose(path.w[i], head)]
+                else:  # waypoint i itself is inside
+                    path.links[i:] = []
+                    path.cost[i:] = []
+                    path.w[i + 1:] = []
+                return before - path.duration
+            pose = poses[-1]
+    return 0.0
+
+
 def shorten(path: Path, steering, *, goal, tol_position: float, tol_angle: float,
             size: float, rng: np.random.Generator, stop: Callable[[int], bool],
             pose_free: Callable, on_improve: Callable | None = None,

@@ -70,6 +70,11 @@ CLEARANCE_FRACTION = 0.02
 STEP_FRACTION = 0.5
 """One propagation step moves no body point more than this times the assembly's size."""
 MAX_DT = 0.05
+STEER_DIVISIONS = 50
+"""The steering's time grid is the CSV step divided by this (1 ms at the largest step): a
+word's segment lasts a whole number of grid steps, slowed to end exactly. Rounded up to the
+CSV step itself, every segment lost up to 0.05 s (bug trap: ratio 1.254 against 1.245,
+3 seeds); a CSV row still falls on every control switch (:meth:`.Trajectory.sample`)."""
 MAX_SEGMENT_FRACTION = 0.25
 """A control is held at most for the time to cross this fraction of the workspace diagonal."""
 CACHE_VERSION = "cs1"
@@ -503,6 +508,7 @@ class _Run:
         stage.reserve.pace.restart()  # the load of the timed part, not of the start-up
         m = max(1, math.ceil(self.step / MAX_DT - 1e-9))
         self.dt = self.step / m  # CSV time step: every control switch falls on a row
+        self.steer_dt = self.dt / STEER_DIVISIONS  # the steering's time grid
         self.start = np.asarray(self.spec.start, float)
         self.goal = np.asarray(self.spec.goal, float)
         self.tol_p = self.spec.goal_tolerance_position
@@ -659,7 +665,7 @@ class _Run:
     def straight_push(self):
         self.with_gates()
         (twists, durations), _ = _plan_line(self.cs, self.world, self.start, self.goal,
-                                            self.tol_p, self.tol_a, self.dt)
+                                            self.tol_p, self.tol_a, self.steer_dt)
         now = time.perf_counter() - self.t_begin
         return twists, durations, dict(
             planner="straight push (Section V-C)", binding="none", planning_time=now,
@@ -680,7 +686,7 @@ class _Run:
                                 f"{oa.BINDING}); choose rrt, kpiece1 or est",
                                 file=self.cfg.file, key="planning.planner")
         self.turns, self.pushes = _turns_and_pushes(cs)
-        self.steering = Steering(self.turns, self.pushes, self.dt, world.motion_free,
+        self.steering = Steering(self.turns, self.pushes, self.steer_dt, world.motion_free,
                                  contains=cs.contains,
                                  scale=lambda t: csm.scale_to_speed(t, self.v, self.om),
                                  world=world, control_set=cs)
@@ -692,7 +698,8 @@ class _Run:
             inner=world.inner, start=self.start, goal=self.goal, tol_position=self.tol_p,
             tol_angle=self.tol_a, speed_linear=self.v, speed_angular=self.om,
             directions=np.arctan2(fam[:, 1], fam[:, 0]), limit=self.limit, world=world,
-            control_set=cs, turns=self.turns, pushes=self.pushes, step=self.step, dt=self.dt,
+            control_set=cs, turns=self.turns, pushes=self.pushes, step=self.step,
+            dt=self.steer_dt,
             steps=self.steps, avoid_loops=self.max_turn is not None,
             steer=self.steering.steer, end=self.pre_round_end)
         if type(strategy).early is Strategy.early:
@@ -723,6 +730,11 @@ class _Run:
             stopped = stop.why
         if shortening and self._cut_loops(best_path):  # full turns it does not need go
             stopped = "time"
+        if shortening:  # the path ends where it first enters the goal region
+            from .optimize import trim_tail  # noqa: PLC0415
+
+            trim_tail(best_path, goal=self.goal, tol_position=self.tol_p,
+                      tol_angle=self.tol_a, grid=self.steer_dt)
         self.mark("polish")
         segs = best_path.segments()
         stats.update(planner=self.cfg.name, planning_time=time.perf_counter() - self.t_begin,

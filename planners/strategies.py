@@ -111,7 +111,8 @@ class Context:
     step: float = 0.0
     dt: float = 0.0
     steps: int | None = None
-    """The propagation step (s), the CSV's time step (s) and the run's step budget."""
+    """The propagation step (s), the steering's time grid (s: a word's segments last whole
+    steps of it) and the run's step budget."""
     avoid_loops: bool = False
     """``planning.loops: avoid``: the path must not make a full turn (the lattice rounds after
     the first search look for one in heading windows; the first search, under the clock, does

@@ -1,7 +1,8 @@
 """A planned trajectory: constant body twists held for durations, its certificate and CSV.
 
-The CSV has one row per time step ``dt`` (the planner's propagation step, so every control
-switch falls on a row) and a last row at the end time. Columns: ``t, x, y, theta`` (the
+The CSV has a row every time step ``dt`` within each control segment, from the segment's
+start (so every control switch falls on a row; a segment that does not last a whole number
+of steps ends with a shorter one), and a last row at the end time. Columns: ``t, x, y, theta`` (the
 assembly frame's pose on the floor, theta in radians), ``vx, vy, w`` (the body twist held from
 that row to the next: velocity of the frame's origin in the frame, and the angular velocity),
 ``cor_x, cor_y`` (its COR in the assembly frame, ``nan`` for translations), ``label`` and
@@ -105,7 +106,8 @@ class Trajectory:
         return self.segment_starts()[-1]
 
     def sample(self, dt: float | None = None) -> dict[str, np.ndarray]:
-        """Rows at ``0, dt, 2 dt, ...`` within each segment and the end time (CSV columns)."""
+        """Rows at ``0, dt, 2 dt, ...`` from each segment's start, within it, and the end time
+        (CSV columns)."""
         dt = self.dt if dt is None else float(dt)
         starts = self.segment_starts()
         t0 = np.concatenate([[0.0], np.cumsum(self.durations)])

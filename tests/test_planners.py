@@ -187,7 +187,16 @@ def test_corridor_end_to_end(corridor, corridor_plan):
     ep, ea = pose_error([rows["x"][-1], rows["y"][-1], rows["theta"][-1]], spec.goal)
     assert ep <= spec.goal_tolerance_position and ea <= spec.goal_tolerance_angle
     assert set(rows["label"]) == {"P"} and np.all(rows["margin"] > 0)
-    np.testing.assert_allclose(np.diff(rows["t"]), res.trajectory.dt, rtol=1e-6)
+    # a row every dt within each segment, and one at every control switch
+    traj = res.trajectory
+    assert np.all(np.diff(rows["t"]) <= traj.dt * (1 + 1e-6))
+    switch_times = np.concatenate([[0.0], np.cumsum(traj.durations)])
+    assert np.all(np.min(np.abs(switch_times[:, None] - rows["t"][None, :]), axis=1) < 1e-6)
+    starts = np.flatnonzero(np.diff(rows["segment"])) + 1
+    np.testing.assert_allclose(rows["t"][starts], switch_times[1:-1], atol=1e-6)
+    grid = traj.dt / plan_mod.STEER_DIVISIONS  # every segment on the steering's finer grid
+    np.testing.assert_allclose(traj.durations / grid, np.round(traj.durations / grid),
+                               atol=1e-6)
     # speeds within the limits
     assert np.all(np.hypot(rows["vx"], rows["vy"]) <= spec.speed_linear * (1 + 1e-9))
     assert np.all(np.abs(rows["w"]) <= spec.speed_angular * (1 + 1e-9))

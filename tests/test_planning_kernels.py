@@ -123,6 +123,48 @@ def test_compiled_steering_matches_numpy(corridor):
     assert found > 10
 
 
+def test_a_finer_steering_grid_gives_words_no_slower_and_within_a_step_per_segment(corridor):
+    """The planner's steering grid (the CSV step over ``plan.STEER_DIVISIONS``) against the
+    CSV step itself: between the same poses the finer word is never slower, it is at most one
+    fine step per segment slower than its own exact (unrounded) candidate, and it still ends
+    exactly at the goal pose with certified twists."""
+    spec = corridor.planning
+    cs = plan_mod.cached_control_set(corridor.assembly, spec.speed_linear, spec.speed_angular,
+                                     corridor.content_hash, min_margin=spec.min_margin)
+    world = _world(corridor)
+    turns, pushes = plan_mod._turns_and_pushes(cs)
+    dt = plan_mod.MAX_DT
+    fine_dt = dt / plan_mod.STEER_DIVISIONS
+    kw = dict(world=world, control_set=cs)
+    coarse = Steering(turns, pushes, dt, world.motion_free, **kw)
+    fine = Steering(turns, pushes, fine_dt, world.motion_free, **kw)
+    exact = Steering(turns, pushes, 1e-12, world.motion_free, **kw)
+    rng = np.random.default_rng(5)
+    ws, found, faster = spec.workspace, 0, 0
+    for _ in range(150):
+        p0 = np.array([*rng.uniform(ws[0], ws[1]), rng.uniform(-3, 3)])
+        p1 = p0 + np.array([*rng.normal(0, 60, 2), rng.normal(0, 1)])
+        if not (world.pose_free(*p0) and world.pose_free(*p1)):
+            continue
+        a, b, c = coarse.steer(p0, p1), fine.steer(p0, p1), exact.steer(p0, p1)
+        if a is None:
+            continue
+        assert b is not None and c is not None
+        found += 1
+        ta, tb, tc = (sum(t for _, t in w) for w in (a, b, c))
+        assert tb <= ta + 1e-9
+        assert tc - 1e-9 <= tb <= tc + len(b) * fine_dt + 1e-9
+        faster += tb < ta - 1e-6
+        pose = p0
+        for tw, t in b:
+            assert cs.contains(np.array([tw]), tol=1e-6)[0]
+            assert abs(t / fine_dt - round(t / fine_dt)) < 1e-6
+            pose = plan_mod.se2_exp(pose, tw, t)[0]
+        assert np.hypot(*(pose[:2] - p1[:2])) < 1e-5
+        assert abs(math.remainder(pose[2] - p1[2], 2 * math.pi)) < 1e-6
+    assert found > 10 and faster > found // 2
+
+
 @settings(max_examples=40, deadline=None)
 @given(seed=st.integers(0, 2**32 - 1), far=st.sampled_from([0.0, 1e5, -2.5e6]),
        n_obs=st.integers(1, 30), cell=st.sampled_from([0.3, 1.0, 3.0]))

@@ -358,6 +358,41 @@ def test_a_full_turn_the_path_does_not_need_is_cut():
     assert _certify_and_recheck(sc, world, path)
 
 
+def test_the_path_ends_where_it_first_enters_the_goal_region():
+    """``optimize.trim_tail``: a path that runs on through the goal region is cut, on the
+    steering grid, at the first grid time inside 0.999 of the tolerances; what is left is the
+    same motion up to there (a prefix: free and certified as before). A path that enters
+    the region only at its end, or starts inside it, is left alone."""
+    from stable_transport.planners.optimize import TRIM_SHRINK, trim_tail
+    from stable_transport.planners.optimize import Path as WPath
+    from stable_transport.trajectory import pose_error
+
+    push = (0.0, 7.0, 0.0)  # 7 cm/s straight ahead (+x at heading -pi/2)
+    start = np.array([0.0, 0.0, -math.pi / 2])
+    goal, tol_p, tol_a, grid = np.array([30.0, 0.0, -math.pi / 2]), 3.0, 0.1, 0.001
+    run_on = WPath([start, [70.0, 0.0, -math.pi / 2]], [((push, 10.0),)])
+    saved = trim_tail(run_on, goal=goal, tol_position=tol_p, tol_angle=tol_a, grid=grid)
+    t_in = math.ceil((30.0 - TRIM_SHRINK * tol_p) / 7.0 / grid - 1e-6) * grid
+    assert run_on.duration == pytest.approx(t_in, abs=1e-9)
+    assert saved == pytest.approx(10.0 - t_in, abs=1e-9)
+    assert run_on.links[0][0][0] == push and len(run_on.w) == 2
+    ep, ea = pose_error(run_on.w[-1], goal)
+    assert ep <= TRIM_SHRINK * tol_p and ea <= tol_a
+    assert ep > TRIM_SHRINK * tol_p - 7.0 * grid - 1e-9  # not a grid step later than needed
+    # through a waypoint inside the region: the links after it go
+    two = WPath([start, [28.0, 0.0, -math.pi / 2], [70.0, 0.0, -math.pi / 2]],
+                [((push, 4.0),), ((push, 6.0),)])
+    assert trim_tail(two, goal=goal, tol_position=tol_p, tol_angle=tol_a, grid=grid) > 5.9
+    assert len(two.links) <= 2 and two.duration == pytest.approx(t_in, abs=1e-9)
+    # entering only at its end, or starting inside: unchanged
+    exact = WPath([start, [7.0 * t_in, 0.0, -math.pi / 2]], [((push, t_in),)])
+    assert trim_tail(exact, goal=goal, tol_position=tol_p, tol_angle=tol_a, grid=grid) == 0
+    assert exact.duration == t_in
+    inside = WPath([goal, goal + [40.0, 0, 0]], [((push, 40.0 / 7.0),)])
+    assert trim_tail(inside, goal=goal, tol_position=tol_p, tol_angle=tol_a, grid=grid) == 0
+    assert inside.duration == pytest.approx(40.0 / 7.0)
+
+
 def test_graph_size_progress_samples_and_units(tmp_path):
     """Issue 19 items 1 and 4: the search's graph after the solve, progress samples at a
     fixed interval over the whole timed part (from 0 to its end), and a unit for every number
