@@ -733,8 +733,9 @@ class _Run:
         if shortening:  # the path ends where it first enters the goal region
             from .optimize import trim_tail  # noqa: PLC0415
 
-            trim_tail(best_path, goal=self.goal, tol_position=self.tol_p,
-                      tol_angle=self.tol_a, grid=self.steer_dt)
+            if trim_tail(best_path, goal=self.goal, tol_position=self.tol_p,
+                         tol_angle=self.tol_a, grid=self.steer_dt) > 0:
+                _improve(self.best, best_path.duration)  # the anytime curve ends at it
         self.mark("polish")
         segs = best_path.segments()
         stats.update(planner=self.cfg.name, planning_time=time.perf_counter() - self.t_begin,
