@@ -130,6 +130,10 @@ def trim_tail(path: Path, *, goal, tol_position: float, tol_angle: float,
     for i, lk in enumerate(path.links):
         pose = path.w[i]
         for s, (tw, t) in enumerate(lk):
+            if math.hypot(pose[0] - goal[0], pose[1] - goal[1]) - math.hypot(tw[0], tw[1]) * t \
+                    > tp:  # the origin moves at |(vx, vy)|: this segment stays out of reach
+                pose = end_pose(pose, ((tw, t),))
+                continue
             n = max(1, int(math.ceil(t / grid - 1e-6)))
             times = np.minimum(np.arange(n + 1) * grid, t)
             poses = se2_exp(pose, tw, times)

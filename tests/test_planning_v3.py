@@ -384,6 +384,14 @@ def test_the_path_ends_where_it_first_enters_the_goal_region():
                 [((push, 4.0),), ((push, 6.0),)])
     assert trim_tail(two, goal=goal, tol_position=tol_p, tol_angle=tol_a, grid=grid) > 5.9
     assert len(two.links) <= 2 and two.duration == pytest.approx(t_in, abs=1e-9)
+    # far segments are skipped by the reach test, and still advance the pose
+    far = np.array([-100.0, 0.0, -math.pi / 2])
+    three = WPath([far, [-30.0, 0.0, -math.pi / 2], [40.0, 0.0, -math.pi / 2]],
+                  [((push, 10.0),), ((push, 10.0),)])
+    trim_tail(three, goal=goal, tol_position=tol_p, tol_angle=tol_a, grid=grid)
+    t2 = math.ceil((60.0 - TRIM_SHRINK * tol_p) / 7.0 / grid - 1e-6) * grid
+    assert three.duration == pytest.approx(10.0 + t2, abs=1e-9)
+    assert pose_error(three.w[-1], goal)[0] <= TRIM_SHRINK * tol_p
     # entering only at its end, or starting inside: unchanged
     exact = WPath([start, [7.0 * t_in, 0.0, -math.pi / 2]], [((push, t_in),)])
     assert trim_tail(exact, goal=goal, tol_position=tol_p, tol_angle=tol_a, grid=grid) == 0
