@@ -39,7 +39,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from .kinematics import se2_exp
+from .kinematics import se2_exp, wrap_angle
 
 PERTURB_MIN, PERTURB_MAX = 0.02, 2.0
 """Waypoint perturbation scale range, in assembly sizes."""
@@ -138,7 +138,7 @@ def trim_tail(path: Path, *, goal, tol_position: float, tol_angle: float,
             times = np.minimum(np.arange(n + 1) * grid, t)
             poses = se2_exp(pose, tw, times)
             ep = np.hypot(poses[:, 0] - goal[0], poses[:, 1] - goal[1])
-            ea = np.abs((poses[:, 2] - goal[2] + math.pi) % (2 * math.pi) - math.pi)
+            ea = np.abs(wrap_angle(poses[:, 2] - goal[2]))
             inside = np.flatnonzero((ep <= tp) & (ea <= ta))
             if len(inside):
                 k = int(inside[0])
