@@ -110,6 +110,9 @@ class LowerBound:
     free_time: float = 0.0
     """The free-space certificate bound (:mod:`.free_bound`: what turning costs, obstacles
     aside); 0 when none was computed."""
+    route_time: float = 0.0
+    """The route-heading certificate bound (:mod:`.route_bound`: the shortest path and the
+    heading it needs at its ends, together); 0 when none was computed."""
 
     def ratio(self, duration: float) -> float:
         """``duration / lower bound`` (inf when the bound is 0 and the duration is not)."""
@@ -153,6 +156,31 @@ def shortest_path(obstacles, start, goal, max_nodes: int = MAX_NODES, deadline=N
         obstacles = shapely.MultiPolygon(polys) if polys else shapely.Polygon()
         if obstacles.is_empty:
             return float(np.hypot(*(g - s))), np.array([s, g])
+    got = _reduced_graph(polys, obstacles, s, g, deadline)
+    if got is None:
+        return None
+    nodes, _, _, _, graph, _ = got
+    dist, pred = dijkstra(graph, indices=0, return_predecessors=True)
+    if not np.isfinite(dist[1]):
+        return math.inf, np.array([s])
+    path, k = [1], 1
+    while k != 0:
+        k = int(pred[k])
+        path.append(k)
+    return float(dist[1]), nodes[path[::-1]]
+
+
+def visibility_graph(obstacles, start, goal, deadline=None):
+    """The reduced visibility graph of :func:`shortest_path` over all of ``obstacles``:
+    ``(nodes, prev, succ, corner, graph, blocker)`` (nodes: start, goal, then the ring vertices;
+    ``graph`` a sparse matrix of edge lengths; ``blocker`` the prepared obstacles shrunk by a
+    relative 1e-9 that the segments were tested against), or None past ``deadline``."""
+    s, g = np.asarray(start, float)[:2], np.asarray(goal, float)[:2]
+    polys = [p for p in getattr(obstacles, "geoms", [obstacles]) if not p.is_empty]
+    return _reduced_graph(polys, obstacles, s, g, deadline)
+
+
+def _reduced_graph(polys, obstacles, s, g, deadline):
     nodes, prev, succ, corner = _ring_nodes(polys, s, g)
     scale = float(np.max(np.abs(nodes))) + 1.0
     blocker = obstacles.buffer(-1e-9 * scale)
@@ -177,14 +205,26 @@ def shortest_path(obstacles, start, goal, max_nodes: int = MAX_NODES, deadline=N
     graph = csr_matrix((np.concatenate([w[keep], w[keep]]),
                         (np.concatenate([i[keep], j[keep]]), np.concatenate([j[keep], i[keep]]))),
                        shape=(n, n))
-    dist, pred = dijkstra(graph, indices=0, return_predecessors=True)
-    if not np.isfinite(dist[1]):
-        return math.inf, np.array([s])
-    path, k = [1], 1
-    while k != 0:
-        k = int(pred[k])
-        path.append(k)
-    return float(dist[1]), nodes[path[::-1]]
+    return nodes, prev, succ, corner, graph, blocker
+
+
+def supporting_at(nodes, prev, succ, ks) -> np.ndarray:
+    """``(len(ks), n)`` booleans: whether the line from node ``j`` to node ``ks[i]`` supports
+    the obstacle at ``j`` (:func:`_supporting`'s test, by columns; the ends always pass)."""
+    c = nodes.mean(axis=0)
+    p, e1, e2 = nodes - c, prev - nodes, succ - nodes
+    scale = float(np.max(np.abs(p))) + 1.0
+    q = p[np.asarray(ks, int)]
+    sides = []
+    for e in (e1, e2):
+        own = p[:, 0] * e[:, 1] - p[:, 1] * e[:, 0]
+        cross = e[None, :, 1] * q[:, None, 0] - e[None, :, 0] * q[:, None, 1] - own[None, :]
+        zero = 1e-9 * scale * np.hypot(*e.T)[None, :]
+        sides.append((cross >= -zero, cross <= zero))
+    (up1, down1), (up2, down2) = sides
+    out = (up1 & up2) | (down1 & down2)
+    out[:, :2] = True
+    return out
 
 
 def _ring_nodes(polys, start, goal):

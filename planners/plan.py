@@ -63,6 +63,7 @@ from .kinematics import se2_exp, wrap_angle
 from .optimize import FULL_TURN, heading_range
 from .reachability import FIRST_RUNGS, LADDER, no_plan
 from .reserve import RECALIBRATE, Reserve, clock_stop
+from .route_bound import route_bound
 from .strategies import STRATEGIES, Context, Strategy, planner_of
 from .strategies import make as make_strategy
 
@@ -574,10 +575,11 @@ class _Run:
                              "no plan exists", status="unreachable")
 
     def with_gates(self) -> None:
-        """The bound's gate part and its free-space certificate (:mod:`.free_bound`), once the
-        first path is shortened (they sharpen the ratio, not the plan, so the plan's
-        shortening comes first), each under its share of the limit and never past the time
-        the end of the run needs (none then: the bound stays one)."""
+        """The bound's gate part, its free-space certificate (:mod:`.free_bound`) and its
+        route-heading certificate (:mod:`.route_bound`), once the first path is shortened
+        (they sharpen the ratio, not the plan, so the plan's shortening comes first), each
+        under its share of the limit and never past the time the end of the run needs (none
+        then: the bound stays one)."""
         lb, spec = self.common["lower_bound"], self.spec
 
         def share_end() -> float:
@@ -594,8 +596,13 @@ class _Run:
         free = free_bound(self.cs, origin_box(spec.workspace, lb.inscribed_radius),
                           self.start, self.goal, tol_position=self.tol_p,
                           tol_angle=self.tol_a, deadline=share_end()).duration
+        route = route_bound(self.cs, self.stage.geometry, self.start, self.goal,
+                            tol_position=self.tol_p, tol_angle=self.tol_a,
+                            size=self.stage.size, deadline=share_end()).duration \
+            if math.isfinite(lb.path_length) else 0.0
         self.common["lower_bound"] = dataclasses.replace(
-            lb, gate_time=g, free_time=free, duration=max(lb.duration, g, free))
+            lb, gate_time=g, free_time=free, route_time=route,
+            duration=max(lb.duration, g, free, route))
 
     def at_goal(self) -> bool:
         ep0, ea0 = pose_error(self.start, self.goal)

@@ -182,7 +182,8 @@ def test_words_and_bounds_over_many_pairs(floor):
 
 def test_plans_are_not_shorter_than_the_bound_with_its_free_part(floor):
     """The planner's lower bound now includes the certificate: a short query with the goal
-    behind the start (the free part binds) still plans at or above it."""
+    behind the start (the free part is above the path part; since stop 38 the route part,
+    10.44 s against 6.26 s, is above both) still plans at or above it."""
     sc, cs, _, box = floor
     spec = sc.planning
     (x0, y0), (x1, y1) = spec.workspace
@@ -198,7 +199,8 @@ def test_plans_are_not_shorter_than_the_bound_with_its_free_part(floor):
     res = plan_mod.plan(sc2, time_limit=20, seed=1, steps=20000)
     lb = res.lower_bound
     assert lb.free_time > lb.path_time
-    assert lb.duration == max(lb.path_time, lb.heading_time, lb.gate_time, lb.free_time)
+    assert lb.duration == max(lb.path_time, lb.heading_time, lb.gate_time, lb.free_time,
+                              lb.route_time)
     assert res.trajectory.duration >= lb.duration - 1e-9
 
 
