@@ -170,17 +170,29 @@ def shortest_path(obstacles, start, goal, max_nodes: int = MAX_NODES, deadline=N
     return float(dist[1]), nodes[path[::-1]]
 
 
-def visibility_graph(obstacles, start, goal, deadline=None):
+def visibility_graph(obstacles, start, goal, deadline=None, exact: bool = False):
     """The reduced visibility graph of :func:`shortest_path` over all of ``obstacles``:
     ``(nodes, prev, succ, corner, graph, blocker)`` (nodes: start, goal, then the ring vertices;
     ``graph`` a sparse matrix of edge lengths; ``blocker`` the prepared obstacles shrunk by a
-    relative 1e-9 that the segments were tested against), or None past ``deadline``."""
+    relative 1e-9 that the segments were tested against), or None past ``deadline``.
+    ``exact``: a segment is an edge exactly when it misses the obstacles' interior
+    (:func:`clear_of`), not their shrunk copy."""
     s, g = np.asarray(start, float)[:2], np.asarray(goal, float)[:2]
     polys = [p for p in getattr(obstacles, "geoms", [obstacles]) if not p.is_empty]
-    return _reduced_graph(polys, obstacles, s, g, deadline)
+    return _reduced_graph(polys, obstacles, s, g, deadline, exact)
 
 
-def _reduced_graph(polys, obstacles, s, g, deadline):
+def clear_of(obstacles, blocker, segs) -> np.ndarray:
+    """Which segments miss the interior of ``obstacles`` (exact predicates, GEOS relate): the
+    quick test against ``blocker`` (the obstacles shrunk by a relative 1e-9, so inside their
+    interior) settles every segment it finds blocked, the exact one the rest."""
+    out = ~shapely.intersects(blocker, segs)
+    if out.any():
+        out[out] = ~shapely.relate_pattern(obstacles, segs[out], "T********")
+    return out
+
+
+def _reduced_graph(polys, obstacles, s, g, deadline, exact: bool = False):
     nodes, prev, succ, corner = _ring_nodes(polys, s, g)
     scale = float(np.max(np.abs(nodes))) + 1.0
     blocker = obstacles.buffer(-1e-9 * scale)
@@ -199,7 +211,8 @@ def _reduced_graph(polys, obstacles, s, g, deadline):
                 return None
             segs = shapely.linestrings(np.stack([nodes[i[a:a + CHUNK]],
                                                  nodes[j[a:a + CHUNK]]], axis=1))
-            free[a:a + CHUNK] = ~shapely.intersects(blocker, segs)
+            free[a:a + CHUNK] = (clear_of(obstacles, blocker, segs) if exact
+                                 else ~shapely.intersects(blocker, segs))
     w = np.hypot(*(nodes[i] - nodes[j]).T)
     keep = free & (w > 0)
     graph = csr_matrix((np.concatenate([w[keep], w[keep]]),

@@ -31,9 +31,15 @@ periodic and piecewise linear on ``n`` equal intervals. ``V`` is a certificate (
   ``rho_k = rho_c + |c - n_k|`` and ``D_c <= |c - n_k| + D_k`` (shortest paths), so ``T_k >=
   T_c`` (``s`` grows, ``h >= 0``): the minimum never drops when a term joins it, and may only
   rise when one leaves;
-* **the ends**: ``V(start)`` needs every node visible from the start and a lower bound on each
-  ``D_k`` (:func:`_node_distances`: exact, through the last bend); the goal region is clear of
-  the grown obstacles, so the goal's own term bounds ``V`` there by ``a tol + s(tol) max h``.
+* **the ends**: ``V(start)`` needs every node visible from the start and each ``D_k`` exact
+  (:func:`_node_distances`: through the last bend); the goal region is clear of the grown
+  obstacles, so the goal's own term bounds ``V`` there by ``a tol + s(tol) max h``.
+
+"Visible" means that the segment misses the interior of the grown obstacles, decided with
+exact predicates (:func:`.bounds.clear_of`: GEOS relate after the quick shrunk test), for the
+graph's edges and for ``V`` alike, so the windows pass exactly through the nodes; the corners
+are every convex corner the anchor reaches, also those the reduced graph reaches only
+through their last bend (:func:`_term_nodes`).
 
 The same construction for the reversed motion, anchored at the start (``D_k`` the distance
 from the start, the controls negated), prices the heading the goal asks for:
@@ -102,16 +108,17 @@ class _Graph:
     prev: np.ndarray
     succ: np.ndarray
     dist: np.ndarray  # (2, n): reduced-graph distances from the start and from the goal
-    blocker: object  # the grown obstacles shrunk by a relative 1e-9 (prepared)
+    blocker: object  # the grown obstacles shrunk by a relative 1e-9 (prepared): a quick test
     union: object
 
 
 def _graph(union, start, goal, deadline=None) -> _Graph | None:
     """The reduced visibility graph of :func:`.bounds.shortest_path` (all of ``union``'s
-    vertices) and its Dijkstra distances from both ends; None past ``deadline``."""
+    vertices; an edge exactly when the segment misses the obstacles' interior) and its
+    Dijkstra distances from both ends; None past ``deadline``."""
     if union.is_empty:
         return None
-    got = B.visibility_graph(union, start, goal, deadline=deadline)
+    got = B.visibility_graph(union, start, goal, deadline=deadline, exact=True)
     if got is None:
         return None
     nodes, prev, succ, corner, graph, blocker = got
@@ -119,11 +126,12 @@ def _graph(union, start, goal, deadline=None) -> _Graph | None:
     return _Graph(nodes, corner, prev, succ, dist, blocker, union)
 
 
-def _visible(g: _Graph, p, cand: np.ndarray, blocker=None, deadline=None) -> np.ndarray | None:
-    """Which of the nodes ``cand`` the point ``p`` sees (segments clear of ``blocker``)."""
-    blocker = g.blocker if blocker is None else blocker
+def _visible(g: _Graph, p, cand: np.ndarray, region=None, deadline=None) -> np.ndarray | None:
+    """Which of the nodes ``cand`` the point ``p`` sees: the segment misses the interior of
+    the grown obstacles (exact predicates, :func:`.bounds.clear_of`), or with ``region`` (a
+    prepared geometry) misses ``region`` altogether."""
     out = np.ones(len(cand), bool)
-    if blocker.is_empty or not len(cand):
+    if g.union.is_empty or not len(cand):
         return out
     for a in range(0, len(cand), B.CHUNK):
         if deadline is not None and time.perf_counter() > deadline:
@@ -131,7 +139,8 @@ def _visible(g: _Graph, p, cand: np.ndarray, blocker=None, deadline=None) -> np.
         c = cand[a:a + B.CHUNK]
         segs = shapely.linestrings(np.stack([np.broadcast_to(p, (len(c), 2)), g.nodes[c]],
                                             axis=1))
-        out[a:a + B.CHUNK] = ~shapely.intersects(blocker, segs)
+        out[a:a + B.CHUNK] = (B.clear_of(g.union, g.blocker, segs) if region is None
+                              else ~shapely.intersects(region, segs))
     return out
 
 
@@ -276,8 +285,10 @@ def _solve(U, a, rho0, n, terms, goal_cap, seconds):
     if x is None:
         return None
     h = np.maximum(x[:n], 0.0)
-    eps = max(0.0, -1.0 - verified_slope(h, U, a, rho0)) + SAFETY
-    return h, eps
+    slope = verified_slope(h, U, a, rho0)
+    if not (np.all(np.isfinite(h)) and math.isfinite(slope)):
+        return None
+    return h, max(0.0, -1.0 - slope) + SAFETY
 
 
 def _add_rows(hs, mat: sp.csr_matrix, upper: np.ndarray) -> None:
@@ -289,11 +300,19 @@ def _add_rows(hs, mat: sp.csr_matrix, upper: np.ndarray) -> None:
 
 
 def _term_nodes(g: _Graph, end_anchor: int) -> np.ndarray:
-    """The certificate's nodes: the anchor and the convex corners it reaches (not the other
-    end: a term there would be the path bound itself)."""
+    """The certificate's nodes: the anchor and every convex corner it reaches (not the other
+    end: a term there would be the path bound itself). A corner no edge of the reduced graph
+    reaches (no line supports it at both ends) may still be reached through its last bend,
+    and every corner a path could graze must be a term (the windows' argument): those are
+    kept when their exact distance is finite."""
     idx = np.arange(len(g.nodes))
-    return np.nonzero(((g.corner & (idx >= 2)) | (idx == end_anchor))
-                      & np.isfinite(g.dist[end_anchor]))[0]
+    cand = (g.corner & (idx >= 2)) | (idx == end_anchor)
+    ks = np.nonzero(cand & np.isfinite(g.dist[end_anchor]))[0]
+    lost = np.nonzero(cand & ~np.isfinite(g.dist[end_anchor]))[0]
+    if len(lost):
+        d = _node_distances(g, lost, end_anchor)
+        ks = np.union1d(ks, lost[np.isfinite(d)])
+    return ks
 
 
 def _start_terms(g: _Graph, p, theta, end_anchor: int, deadline):
@@ -305,7 +324,7 @@ def _start_terms(g: _Graph, p, theta, end_anchor: int, deadline):
         return None
     ks = ks[vis]
     dist = _node_distances(g, ks, end_anchor, deadline)
-    if dist is None:
+    if dist is None or not len(ks):
         return None
     v = g.nodes[ks] - p
     rho = np.hypot(*v.T)
@@ -313,20 +332,31 @@ def _start_terms(g: _Graph, p, theta, end_anchor: int, deadline):
     return rho, dist, psi
 
 
-def _region_terms(g: _Graph, p, theta, tol, tol_a, end_anchor: int, deadline):
-    """Term rows bounding every term of every pose of the region (``|q - p| <= tol``,
-    ``|theta' - theta| <= tol_a``) from below: the nodes any of its poses may see, each with
-    its least ``rho`` and the headings (range ends and knots) where ``h`` is least."""
+def _region_nodes(g: _Graph, p, tol: float, end_anchor: int, deadline=None):
+    """The term nodes some point within ``tol`` of ``p`` may see (a superset): a point ``q``
+    sees ``n_k`` only if the segment from ``p`` keeps out of the points deeper than ``tol``
+    in the obstacles (every point of it is within ``tol`` of the segment from ``q``). The
+    buffer's chords cut the arcs at concave corners, so it erodes a little more (its vertices
+    then lie outside the exact arcs)."""
     ks = _term_nodes(g, end_anchor)
     scale = float(np.max(np.abs(g.nodes))) + 1.0
-    eroded = g.union.buffer(-(tol + 1e-9 * scale), quad_segs=B.PATH_QUAD_SEGS)
+    eroded = g.union.buffer(-(tol + 1e-9 * scale) / math.cos(math.pi / (4 * B.PATH_QUAD_SEGS)),
+                            quad_segs=B.PATH_QUAD_SEGS)
     shapely.prepare(eroded)
-    vis = _visible(g, p, ks, blocker=eroded, deadline=deadline)
-    if vis is None:
+    vis = _visible(g, p, ks, region=eroded, deadline=deadline)
+    return None if vis is None else ks[vis]
+
+
+def _region_terms(g: _Graph, p, theta, tol, tol_a, end_anchor: int, deadline):
+    """Term rows bounding every term of every pose of the region (``|q - p| <= tol``,
+    ``|theta' - theta| <= tol_a``) from below: the nodes any of its poses may see
+    (:func:`_region_nodes`), each with its least ``rho`` and the headings (range ends and
+    knots) where ``h`` is least."""
+    ks = _region_nodes(g, p, tol, end_anchor, deadline)
+    if ks is None:
         return None
-    ks = ks[vis]
     dist = _node_distances(g, ks, end_anchor, deadline)
-    if dist is None:
+    if dist is None or not len(ks):
         return None
     v = g.nodes[ks] - p
     r = np.hypot(*v.T)

@@ -247,3 +247,41 @@ def test_no_word_beats_the_bound(open_box, fx, fy, th0, dx, dy, th1):
     geom = B.bound_geometry(bodies, (), sc.planning.workspace, start, goal)
     got = rb.route_bound(cs, geom, start, goal, tol_position=1e-6, tol_angle=1e-6, size=size)
     assert got.duration <= sum(t for _, t in word) + 1e-9
+
+
+def test_a_corner_the_reduced_graph_misses_is_still_a_term():
+    """A blunt spike on the floor of a pocket: its apex is a convex corner that no line
+    supports at both ends, so the reduced graph never reaches it, yet a path to it exists and
+    a motion could graze it: it is a term, with its exact distance (review of stop 38)."""
+    outer = shapely.box(0, 0, 10, 10).difference(shapely.box(4, 2, 6, 11))
+    spike = shapely.Polygon([(4.5, 2), (5, 2.2), (5.5, 2), (5.5, 1.9), (4.5, 1.9)])
+    union = shapely.union_all([outer, spike])
+    g = rb._graph(union, np.array([2.0, 12.0]), np.array([5.0, 14.0]))
+    apex = int(np.argmin(np.hypot(*(g.nodes - [5, 2.2]).T)))
+    assert g.corner[apex] and not np.isfinite(g.dist[1, apex])
+    assert apex in rb._term_nodes(g, 1)
+    d = rb._node_distances(g, np.array([apex]), 1)[0]
+    assert d == pytest.approx(math.hypot(0, 14 - 2.2), rel=1e-12)  # straight up the pocket
+
+
+def test_the_goal_region_nodes_hold_every_node_a_pose_of_it_sees(shelves):
+    """Every node that some point of the goal disc sees (exact predicates, 400 points, an
+    L-shaped obstacle's concave corner beside it) is among the region's nodes."""
+    sc, _, bodies, _ = shelves
+    start, goal = _pose(160, 142, 0), _pose(40, 229, 0)
+    ell = tuple(sc.planning.obstacles) + (np.array([[20, 225], [34, 225], [34, 236], [47, 236],
+                                                    [47, 250], [20, 250]]),)
+    union = _geometry(sc, bodies, start, goal, ell)[2]
+    g = rb._graph(union, start[:2], goal[:2])
+    tol = 6.0
+    got = set(rb._region_nodes(g, goal[:2], tol, 0).tolist())
+    rng = np.random.default_rng(2)
+    ks = rb._term_nodes(g, 0)
+    seen = set()
+    for _ in range(400):
+        r, t = tol * math.sqrt(rng.uniform()), rng.uniform(0, 2 * math.pi)
+        q = goal[:2] + r * np.array([math.cos(t), math.sin(t)])
+        if union.covers(shapely.Point(q)):
+            continue
+        seen |= set(ks[rb._visible(g, q, ks)].tolist())
+    assert seen and seen <= got
