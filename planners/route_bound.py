@@ -197,7 +197,9 @@ def _families(U, psi, rho0):
 
 def _rows(U, a, rho0, n, samples):
     """``-(gp h' + gh h) <= 1 - a upar`` at ``samples`` headings per interval, every family
-    and vertex: a sparse (rows, n) matrix (two entries a row) and the right-hand side."""
+    and vertex: a sparse (rows, n) matrix (two entries a row), the right-hand side and each
+    row's ``gp``; the rows of one family, interval and heading are consecutive (one per
+    vertex)."""
     d = 2 * math.pi / n
     tau = np.linspace(0.0, 1.0, samples)
     j = np.arange(n)
@@ -213,7 +215,7 @@ def _rows(U, a, rho0, n, samples):
     mat = sp.csr_matrix((np.concatenate([cj.ravel(), ck.ravel()]),
                          (np.concatenate([rows, rows]), np.concatenate([jj, (jj + 1) % n]))),
                         shape=(cj.size, n))
-    return mat, (1 - a * upar).ravel()
+    return mat, (1 - a * upar).ravel(), gp.ravel()
 
 
 def verified_slope(h: np.ndarray, U, a, rho0, samples: int = LP_SAMPLES) -> float:
@@ -243,7 +245,7 @@ def verified_slope(h: np.ndarray, U, a, rho0, samples: int = LP_SAMPLES) -> floa
 def _solve(U, a, rho0, n, terms, goal_cap, seconds):
     """Maximise ``t - goal_cap max h`` with ``t <= c_i + s_i h(psi_i)`` for every term row
     ``(c_i, s_i, psi_i)``; the verified, scaled ``h`` and its ``eps`` (None if it fails)."""
-    a_dec, b_dec = _rows(U, a, rho0, n, LP_SAMPLES)
+    a_dec, b_dec, gp = _rows(U, a, rho0, n, LP_SAMPLES)
     c0, s0, psi = terms
     hrow = sp.csr_matrix(_interp_rows(psi, n) * s0[:, None])
     # variables (h (n), t, M): t - s h(psi) <= c ; h_j - M <= 0 ; decrease rows
@@ -260,12 +262,17 @@ def _solve(U, a, rho0, n, terms, goal_cap, seconds):
     hs.addVars(n + 2, np.r_[np.zeros(n), -inf, 0.0], np.r_[np.full(n, big), inf, inf])
     hs.changeColsCost(n + 2, np.arange(n + 2, dtype=np.int32), obj)
     _add_rows(hs, sp.vstack([a_t, a_m]).tocsr(), np.concatenate([c0, np.zeros(n)]))
-    # cutting planes: the decrease rows of the control moving fastest along the bearing first
-    # (the binding ones for h = 0), then every row the solution violates, until none is;
-    # HiGHS starts each round from the last basis
-    groups = a_dec.shape[0] // len(U)
+    # cutting planes: first, of each family, interval and heading, the rows of the control
+    # moving fastest along the bearing (the binding one for h = 0) and of the two turning the
+    # relative heading fastest either way (the binding ones for a steep h), then every row the
+    # solution violates, until none is; HiGHS starts each round from the last basis
+    groups, m = a_dec.shape[0] // len(U), len(U)
+    base = np.arange(groups) * m
     active = np.zeros(a_dec.shape[0], bool)
-    active[np.arange(groups) * len(U) + np.argmin(b_dec.reshape(groups, len(U)), axis=1)] = True
+    turn = gp.reshape(groups, m)
+    for pick in (np.argmin(b_dec.reshape(groups, m), axis=1), np.argmin(turn, axis=1),
+                 np.argmax(turn, axis=1)):
+        active[base + pick] = True
     _add_rows(hs, a_d[active], b_dec[active])
     x, t_end = None, time.perf_counter() + seconds
     for _ in range(CUT_ROUNDS):
