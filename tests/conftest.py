@@ -224,7 +224,7 @@ SLOW_MODULES = frozenset({
     "test_simulation_perturb.py", "test_sweep_failures.py", "test_sweep_security.py",
     "test_first_run.py", "test_attack_memory.py", "test_attack_files.py",
     "test_support_intervals.py", "test_exactness_motions.py", "test_issue21_exact_input.py",
-    "test_cache_forged.py", "test_engine_gather.py",
+    "test_cache_forged.py", "test_engine_gather.py", "test_route_bound.py",
 })
 """Modules that plan, simulate, run sweeps on Dask, signal or limit whole command runs, or
 search exact cones over many random inputs: all slow."""
