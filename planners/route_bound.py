@@ -150,12 +150,13 @@ def _node_distances(g: _Graph, ks: np.ndarray, end: int, deadline=None) -> np.nd
     may be long at a path's last node, so each is the least ``D_b + |b - k|`` over the nodes
     ``b`` it sees along a line supporting ``b`` (the last bend), and its own."""
     out = g.dist[end, ks].copy()
-    sup = B.supporting_at(g.nodes, g.prev, g.succ, ks)  # [i, j]: the line j -> ks[i] at j
     idx = np.arange(len(g.nodes))
     usable = (g.corner & (idx >= 2)) | (idx == end)
     usable &= np.isfinite(g.dist[end])
     for i, k in enumerate(ks):
-        cand = np.nonzero(sup[i] & usable & (idx != k))[0]
+        if i % B.ROW_BLOCK == 0:  # [i, j]: the line j -> ks[i] supports node j (in blocks)
+            sup = B.supporting_at(g.nodes, g.prev, g.succ, ks[i:i + B.ROW_BLOCK])
+        cand = np.nonzero(sup[i % B.ROW_BLOCK] & usable & (idx != k))[0]
         lengths = g.dist[end, cand] + np.hypot(*(g.nodes[cand] - g.nodes[k]).T)
         shorter = lengths < out[i]
         cand, lengths = cand[shorter], lengths[shorter]
@@ -306,7 +307,7 @@ def _add_rows(hs, mat: sp.csr_matrix, upper: np.ndarray) -> None:
                mat.data)
 
 
-def _term_nodes(g: _Graph, end_anchor: int) -> np.ndarray:
+def _term_nodes(g: _Graph, end_anchor: int, deadline=None) -> np.ndarray | None:
     """The certificate's nodes: the anchor and every convex corner it reaches (not the other
     end: a term there would be the path bound itself). A corner no edge of the reduced graph
     reaches (no line supports it at both ends) may still be reached through its last bend,
@@ -317,7 +318,9 @@ def _term_nodes(g: _Graph, end_anchor: int) -> np.ndarray:
     ks = np.nonzero(cand & np.isfinite(g.dist[end_anchor]))[0]
     lost = np.nonzero(cand & ~np.isfinite(g.dist[end_anchor]))[0]
     if len(lost):
-        d = _node_distances(g, lost, end_anchor)
+        d = _node_distances(g, lost, end_anchor, deadline)
+        if d is None:
+            return None
         ks = np.union1d(ks, lost[np.isfinite(d)])
     return ks
 
@@ -325,7 +328,9 @@ def _term_nodes(g: _Graph, end_anchor: int) -> np.ndarray:
 def _start_terms(g: _Graph, p, theta, end_anchor: int, deadline):
     """Term rows at an exact pose ``(p, theta)`` (the anchor is the other end): every node it
     sees, ``(rho, D, psi)``."""
-    ks = _term_nodes(g, end_anchor)
+    ks = _term_nodes(g, end_anchor, deadline)
+    if ks is None:
+        return None
     vis = _visible(g, p, ks, deadline=deadline)
     if vis is None:
         return None
@@ -345,7 +350,9 @@ def _region_nodes(g: _Graph, p, tol: float, end_anchor: int, deadline=None):
     in the obstacles (every point of it is within ``tol`` of the segment from ``q``). The
     buffer's chords cut the arcs at concave corners, so it erodes a little more (its vertices
     then lie outside the exact arcs)."""
-    ks = _term_nodes(g, end_anchor)
+    ks = _term_nodes(g, end_anchor, deadline)
+    if ks is None:
+        return None
     scale = float(np.max(np.abs(g.nodes))) + 1.0
     eroded = g.union.buffer(-(tol + 1e-9 * scale) / math.cos(math.pi / (4 * B.PATH_QUAD_SEGS)),
                             quad_segs=B.PATH_QUAD_SEGS)
