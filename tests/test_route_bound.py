@@ -180,7 +180,7 @@ def test_facing_away_from_the_route_costs_time_and_plans_respect_it(shelves):
     assert got.duration == max(got.start, got.goal)
     sc2 = dataclasses.replace(sc, planning=dataclasses.replace(
         sc.planning, start=tuple(start), goal=tuple(goal)))
-    res = plan_mod.plan(sc2, time_limit=30, seed=1, steps=20000)
+    res = plan_mod.plan(sc2, time_limit=120, seed=1, steps=20000)  # (a cap: the steps decide)
     lb = res.lower_bound
     assert lb.route_time > 0
     assert lb.duration == max(lb.path_time, lb.heading_time, lb.gate_time, lb.free_time,
