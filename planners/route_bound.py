@@ -47,9 +47,11 @@ from the start, the controls negated), prices the heading the goal asks for:
 (a segment from the goal within ``tol`` of a free one: the obstacles eroded by ``tol``) and
 each term's least value over the region.
 
-The programme is solved at sample headings; the result is then **verified** between them (the
-Lipschitz bound of ``dT/dt`` in ``psi``) and scaled by ``1 / (1 + eps)`` when the check finds
-``dT/dt >= -(1 + eps)`` only, as in :mod:`.free_bound`. Pure numpy/scipy/shapely.
+The programme (HiGHS by cutting planes, :func:`_solve`) imposes its rows at sample headings;
+the result is then **verified** between them (the second derivative of ``dT/dt`` in ``psi``
+bounds the dip below the samples, :func:`verified_slope`) and scaled by ``1 / (1 + eps)`` when
+the check finds ``dT/dt >= -(1 + eps)`` only, as in :mod:`.free_bound`. Pure
+numpy/scipy/shapely/highspy.
 """
 
 from __future__ import annotations
