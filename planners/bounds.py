@@ -387,8 +387,7 @@ def lower_bound(*, bodies, obstacles, start, goal, tol_position: float, tol_angl
     length, pts = _path_length(union, start, goal, deadline)
     # the goal disk within the (convex) inner rectangle is star-shaped about the goal unless
     # an obstacle meets it: only the obstacles decide whether the tolerance is subtracted
-    if pieces.is_empty or not shapely.intersects(pieces, shapely.Point(goal[:2]).buffer(
-            tol_position * 1.0001 / math.cos(math.pi / (4 * QUAD_SEGS)), quad_segs=QUAD_SEGS)):
+    if goal_region_clear(pieces, goal, tol_position):
         reach = length - tol_position
     else:
         reach = float(np.hypot(*(goal[:2] - start[:2]))) - tol_position
@@ -404,6 +403,14 @@ def lower_bound(*, bodies, obstacles, start, goal, tol_position: float, tol_angl
     return LowerBound(duration=max(path_time, heading_time, gate_time), path_length=length,
                       path_time=path_time, heading_time=heading_time,
                       inscribed_radius=r, waypoints=pts, gate_time=gate_time)
+
+
+def goal_region_clear(pieces, goal, tol_position: float) -> bool:
+    """Whether the goal disc (radius ``tol_position``, the polygon holding it) misses the grown
+    obstacles ``pieces`` (:func:`bound_geometry`): within the convex inner rectangle it is then
+    star-shaped about the goal, every point of it sees the goal."""
+    return pieces.is_empty or not shapely.intersects(pieces, shapely.Point(goal[:2]).buffer(
+        tol_position * 1.0001 / math.cos(math.pi / (4 * QUAD_SEGS)), quad_segs=QUAD_SEGS))
 
 
 def _arc_gap(lo1, hi1, lo2, hi2):

@@ -598,8 +598,7 @@ class _Run:
                           tol_angle=self.tol_a, deadline=share_end()).duration
         route = route_bound(self.cs, self.stage.geometry, self.start, self.goal,
                             tol_position=self.tol_p, tol_angle=self.tol_a,
-                            size=self.stage.size, deadline=share_end()).duration \
-            if math.isfinite(lb.path_length) else 0.0
+                            size=self.stage.size, deadline=share_end()).duration
         self.common["lower_bound"] = dataclasses.replace(
             lb, gate_time=g, free_time=free, route_time=route,
             duration=max(lb.duration, g, free, route))

@@ -98,9 +98,12 @@ class RouteBound:
     """Proven bounds (s; 0 when none): ``start`` prices the start's heading against its route
     (``V``), ``goal`` the goal's (``W``); ``duration`` is the larger."""
 
-    duration: float = 0.0
     start: float = 0.0
     goal: float = 0.0
+
+    @property
+    def duration(self) -> float:
+        return max(self.start, self.goal)
 
 
 @dataclass(frozen=True)
@@ -198,18 +201,23 @@ def _families(U, psi, rho0):
     return np.broadcast_to(upar, gp.shape), gp, gh
 
 
-def _rows(U, a, rho0, n, samples):
+def _grid(U, rho0, n, samples):
+    """:func:`_families` at ``samples`` headings per interval (ends included): ``(upar, gp,
+    gh)`` of shape (4 families, n intervals, samples, vertices), and the samples' ``tau``."""
+    tau = np.linspace(0.0, 1.0, samples)
+    psi = (np.arange(n)[:, None] + tau[None, :]) * (2 * math.pi / n)
+    shape = (4, n, samples, len(U))
+    return tuple(x.reshape(shape) for x in _families(U, psi.ravel(), rho0)), tau
+
+
+def _rows(U, a, rho0, n, samples, grid=None):
     """``-(gp h' + gh h) <= 1 - a upar`` at ``samples`` headings per interval, every family
     and vertex: a sparse (rows, n) matrix (two entries a row), the right-hand side and each
     row's ``gp``; the rows of one family, interval and heading are consecutive (one per
     vertex)."""
     d = 2 * math.pi / n
-    tau = np.linspace(0.0, 1.0, samples)
-    j = np.arange(n)
-    psi = (j[:, None] + tau[None, :]) * d  # (n, S)
-    upar, gp, gh = _families(U, psi.ravel(), rho0)  # (4, n S, m)
-    shape = (4, n, samples, len(U))
-    upar, gp, gh = (x.reshape(shape) for x in (upar, gp, gh))
+    (upar, gp, gh), tau = grid or _grid(U, rho0, n, samples)
+    shape, j = upar.shape, np.arange(n)
     t = tau[None, None, :, None]
     cj = -(-gp / d + gh * (1 - t))
     ck = -(gp / d + gh * t)
@@ -221,7 +229,7 @@ def _rows(U, a, rho0, n, samples):
     return mat, (1 - a * upar).ravel(), gp.ravel()
 
 
-def verified_slope(h: np.ndarray, U, a, rho0, samples: int = LP_SAMPLES) -> float:
+def verified_slope(h: np.ndarray, U, a, rho0, samples: int = LP_SAMPLES, grid=None) -> float:
     """A proven lower bound on ``dT/dt`` of every term over every heading, ``rho`` and vertex
     of ``U``: on each interval ``h`` is linear and ``u_par``, ``u_perp`` are sinusoids, so
     ``dT/dt`` has second derivative at most ``L2 = |v| (a + (3 |h'| + max h) / rho0)`` in
@@ -229,15 +237,11 @@ def verified_slope(h: np.ndarray, U, a, rho0, samples: int = LP_SAMPLES) -> floa
     spacing)."""
     n = len(h)
     d = 2 * math.pi / n
-    tau = np.linspace(0.0, 1.0, samples)
+    (upar, gp, gh), tau = grid or _grid(U, rho0, n, samples)
     j = np.arange(n)
     k = (j + 1) % n
     hp = (h[k] - h[j]) / d  # (n,)
     hv = (1 - tau)[None, :] * h[j][:, None] + tau[None, :] * h[k][:, None]  # (n, S)
-    psi = (j[:, None] + tau[None, :]) * d
-    upar, gp, gh = _families(U, psi.ravel(), rho0)
-    shape = (4, n, samples, len(U))
-    upar, gp, gh = (x.reshape(shape) for x in (upar, gp, gh))
     g = -a * upar + gp * hp[None, :, None, None] + gh * hv[None, :, :, None]
     low = np.minimum(g[:, :, :-1], g[:, :, 1:]).min(axis=(0, 2))  # (n, m): per interval
     speed = np.linalg.norm(U[:, :2], axis=1)
@@ -248,7 +252,8 @@ def verified_slope(h: np.ndarray, U, a, rho0, samples: int = LP_SAMPLES) -> floa
 def _solve(U, a, rho0, n, terms, goal_cap, seconds):
     """Maximise ``t - goal_cap max h`` with ``t <= c_i + s_i h(psi_i)`` for every term row
     ``(c_i, s_i, psi_i)``; the verified, scaled ``h`` and its ``eps`` (None if it fails)."""
-    a_dec, b_dec, gp = _rows(U, a, rho0, n, LP_SAMPLES)
+    grid = _grid(U, rho0, n, LP_SAMPLES)  # once, for the rows and their verification
+    a_dec, b_dec, gp = _rows(U, a, rho0, n, LP_SAMPLES, grid)
     c0, s0, psi = terms
     hrow = sp.csr_matrix(_interp_rows(psi, n) * s0[:, None])
     # variables (h (n), t, M): t - s h(psi) <= c ; h_j - M <= 0 ; decrease rows
@@ -295,7 +300,7 @@ def _solve(U, a, rho0, n, terms, goal_cap, seconds):
     if x is None:
         return None
     h = np.maximum(x[:n], 0.0)
-    slope = verified_slope(h, U, a, rho0)
+    slope = verified_slope(h, U, a, rho0, LP_SAMPLES, grid)
     if not (np.all(np.isfinite(h)) and math.isfinite(slope)):
         return None
     return h, max(0.0, -1.0 - slope) + SAFETY
@@ -411,16 +416,13 @@ class RouteCertificate:
     eps: float
 
     def value(self, p, theta: float) -> float:
-        g, p = self.graph, np.asarray(p, float)[:2]
-        ks = _term_nodes(g, self.anchor)
-        ks = ks[_visible(g, p, ks)]
-        dist = _node_distances(g, ks, self.anchor)
-        v = g.nodes[ks] - p
-        rho = np.hypot(*v.T)
-        psi = theta - np.arctan2(v[:, 1], v[:, 0])
+        got = _start_terms(self.graph, np.asarray(p, float)[:2], theta, self.anchor, None)
+        if got is None:
+            return math.inf
+        rho, dist, psi = got
         s = np.minimum(1.0, rho / self.rho0)
         t = self.a * (rho + dist) + s * (_interp_rows(psi, len(self.h)) @ self.h)
-        return float(np.min(t)) / (1.0 + self.eps) if len(t) else math.inf
+        return float(np.min(t)) / (1.0 + self.eps)
 
 
 def route_bound(cs, geometry, start, goal, *, tol_position: float, tol_angle: float,
@@ -443,10 +445,8 @@ def route_bound(cs, geometry, start, goal, *, tol_position: float, tol_angle: fl
     n = KNOTS
     # V (anchored at the goal, at the start) needs the goal's own term to cover the goal
     # region: the region clear of the grown obstacles
-    clear = pieces.is_empty or not shapely.intersects(pieces, shapely.Point(goal[:2]).buffer(
-        tol_position * 1.0001 / math.cos(math.pi / (4 * B.QUAD_SEGS)), quad_segs=B.QUAD_SEGS))
     ends = []
-    if clear:
+    if B.goal_region_clear(pieces, goal, tol_position):
         got = _start_terms(g, start[:2], start[2], 1, deadline)
         if got is not None:
             ends.append((0, got, U))
@@ -472,4 +472,4 @@ def route_bound(cs, geometry, start, goal, *, tol_position: float, tol_angle: fl
             best[which] = max(best[which], max(0.0, value) / (1.0 + eps))
             if keep is not None:
                 keep.append(RouteCertificate(g, 1 - which, h, a, rho0, eps))
-    return RouteBound(max(best), best[0], best[1])
+    return RouteBound(*best)
