@@ -281,6 +281,17 @@ def _turns_and_pushes(cs):
     return turns, pushes
 
 
+def _steering_turns(cs, turns) -> np.ndarray:
+    """The steering's turning twists: the full-speed generators ``turns`` and the cone's
+    full-rate turns (:meth:`stable_transport.control_set.ControlSet.full_rate_turns`) not
+    among them. On the suite's maps (seeds 1-5, ``--time-limit 10``) they shortened the median
+    plan on 7 of 9 maps, by up to 0.35 % (stop 39 in ``docs/planning.md``)."""
+    fast = cs.full_rate_turns() if cs.kind == "cone" else np.zeros((0, 3))
+    t = np.asarray(turns, float).reshape(-1, 3)
+    new = [f for f in fast if not np.any(np.all(np.isclose(t, f, rtol=0, atol=1e-9), axis=1))]
+    return np.vstack([t, *new]) if new else t
+
+
 def _control_map(cs):
     """Scalar :meth:`ControlSet.control` (per control, no numpy): the polygon point at angle
     ``2 pi u0`` and fraction ``u1`` of the way to the boundary, reverse when ``u2 < 0.5``."""
@@ -692,7 +703,10 @@ class _Run:
                                 f"{oa.BINDING}); choose rrt, kpiece1 or est",
                                 file=self.cfg.file, key="planning.planner")
         self.turns, self.pushes = _turns_and_pushes(cs)
-        self.steering = Steering(self.turns, self.pushes, self.steer_dt, world.motion_free,
+        # the steering's words also use the full-rate turns (the fastest arcs of each sense:
+        # control-polytope vertices the generators miss); the lattice keeps the generators
+        self.steering = Steering(_steering_turns(cs, self.turns), self.pushes, self.steer_dt,
+                                 world.motion_free,
                                  contains=cs.contains,
                                  scale=lambda t: csm.scale_to_speed(t, self.v, self.om),
                                  world=world, control_set=cs)

@@ -55,6 +55,11 @@ DEFAULT_MIN_MARGIN = 1e-3
 MAX_SHRINK_ROUNDS = 30
 SHRINK = 0.85
 COVERAGE_SAMPLES = 2000
+FULL_RATE_SAMPLES = 720
+"""Body directions (0.5 degree apart) on which :meth:`ControlSet.full_rate_turns` looks for
+the ends of its arcs before bisecting."""
+END_INSET = 1e-6
+"""Radians by which each full-rate turn is taken inside its arc of directions."""
 
 
 class NoStableMotion(StableTransportError):
@@ -133,6 +138,49 @@ class ControlSet:
         """The generators that rotate (both senses), unit twists (m, 3)."""
         g = np.asarray(self.generators)
         return g[np.abs(g[:, 2]) * self.length_scale > 1e-9]
+
+    def full_rate_turns(self, samples: int = FULL_RATE_SAMPLES) -> np.ndarray:
+        """The turns at both speed limits at once: twists ``(v d, s w)`` with ``|d| = 1``,
+        ``v = speed_linear``, ``w = speed_angular``, ``s = +-1``, at the ends of each arc of
+        body directions ``d`` that keeps them in the cone (not its negation), (k, 3).
+
+        These are vertices of the plan's control polytope (the cone cut by both speed limits)
+        that the full-speed generators miss when a generator turns slower than ``w`` or moves
+        slower than ``v``: the fastest arcs of each sense, of radius ``v / w``. Each end is
+        found on ``samples`` directions and refined by bisection to 1e-12 rad, then taken
+        ``END_INSET`` rad inside its arc (strictly in the cone: :meth:`contains` holds with no
+        tolerance). Empty for a line or when no such twist exists."""
+        if self.kind == "line":
+            return np.zeros((0, 3))
+        v, w = self.speed_linear, self.speed_angular
+
+        def twist(alpha, sense):
+            alpha = np.atleast_1d(np.asarray(alpha, float))
+            return np.column_stack([v * np.cos(alpha), v * np.sin(alpha),
+                                    np.full(len(alpha), sense * w)])
+
+        def inside(alpha, sense):
+            return _in_cone(self, twist(alpha, sense), 0.0)
+
+        out = []
+        grid = 2 * math.pi * np.arange(samples) / samples
+        for sense in (1.0, -1.0):
+            ok = inside(grid, sense)
+            if ok.all() or not ok.any():
+                continue  # every direction (no end) or none
+            for k in np.flatnonzero(ok != np.roll(ok, -1)):  # ok[k] != ok[k + 1]
+                a, b = grid[k], grid[k] + 2 * math.pi / samples
+                if not ok[k]:  # entering the arc: a out, b in
+                    a, b = b, a
+                for _ in range(60):  # a inside, b outside
+                    m = 0.5 * (a + b)
+                    a, b = (m, b) if inside(m, sense)[0] else (a, m)
+                    if abs(b - a) < 1e-12:
+                        break
+                end = a + math.copysign(END_INSET, a - b)  # into the arc
+                if inside(end, sense)[0]:
+                    out.append(twist(end, sense)[0])
+        return np.array(out).reshape(-1, 3)
 
     def heading_aligned_radius(self) -> tuple[float, np.ndarray]:
         """Certified Dubins radius: the least ``R`` with a body direction ``d`` of the stable

@@ -154,6 +154,7 @@ def test_antipodal_translations_give_a_line():
     t = cs.control([[0.3, 0.3, 0.9], [0.3, 0.3, 0.1]])
     np.testing.assert_allclose(t, [[200, 0, 0], [-200, 0, 0]], atol=1e-9)
     assert cs.min_turning_radius == (math.inf, math.inf)
+    assert cs.full_rate_turns().shape == (0, 3)  # no turns at all
 
 
 class RayAnalyzer(LineAnalyzer):
