@@ -283,12 +283,16 @@ def _turns_and_pushes(cs):
 
 def _steering_turns(cs, turns) -> np.ndarray:
     """The steering's turning twists: the full-speed generators ``turns`` and the cone's
-    full-rate turns (:meth:`stable_transport.control_set.ControlSet.full_rate_turns`) not
-    among them. On the suite's maps (seeds 1-5, ``--time-limit 10``) they shortened the median
-    plan on 7 of 9 maps, by up to 0.35 % (stop 39 in ``docs/planning.md``)."""
+    full-rate turns (:meth:`stable_transport.control_set.ControlSet.full_rate_turns`) that no
+    generator already is (within 1e-6 of the speeds: the turns are taken 1e-6 rad inside their
+    arcs). On the suite's maps (20 seeds, ``--time-limit 10``) they shortened the median plan
+    by 0.01-0.45 %, 12-17 of 20 runs per map (stop 39 in ``docs/planning.md``)."""
     fast = cs.full_rate_turns() if cs.kind == "cone" else np.zeros((0, 3))
     t = np.asarray(turns, float).reshape(-1, 3)
-    new = [f for f in fast if not np.any(np.all(np.isclose(t, f, rtol=0, atol=1e-9), axis=1))]
+    tol = 1e-6 * max(float(cs.speed_linear), float(cs.speed_angular) * cs.length_scale)
+    scale = np.array([1.0, 1.0, cs.length_scale])
+    new = [f for f in fast
+           if not np.any(np.all(np.abs((t - f) * scale) <= tol, axis=1))]
     return np.vstack([t, *new]) if new else t
 
 

@@ -148,8 +148,9 @@ class ControlSet:
         that the full-speed generators miss when a generator turns slower than ``w`` or moves
         slower than ``v``: the fastest arcs of each sense, of radius ``v / w``. Each end is
         found on ``samples`` directions and refined by bisection to 1e-12 rad, then taken
-        ``END_INSET`` rad inside its arc (strictly in the cone: :meth:`contains` holds with no
-        tolerance). Empty for a line or when no such twist exists."""
+        ``END_INSET`` rad inside its arc (:meth:`contains` then holds with no tolerance).
+        Empty for a line, and when no direction or every direction gives such a twist (no
+        arc ends)."""
         if self.kind == "line":
             return np.zeros((0, 3))
         v, w = self.speed_linear, self.speed_angular
