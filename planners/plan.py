@@ -287,7 +287,7 @@ def _steering_turns(cs, turns) -> np.ndarray:
     generator already is (within 1e-6 of the speeds: the turns are taken 1e-6 rad inside their
     arcs). On the suite's maps (20 seeds, ``--time-limit 10``) they shortened the median plan
     by 0.01-0.45 %, 12-17 of 20 runs per map (stop 39 in ``docs/planning.md``)."""
-    fast = cs.full_rate_turns() if cs.kind == "cone" else np.zeros((0, 3))
+    fast = cs.full_rate_turns()  # (none for a line)
     t = np.asarray(turns, float).reshape(-1, 3)
     tol = 1e-6 * max(float(cs.speed_linear), float(cs.speed_angular) * cs.length_scale)
     scale = np.array([1.0, 1.0, cs.length_scale])
